@@ -22,7 +22,7 @@ find_package(benchmark REQUIRED)
 
 # The core library: scene -> traceable scene -> light pass -> maps -> eye pass.
 file(GLOB PENUMBRA_CORE_SOURCES CONFIGURE_DEPENDS
-  src/core/*.cpp src/scene/*.cpp src/geometry/*.cpp src/reference/*.cpp
+  src/core/*.cpp src/scene/*.cpp src/optics/*.cpp src/geometry/*.cpp src/reference/*.cpp
   src/maps/*.cpp src/lightpass/*.cpp src/eyepass/*.cpp src/render/*.cpp)
 list(FILTER PENUMBRA_CORE_SOURCES EXCLUDE REGEX "_test\\.cpp$")
 add_library(penumbra_core STATIC ${PENUMBRA_CORE_SOURCES})
@@ -48,6 +48,7 @@ enable_testing()
 file(GLOB_RECURSE PENUMBRA_TEST_SOURCES CONFIGURE_DEPENDS src/*_test.cpp tests/*.cpp)
 add_executable(penumbra_tests ${PENUMBRA_TEST_SOURCES})
 target_link_libraries(penumbra_tests PRIVATE penumbra_io GTest::gtest GTest::gtest_main)
+target_include_directories(penumbra_tests PRIVATE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(penumbra_tests PRIVATE
   PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   PENUMBRA_BINARY="$<TARGET_FILE:penumbra>")

@@ -60,10 +60,13 @@ struct Hit {
     Vec3 p;
     Vec3 ng;
     Vec3 ns;
-    int surface = -1;
-    int prim = 0;  // triangle index for meshes (and for a polygon's fan triangles), else 0
+    int surface = -1;    // index into TraceableScene::surfaces(), or -1
+    int luminaire = -1;  // set instead of `surface` when the ray hit a luminaire's sphere
+    int prim = 0;        // triangle index for meshes (and for a polygon's fan triangles), else 0
     Vec2 uv;
-    bool valid() const { return surface >= 0; }
+    bool hit_surface() const { return surface >= 0; }
+    bool hit_luminaire() const { return luminaire >= 0; }
+    bool hit_anything() const { return surface >= 0 || luminaire >= 0; }
 };
 
 // Parameters of a point on a surface from its world position (the inverse of the hit's uv

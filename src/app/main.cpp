@@ -1,0 +1,186 @@
+// The penumbra command line: `render` a scene file to images, `compare` two EXR images.
+#include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "app/progress_bar.h"
+#include "core/image_metrics.h"
+#include "io/image_io.h"
+#include "io/scene_parser.h"
+#include "io/stats_io.h"
+#include "render/render.h"
+
+namespace fs = std::filesystem;
+using namespace penumbra;
+
+namespace {
+
+struct RenderArgs {
+    std::string scene, out, png, stats, method;
+    int spp = 0, threads = 0, max_depth = 0;
+    double time_limit = 0, exposure = 0;
+    uint64_t seed = 0;
+    bool quiet = false;
+};
+
+long peak_rss_bytes() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return long(u.ru_maxrss) * 1024;
+}
+
+bool has_extension(const std::string& path, const char* ext) {
+    return fs::path(path).extension() == ext;
+}
+
+// Fails before any work is done if an output could not be written.
+void check_output_path(const std::string& path, const char* what) {
+    if (path.empty()) return;
+    fs::path dir = fs::path(path).parent_path();
+    if (dir.empty()) dir = ".";
+    if (!fs::is_directory(dir))
+        throw std::runtime_error(std::string(what) + " '" + path + "': folder '" + dir.string() +
+                                 "' does not exist");
+}
+
+void print_summary(const RenderStats& s, double seconds, const std::string& out) {
+    std::fprintf(stderr, "penumbra: %s, %d spp, %.2f s -> %s\n", s.method.c_str(),
+                 s.samples_per_pixel, seconds, out.c_str());
+    std::fprintf(stderr,
+                 "  rays: camera %llu, shadow %llu, bounce %llu, feeler %llu, light %llu, "
+                 "caustic %llu, diffuse %llu\n",
+                 (unsigned long long)s.rays.camera, (unsigned long long)s.rays.shadow,
+                 (unsigned long long)s.rays.bounce, (unsigned long long)s.rays.feeler,
+                 (unsigned long long)s.rays.light, (unsigned long long)s.rays.caustic,
+                 (unsigned long long)s.rays.diffuse);
+    for (const auto& [name, sec] : s.phase_seconds)
+        std::fprintf(stderr, "  %-16s %8.3f s\n", name.c_str(), sec);
+    for (const auto& [name, v] : s.figures) std::fprintf(stderr, "  %s: %g\n", name.c_str(), v);
+}
+
+int run_render(const RenderArgs& a, const CLI::App& cmd) {
+    if (!has_extension(a.out, ".exr"))
+        throw std::runtime_error("-o '" + a.out + "': the output must be an .exr file");
+    if (!a.png.empty() && !has_extension(a.png, ".png"))
+        throw std::runtime_error("--png '" + a.png + "': expected a .png file name");
+    check_output_path(a.out, "-o");
+    check_output_path(a.png, "--png");
+    check_output_path(a.stats, "--stats");
+
+    Scene scene = load_scene(a.scene);
+    RenderSettings s = scene.render;
+    auto given = [&](const char* name) { return cmd.get_option(name)->count() > 0; };
+    if (given("--method")) s.method = a.method == "path" ? Method::Path : Method::TwoPass;
+    if (given("--spp")) s.spp = a.spp;
+    if (given("--time-limit")) s.time_limit = a.time_limit;
+    if (given("--threads")) s.threads = a.threads;
+    if (given("--seed")) s.seed = a.seed;
+    if (given("--max-depth")) s.max_depth = a.max_depth;
+    if (given("--exposure")) s.exposure = a.exposure;
+
+    ProgressBar bar(!a.quiet);
+    auto t0 = std::chrono::steady_clock::now();
+    RenderResult r = render(scene, s, [&](const char* phase, double f) { bar.update(phase, f); });
+    double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    bar.finish();
+
+    write_exr(a.out, r.image);
+    if (!a.png.empty()) write_png(a.png, r.image, s.exposure);
+    if (!a.stats.empty()) write_text_file(a.stats, stats_to_json(r.stats, seconds, peak_rss_bytes()));
+    if (!a.quiet) print_summary(r.stats, seconds, a.out);
+    return 0;
+}
+
+struct CompareArgs {
+    std::string a, b, diff;
+    std::vector<int> window;
+    double diff_scale = 0;
+    bool json = false;
+};
+
+int run_compare(const CompareArgs& c) {
+    Image a = read_exr(c.a), b = read_exr(c.b);
+    if (a.width != b.width || a.height != b.height)
+        throw std::runtime_error("images differ in size: " + std::to_string(a.width) + "x" +
+                                 std::to_string(a.height) + " against " + std::to_string(b.width) +
+                                 "x" + std::to_string(b.height));
+    std::optional<PixelWindow> w;
+    if (!c.window.empty()) {
+        w = PixelWindow{c.window[0], c.window[1], c.window[2], c.window[3]};
+        if (w->x0 < 0 || w->y0 < 0 || w->x1 > a.width || w->y1 > a.height || w->x0 >= w->x1 ||
+            w->y0 >= w->y1)
+            throw std::runtime_error("--window must be x0,y0,x1,y1 with 0 <= x0 < x1 <= width and "
+                                     "0 <= y0 < y1 <= height");
+    }
+    if (!c.diff.empty()) check_output_path(c.diff, "--diff");
+    ImageError e = compare_images(a, b, w);
+    if (c.json)
+        std::printf(
+            "{\"rmse\": %.9g, \"relmse\": %.9g, \"psnr\": %.6g, \"max_error\": %.9g, "
+            "\"mean_a\": %.9g, \"mean_b\": %.9g, \"pixels\": %ld}\n",
+            e.rmse, e.rel_mse, e.psnr, e.max_error, e.mean_a, e.mean_b, e.pixels);
+    else
+        std::printf("RMSE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; mean "
+                    "%.6g vs %.6g)\n",
+                    e.rmse, e.rel_mse, e.psnr, e.max_error, e.pixels, e.mean_a, e.mean_b);
+    if (!c.diff.empty()) write_png(c.diff, difference_image(a, b, c.diff_scale), 0, true);
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"penumbra: soft shadows and caustics from area luminaires, by light-pass "
+                 "illumination maps and an eye pass without shadow rays"};
+    app.require_subcommand(1);
+
+    RenderArgs ra;
+    CLI::App* render_cmd = app.add_subcommand("render", "Render a scene file to an EXR image");
+    render_cmd->add_option("scene", ra.scene, "Scene file (JSON, see docs/scene-format.md)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    render_cmd->add_option("-o,--output", ra.out, "Output image (linear OpenEXR)")->required();
+    render_cmd->add_option("--png", ra.png, "Also write a tone-mapped sRGB PNG");
+    render_cmd->add_option("--method", ra.method, "Integrator: twopass or path (reference)")
+        ->check(CLI::IsMember({"path", "twopass"}));
+    render_cmd->add_option("--spp", ra.spp, "Samples per pixel")->check(CLI::PositiveNumber);
+    render_cmd->add_option("--time-limit", ra.time_limit,
+                           "Stop after this many seconds (whole passes); with --spp, whichever "
+                           "comes first")
+        ->check(CLI::NonNegativeNumber);
+    render_cmd->add_option("--threads", ra.threads, "Threads (0 = all cores)")
+        ->check(CLI::NonNegativeNumber);
+    render_cmd->add_option("--seed", ra.seed, "Random seed");
+    render_cmd->add_option("--max-depth", ra.max_depth, "Maximum scattering events per path")
+        ->check(CLI::PositiveNumber);
+    render_cmd->add_option("--exposure", ra.exposure, "PNG exposure in stops");
+    render_cmd->add_option("--stats", ra.stats, "Write statistics as JSON");
+    render_cmd->add_flag("--quiet", ra.quiet, "No progress bar and no summary");
+
+    CompareArgs ca;
+    CLI::App* compare_cmd =
+        app.add_subcommand("compare", "Compare image A against reference B (EXR files)");
+    compare_cmd->add_option("a", ca.a, "Image to judge")->required()->check(CLI::ExistingFile);
+    compare_cmd->add_option("b", ca.b, "Reference image")->required()->check(CLI::ExistingFile);
+    compare_cmd->add_option("--window", ca.window, "Pixel window x0,y0,x1,y1 (half-open)")
+        ->expected(4)
+        ->delimiter(',');
+    compare_cmd->add_option("--diff", ca.diff, "Write a false-colour difference PNG");
+    compare_cmd->add_option("--diff-scale", ca.diff_scale,
+                            "Difference shown as full red (default: the largest)");
+    compare_cmd->add_flag("--json", ca.json, "Print the figures as JSON");
+
+    CLI11_PARSE(app, argc, argv);
+    try {
+        if (render_cmd->parsed()) return run_render(ra, *render_cmd);
+        if (compare_cmd->parsed()) return run_compare(ca);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "penumbra: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}

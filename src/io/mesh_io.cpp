@@ -1,0 +1,486 @@
+#include "io/mesh_io.h"
+
+#include <tiny_obj_loader.h>
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string_view>
+#include <vector>
+
+namespace penumbra {
+namespace {
+
+std::string read_file_bytes(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) {
+        throw MeshError(path + ": cannot open file (" + std::strerror(errno) + ")");
+    }
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    if (in.bad()) throw MeshError(path + ": read error");
+    return bytes.str();
+}
+
+std::string lower_extension(const std::string& path) {
+    auto dot = path.find_last_of('.');
+    auto slash = path.find_last_of("/\\");
+    if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+    std::string ext = path.substr(dot);
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return ext;
+}
+
+// ---------------------------------------------------------------------------------------------
+// PLY
+
+enum class PlyType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+
+std::optional<PlyType> ply_type(std::string_view name) {
+    struct Entry {
+        std::string_view name;
+        PlyType type;
+    };
+    // Both the original names and the sized aliases occur in the wild.
+    static constexpr Entry kTypes[] = {
+        {"char", PlyType::Int8},      {"int8", PlyType::Int8},       {"uchar", PlyType::UInt8},
+        {"uint8", PlyType::UInt8},    {"short", PlyType::Int16},     {"int16", PlyType::Int16},
+        {"ushort", PlyType::UInt16},  {"uint16", PlyType::UInt16},   {"int", PlyType::Int32},
+        {"int32", PlyType::Int32},    {"uint", PlyType::UInt32},     {"uint32", PlyType::UInt32},
+        {"float", PlyType::Float32},  {"float32", PlyType::Float32}, {"double", PlyType::Float64},
+        {"float64", PlyType::Float64}};
+    for (const Entry& e : kTypes) {
+        if (e.name == name) return e.type;
+    }
+    return std::nullopt;
+}
+
+int ply_type_size(PlyType t) {
+    switch (t) {
+        case PlyType::Int8:
+        case PlyType::UInt8:
+            return 1;
+        case PlyType::Int16:
+        case PlyType::UInt16:
+            return 2;
+        case PlyType::Int32:
+        case PlyType::UInt32:
+        case PlyType::Float32:
+            return 4;
+        case PlyType::Float64:
+            return 8;
+    }
+    return 0;
+}
+
+bool ply_is_integer(PlyType t) { return t != PlyType::Float32 && t != PlyType::Float64; }
+
+struct PlyProperty {
+    std::string name;
+    PlyType type = PlyType::Float32;  // item type for lists
+    bool is_list = false;
+    PlyType count_type = PlyType::UInt8;
+};
+
+struct PlyElement {
+    std::string name;
+    uint64_t count = 0;
+    std::vector<PlyProperty> properties;
+};
+
+enum class PlyFormat { Ascii, BinaryLittleEndian, BinaryBigEndian };
+
+std::vector<std::string_view> split_words(std::string_view line) {
+    std::vector<std::string_view> words;
+    size_t i = 0;
+    while (i < line.size()) {
+        while (i < line.size() && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+        size_t start = i;
+        while (i < line.size() && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+        if (i > start) words.push_back(line.substr(start, i - start));
+    }
+    return words;
+}
+
+// Whitespace-separated values after the header, remembering the line of each for messages.
+class PlyAsciiSource {
+  public:
+    PlyAsciiSource(const std::string& bytes, size_t pos, int line, const std::string& name)
+        : bytes_(bytes), pos_(pos), line_(line), name_(name) {}
+
+    double read(PlyType type, const std::string& what) {
+        while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) {
+            if (bytes_[pos_] == '\n') ++line_;
+            ++pos_;
+        }
+        if (pos_ >= bytes_.size()) fail("unexpected end of file; expected " + what);
+        size_t start = pos_;
+        while (pos_ < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[pos_]))) {
+            ++pos_;
+        }
+        std::string token = bytes_.substr(start, pos_ - start);
+        char* end = nullptr;
+        errno = 0;
+        double value = std::strtod(token.c_str(), &end);
+        if (end != token.c_str() + token.size() || !std::isfinite(value) || errno == ERANGE) {
+            fail("expected a finite number for " + what + ", found '" + token + "'");
+        }
+        if (ply_is_integer(type) && value != std::floor(value)) {
+            fail("expected an integer for " + what + ", found '" + token + "'");
+        }
+        return value;
+    }
+
+    [[noreturn]] void fail(const std::string& message) const {
+        throw MeshError(name_ + ":" + std::to_string(line_) + ": " + message);
+    }
+
+  private:
+    const std::string& bytes_;
+    size_t pos_;
+    int line_;
+    const std::string& name_;
+};
+
+class PlyBinarySource {
+  public:
+    PlyBinarySource(const std::string& bytes, size_t pos, bool big_endian, const std::string& name)
+        : bytes_(bytes),
+          pos_(pos),
+          swap_(big_endian != (std::endian::native == std::endian::big)),
+          name_(name) {}
+
+    double read(PlyType type, const std::string& what) {
+        int size = ply_type_size(type);
+        if (bytes_.size() - pos_ < static_cast<size_t>(size)) {
+            fail("unexpected end of file; expected " + what);
+        }
+        unsigned char raw[8];
+        std::memcpy(raw, bytes_.data() + pos_, size);
+        if (swap_) std::reverse(raw, raw + size);
+        pos_ += size;
+        double value = 0;
+        switch (type) {
+            case PlyType::Int8:
+                value = load<int8_t>(raw);
+                break;
+            case PlyType::UInt8:
+                value = load<uint8_t>(raw);
+                break;
+            case PlyType::Int16:
+                value = load<int16_t>(raw);
+                break;
+            case PlyType::UInt16:
+                value = load<uint16_t>(raw);
+                break;
+            case PlyType::Int32:
+                value = load<int32_t>(raw);
+                break;
+            case PlyType::UInt32:
+                value = load<uint32_t>(raw);
+                break;
+            case PlyType::Float32:
+                value = load<float>(raw);
+                break;
+            case PlyType::Float64:
+                value = load<double>(raw);
+                break;
+        }
+        if (!std::isfinite(value)) fail("non-finite value for " + what);
+        return value;
+    }
+
+    [[noreturn]] void fail(const std::string& message) const {
+        throw MeshError(name_ + ": binary data at byte " + std::to_string(pos_) + ": " + message);
+    }
+
+  private:
+    template <typename T>
+    static double load(const unsigned char* raw) {
+        T v;
+        std::memcpy(&v, raw, sizeof(T));
+        return static_cast<double>(v);
+    }
+
+    const std::string& bytes_;
+    size_t pos_;
+    bool swap_;
+    const std::string& name_;
+};
+
+struct PlyHeader {
+    PlyFormat format = PlyFormat::Ascii;
+    std::vector<PlyElement> elements;
+    size_t data_offset = 0;
+    int data_line = 1;  // line number of the first data line (ascii)
+};
+
+PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
+    PlyHeader header;
+    size_t pos = 0;
+    int line_number = 0;
+    bool have_format = false;
+    auto fail = [&](const std::string& message) -> void {
+        throw MeshError(name + ":" + std::to_string(line_number) + ": " + message);
+    };
+    while (true) {
+        if (pos >= bytes.size()) {
+            ++line_number;
+            fail("unexpected end of file in the header; expected 'end_header'");
+        }
+        size_t eol = bytes.find('\n', pos);
+        if (eol == std::string::npos) eol = bytes.size();
+        std::string_view line(bytes.data() + pos, eol - pos);
+        if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+        pos = std::min(eol + 1, bytes.size());
+        ++line_number;
+        auto words = split_words(line);
+
+        if (line_number == 1) {
+            if (words.size() != 1 || words[0] != "ply")
+                fail("not a PLY file (first line is not 'ply')");
+            continue;
+        }
+        if (words.empty()) continue;
+        std::string_view keyword = words[0];
+        if (keyword == "comment" || keyword == "obj_info") continue;
+        if (keyword == "format") {
+            if (words.size() != 3)
+                fail("expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
+            if (words[1] == "ascii") {
+                header.format = PlyFormat::Ascii;
+            } else if (words[1] == "binary_little_endian") {
+                header.format = PlyFormat::BinaryLittleEndian;
+            } else if (words[1] == "binary_big_endian") {
+                header.format = PlyFormat::BinaryBigEndian;
+            } else {
+                fail("unknown format '" + std::string(words[1]) +
+                     "'; expected ascii, binary_little_endian or binary_big_endian");
+            }
+            have_format = true;
+        } else if (keyword == "element") {
+            if (words.size() != 3) fail("expected 'element <name> <count>'");
+            std::string count_text(words[2]);
+            char* end = nullptr;
+            errno = 0;
+            unsigned long long count = std::strtoull(count_text.c_str(), &end, 10);
+            if (count_text.empty() || count_text[0] == '-' || *end != '\0' || errno == ERANGE) {
+                fail("expected a non-negative element count, found '" + count_text + "'");
+            }
+            header.elements.push_back({std::string(words[1]), count, {}});
+        } else if (keyword == "property") {
+            if (header.elements.empty()) fail("'property' before any 'element'");
+            PlyProperty prop;
+            std::optional<PlyType> type;
+            if (words.size() >= 2 && words[1] == "list") {
+                if (words.size() != 5)
+                    fail("expected 'property list <count type> <item type> <name>'");
+                auto count_type = ply_type(words[2]);
+                type = ply_type(words[3]);
+                if (!count_type) fail("unknown property type '" + std::string(words[2]) + "'");
+                if (!ply_is_integer(*count_type)) fail("list count type must be an integer type");
+                prop.is_list = true;
+                prop.count_type = *count_type;
+                if (!type) fail("unknown property type '" + std::string(words[3]) + "'");
+                prop.name = words[4];
+            } else {
+                if (words.size() != 3) fail("expected 'property <type> <name>'");
+                type = ply_type(words[1]);
+                if (!type) fail("unknown property type '" + std::string(words[1]) + "'");
+                prop.name = words[2];
+            }
+            prop.type = *type;
+            header.elements.back().properties.push_back(prop);
+        } else if (keyword == "end_header") {
+            if (!have_format) fail("missing 'format' line before 'end_header'");
+            header.data_offset = pos;
+            header.data_line = line_number + 1;
+            return header;
+        } else {
+            fail("unknown header line '" + std::string(keyword) + "'");
+        }
+    }
+}
+
+// Walks every element in file order (data for unknown elements and properties must still be
+// consumed to reach what follows), keeping vertex positions and face index lists.
+template <typename Source>
+MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::string& name) {
+    const PlyElement* vertex = nullptr;
+    const PlyElement* face = nullptr;
+    int xyz[3] = {-1, -1, -1};
+    int index_property = -1;
+    for (const PlyElement& element : header.elements) {
+        if (element.name == "vertex") {
+            vertex = &element;
+            for (size_t p = 0; p < element.properties.size(); ++p) {
+                const PlyProperty& prop = element.properties[p];
+                for (int axis = 0; axis < 3; ++axis) {
+                    if (!prop.is_list && prop.name == std::string(1, char('x' + axis))) {
+                        xyz[axis] = static_cast<int>(p);
+                    }
+                }
+            }
+        } else if (element.name == "face") {
+            face = &element;
+            for (size_t p = 0; p < element.properties.size(); ++p) {
+                const PlyProperty& prop = element.properties[p];
+                if (prop.is_list &&
+                    (prop.name == "vertex_indices" || prop.name == "vertex_index")) {
+                    index_property = static_cast<int>(p);
+                }
+            }
+        }
+    }
+    if (!vertex) throw MeshError(name + ": no 'vertex' element in the header");
+    for (int axis = 0; axis < 3; ++axis) {
+        if (xyz[axis] < 0) {
+            throw MeshError(name + ": the 'vertex' element has no scalar property '" +
+                            std::string(1, char('x' + axis)) + "'");
+        }
+    }
+    if (!face) throw MeshError(name + ": no 'face' element in the header");
+    if (index_property < 0) {
+        throw MeshError(name + ": the 'face' element has no list property 'vertex_indices'");
+    }
+    if (vertex->count > static_cast<uint64_t>(std::numeric_limits<int>::max())) {
+        throw MeshError(name + ": too many vertices (" + std::to_string(vertex->count) + ")");
+    }
+
+    MeshShape mesh;
+    mesh.source = name;
+    std::vector<int> polygon;
+    for (const PlyElement& element : header.elements) {
+        bool is_vertex = &element == vertex;
+        bool is_face = &element == face;
+        for (uint64_t i = 0; i < element.count; ++i) {
+            Vec3 position;
+            polygon.clear();
+            for (size_t p = 0; p < element.properties.size(); ++p) {
+                const PlyProperty& prop = element.properties[p];
+                std::string what = element.name + " " + std::to_string(i) + " " + prop.name;
+                if (!prop.is_list) {
+                    double v = source.read(prop.type, what);
+                    if (is_vertex) {
+                        for (int axis = 0; axis < 3; ++axis) {
+                            if (static_cast<int>(p) == xyz[axis]) position[axis] = v;
+                        }
+                    }
+                    continue;
+                }
+                double count = source.read(prop.count_type, "the list length of " + what);
+                if (count < 0) source.fail("negative list length for " + what);
+                bool keep = is_face && static_cast<int>(p) == index_property;
+                if (keep && count < 3) {
+                    source.fail("face " + std::to_string(i) + " has " +
+                                std::to_string(static_cast<int>(count)) +
+                                " vertices; a face needs at least 3");
+                }
+                for (uint64_t k = 0; k < static_cast<uint64_t>(count); ++k) {
+                    double v = source.read(prop.type, what + "[" + std::to_string(k) + "]");
+                    if (!keep) continue;
+                    if (v < 0 || v >= static_cast<double>(vertex->count) || v != std::floor(v)) {
+                        source.fail("face " + std::to_string(i) + " refers to vertex " +
+                                    std::to_string(static_cast<long long>(v)) + "; the file has " +
+                                    std::to_string(vertex->count) + " vertices");
+                    }
+                    polygon.push_back(static_cast<int>(v));
+                }
+            }
+            if (is_vertex) mesh.vertices.push_back(position);
+            // A fan is exact for the convex polygons PLY exporters write.
+            for (size_t k = 2; k < polygon.size(); ++k) {
+                mesh.triangles.push_back({polygon[0], polygon[k - 1], polygon[k]});
+            }
+        }
+        // Only the vertex element needs to precede faces in our bookkeeping: index checks above
+        // use the header's count, so element order in the file does not matter.
+    }
+    if (mesh.triangles.empty()) throw MeshError(name + ": the file contains no faces");
+    return mesh;
+}
+
+}  // namespace
+
+MeshShape parse_ply(const std::string& bytes, const std::string& name) {
+    PlyHeader header = parse_ply_header(bytes, name);
+    if (header.format == PlyFormat::Ascii) {
+        PlyAsciiSource source(bytes, header.data_offset, header.data_line, name);
+        return read_ply_body(header, source, name);
+    }
+    PlyBinarySource source(bytes, header.data_offset, header.format == PlyFormat::BinaryBigEndian,
+                           name);
+    return read_ply_body(header, source, name);
+}
+
+MeshShape load_ply(const std::string& path) { return parse_ply(read_file_bytes(path), path); }
+
+MeshShape load_obj(const std::string& path) {
+    // tinyobjloader reports a missing file only as "Cannot open file"; check first for a reason.
+    {
+        std::ifstream probe(path);
+        if (!probe) throw MeshError(path + ": cannot open file (" + std::strerror(errno) + ")");
+    }
+    tinyobj::ObjReaderConfig config;
+    config.triangulate = true;
+    config.vertex_color = false;
+    tinyobj::ObjReader reader;
+    if (!reader.ParseFromFile(path, config)) {
+        std::string error = reader.Error();
+        while (!error.empty() && std::isspace(static_cast<unsigned char>(error.back()))) {
+            error.pop_back();
+        }
+        throw MeshError(path + ": " + (error.empty() ? "malformed OBJ file" : error));
+    }
+    const tinyobj::attrib_t& attrib = reader.GetAttrib();
+    MeshShape mesh;
+    mesh.source = path;
+    size_t vertex_count = attrib.vertices.size() / 3;
+    mesh.vertices.reserve(vertex_count);
+    for (size_t i = 0; i < vertex_count; ++i) {
+        Vec3 v(attrib.vertices[3 * i], attrib.vertices[3 * i + 1], attrib.vertices[3 * i + 2]);
+        if (!is_finite(v)) {
+            throw MeshError(path + ": vertex " + std::to_string(i + 1) + " is not finite");
+        }
+        mesh.vertices.push_back(v);
+    }
+    for (const tinyobj::shape_t& shape : reader.GetShapes()) {
+        size_t offset = 0;
+        for (size_t f = 0; f < shape.mesh.num_face_vertices.size(); ++f) {
+            size_t n = shape.mesh.num_face_vertices[f];
+            std::vector<int> polygon;
+            for (size_t k = 0; k < n; ++k) {
+                int index = shape.mesh.indices[offset + k].vertex_index;
+                if (index < 0 || static_cast<size_t>(index) >= vertex_count) {
+                    std::string in = shape.name.empty() ? "" : " in '" + shape.name + "'";
+                    throw MeshError(path + ": a face" + in +
+                                    " refers to a vertex that does not exist (the file has " +
+                                    std::to_string(vertex_count) + " vertices)");
+                }
+                polygon.push_back(index);
+            }
+            offset += n;
+            for (size_t k = 2; k < polygon.size(); ++k) {
+                mesh.triangles.push_back({polygon[0], polygon[k - 1], polygon[k]});
+            }
+        }
+    }
+    if (mesh.triangles.empty()) throw MeshError(path + ": the file contains no faces");
+    return mesh;
+}
+
+MeshShape load_mesh(const std::string& path) {
+    std::string ext = lower_extension(path);
+    if (ext == ".obj") return load_obj(path);
+    if (ext == ".ply") return load_ply(path);
+    throw MeshError(path + ": unsupported mesh format '" + ext + "'; expected .obj or .ply");
+}
+
+}  // namespace penumbra

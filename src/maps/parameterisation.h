@@ -1,0 +1,141 @@
+// The area-preserving (u, v) parameterisations of the illumination maps (ALGORITHM.md
+// section 5): where on its map a world point lies, where a texel lies in the world, which
+// texels are on the surface and how much surface area each one stands for.
+//
+//   Polygon   one planar chart: parallel projection onto the polygon's plane.
+//   Mesh      planar charts (groups of edge-connected coplanar triangles) packed into an
+//             atlas with a one-texel gutter; a kernel never leaves its chart.
+//   Disc      the concentric square-to-disc map (Shirley and Chiu 1997), exactly area
+//             preserving: every texel has area pi r^2 / R^2.
+//   Band      unrolled: x = phi (wraps), y = height; every texel has the same area.
+//   Sphere    a cube map, with the exact area of each texel (closed-form solid angle of the
+//             texel's square on the face plane, times r^2).
+//
+// Texel coordinates are continuous: texel (i, j) covers [i, i+1] x [j, j+1] of its chart
+// (a planar chart's rectangle, a cube face, or the whole grid), its centre at (i+.5, j+.5).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "core/math.h"
+#include "geometry/surface.h"
+
+namespace penumbra {
+
+enum class MapKind { Planar, Disc, Band, Cube };
+
+struct GridRect {
+    int x0 = 0, y0 = 0, w = 0, h = 0;
+};
+
+// A planar chart: a rectangle of texels onto which coplanar triangles (or one convex polygon)
+// are projected in parallel along the plane normal.
+struct PlanarChart {
+    GridRect rect;          // in the storage grid (atlas), gutter included
+    Vec3 origin;            // world point at chart coordinates (0, 0)
+    Vec3 s, t, n;           // unit axes: x along s, y along t, n the plane normal
+    double hu = 0, hv = 0;  // texel size along s and t
+    // The chart's domain, convex pieces in chart texel coordinates: piece k has the corners
+    // piece_points[piece_start[k] .. piece_start[k + 1]).
+    std::vector<Vec2> piece_points;
+    std::vector<int> piece_start{0};
+    int piece_count() const { return int(piece_start.size()) - 1; }
+    double texel_area() const { return hu * hv; }
+};
+
+// Where a point lies on a map: `chart` is the planar chart (Planar), the cube face (Cube) or 0.
+struct MapCoord {
+    int chart = 0;
+    double x = 0, y = 0;
+};
+
+// Up to four texels with normalised weights (bilinear taps restricted to the surface).
+struct Taps {
+    int count = 0;
+    std::array<size_t, 4> index{};
+    std::array<double, 4> weight{};
+};
+
+struct SurfaceMap {
+    MapKind kind = MapKind::Planar;
+    int surface = -1;
+    int resolution = 0;          // R: texels along map_extent() (resolution.h)
+    int log2_resolution = -1;    // n with R = 2^n, or -1 in density mode
+    int width = 0, height = 0;   // storage grid; a cube map stores its faces as R x 6R
+    bool too_large = false;      // planning stopped: the request cannot be allocated
+    double planned_texels = 0;   // estimate used by the memory check
+
+    // Geometry (copied from the Surface so the map stands alone).
+    Vec3 center;
+    Frame frame;
+    double radius = 0;
+    double length = 0;  // band height
+
+    // Planar: charts, chart of each triangle (-1 for degenerate ones), and each texel's
+    // effective area relative to its chart's texel area (0 = not on the surface; see
+    // build_tables for why "effective").
+    std::vector<PlanarChart> charts;
+    std::vector<int> prim_chart;
+    std::vector<float> area_rel;
+
+    double uniform_texel_area = 0;  // Disc, Band: every texel has this area
+    std::vector<double> face_area;  // Cube: R x R texel areas, identical on all six faces
+    std::array<Vec3, 6> face_axis{}, face_s{}, face_t{};
+
+    size_t texel_count() const { return size_t(width) * size_t(height); }
+    GridRect chart_rect(int chart) const;
+    // Index into the map's texels of texel (i, j) of a chart (i, j already inside it).
+    size_t texel_index(int chart, int i, int j) const {
+        GridRect r = chart_rect(chart);
+        return size_t(r.y0 + j) * size_t(width) + size_t(r.x0 + i);
+    }
+    // World area the texel stands for (0 if it is not on the surface).
+    double texel_area(int chart, size_t index) const;
+    // Bytes of the layout tables (not the texel power).
+    size_t table_bytes() const;
+};
+
+// Dimensions and geometry of a map at resolution R, without per-texel tables (cheap: used to
+// check the memory cap before anything large is allocated).
+SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resolution);
+
+// Per-texel tables: planar coverage and effective areas, the cube map's area table.
+void build_tables(SurfaceMap& map);
+
+// World point -> map coordinates. For meshes `prim` selects the chart; points are projected
+// onto the surface first.
+MapCoord to_map(const SurfaceMap& map, Vec3 p, int prim);
+
+// Map coordinates -> world point (inverse of to_map on the surface).
+Vec3 from_map(const SurfaceMap& map, MapCoord c);
+
+// Orthonormal tangent axes at a point of the surface, and how many texels one world unit
+// spans along each (exact for planar charts and bands; for discs and spheres an isotropic
+// local scale, 1 / sqrt(local texel area)).
+struct TangentFrame {
+    Vec3 e1, e2, n;
+    double texels_per_unit1 = 1, texels_per_unit2 = 1;
+};
+TangentFrame tangent_frame(const SurfaceMap& map, Vec3 p, MapCoord c);
+
+// Whether texel (i, j) of `chart` (which may lie outside the chart: band wrap, a neighbouring
+// cube face) is on the surface, and its index. Planar charts and the disc and band's
+// height never extend past their rectangle, so kernels stop at chart borders and gutters.
+bool resolve_texel(const SurfaceMap& map, int chart, int i, int j, size_t* index);
+
+// Bilinear taps at a map point over the texels on the surface, renormalised: the lookup's
+// basis and the deposit of a kernel smaller than a texel (ALGORITHM.md section 5).
+Taps bilinear_taps(const SurfaceMap& map, MapCoord c);
+
+// The shape-specific maps, exposed for tests.
+Vec2 square_to_disc(Vec2 square);  // [-1,1]^2 -> unit disc, Jacobian pi/4 everywhere
+Vec2 disc_to_square(Vec2 disc);
+// Cube face of a direction, with face coordinates (u, v) in [-1, 1].
+int cube_face(const SurfaceMap& map, Vec3 dir, double* u, double* v);
+// Solid angle of the face-plane rectangle [u0,u1] x [v0,v1] at unit distance.
+double cube_solid_angle(double u0, double v0, double u1, double v1);
+
+}  // namespace penumbra

@@ -1,0 +1,58 @@
+// Energy-exact Gaussian splats into an illumination map (ALGORITHM.md section 3.5).
+//
+// Kernel convention: the footprint vectors a, b are the pencil's 1-sigma axes (the vectors
+// from the axial hit to the paraxial hits on the tangent plane when the paraxial rays are
+// offset by half a cell), and the covariance is Sigma = a a^T + b b^T (k = 1). A grid of
+// cells 2|a| x 2|b| then reconstructs a uniform field with ~1% ripple. The Circular kernel
+// uses Sigma = s^2 I with s the larger axis of that ellipse (max(|a|, |b|) when a is
+// perpendicular to b): the paper's speed trick.
+//
+// Every kernel is truncated at 3 sigma (Mahalanobis distance 3; the circular kernel at the
+// 3-sigma square, which lets it factor into a row and a column), and its weights are
+// renormalised over the texels it covers on the surface, each weighted by the texel's area,
+// so a splat deposits exactly its power: nothing is lost off an edge. Kernels continue
+// across the band's wrap and between cube faces (weights from geodesic distance on the
+// sphere), never out of a planar chart. A kernel narrower than half a texel (sigma < 0.5 in
+// texel units along its major axis) deposits with the four bilinear weights of the lookup;
+// wider kernels get at least 0.5 texel of sigma along the minor axis so a needle-thin
+// ellipse still lands on texels rather than slipping between their centres.
+#pragma once
+
+#include <cstdint>
+
+#include "core/math.h"
+#include "maps/parameterisation.h"
+
+namespace penumbra {
+
+enum class SplatKernel { Elliptical, Circular };
+
+struct Splat {
+    int surface = -1;
+    int prim = 0;        // triangle, for meshes
+    Vec3 p;              // world point on the surface
+    Vec3 power{0.0};     // RGB watts; negative for shadow deposits
+    Vec3 a{0.0}, b{0.0}; // footprint vectors (1 sigma), on the tangent plane at p
+};
+
+// Accumulated power of a texel in fixed point: order-independent under concurrent atomic
+// adds, so maps are identical at any thread count (STYLE.md rule 10).
+struct TexelPower {
+    int64_t rgb[3] = {0, 0, 0};
+};
+
+// Kernel covariance in texel units along the map's tangent axes (sxx, sxy, syy), after the
+// minor-axis floor, and whether it takes the bilinear path.
+struct KernelShape {
+    double sxx = 0, sxy = 0, syy = 0;
+    bool bilinear = true;
+};
+KernelShape kernel_shape(const TangentFrame& frame, Vec3 a, Vec3 b, SplatKernel kernel);
+
+// Deposits `splat` into the map's texels (`texels` points at the map's first texel) with
+// `quanta_per_watt` fixed-point scale. Safe to call from many threads at once. Returns the
+// number of texels written (0 if the point was not on the map and nothing was deposited).
+int splat_into(const SurfaceMap& map, TexelPower* texels, double quanta_per_watt,
+               const Splat& splat, SplatKernel kernel);
+
+}  // namespace penumbra

@@ -1,0 +1,46 @@
+// Scattering at surfaces: Lambertian diffuse, perfect mirror and smooth dielectric (Fresnel,
+// total internal reflection, tint). Shared by the reference path tracer and both passes of
+// the two-pass method, so they agree on the physics.
+#pragma once
+
+#include <optional>
+
+#include "core/math.h"
+#include "scene/scene.h"
+
+namespace penumbra {
+
+inline Vec3 reflect(Vec3 d, Vec3 n) { return d - n * (2 * dot(d, n)); }
+
+// Refracts unit direction d through a surface with unit normal n facing against d
+// (dot(d, n) < 0), eta = n_incident / n_transmitted. Nothing on total internal reflection.
+std::optional<Vec3> refract(Vec3 d, Vec3 n, double eta);
+
+// Unpolarised Fresnel reflectance of a smooth dielectric interface; cos_i >= 0 is measured
+// on the incident side, eta = n_incident / n_transmitted. Returns 1 on total internal
+// reflection.
+double fresnel_dielectric(double cos_i, double eta);
+
+// Cosine-weighted direction about n (pdf = cos / pi) from a uniform square sample.
+Vec3 sample_cosine_hemisphere(Vec3 n, Vec2 u);
+
+// Uniform direction on the unit sphere (pdf = 1 / 4 pi) from a uniform square sample:
+// theta = acos(1 - 2u), phi = 2 pi v (ALGORITHM.md 3.1).
+Vec3 sample_uniform_sphere(Vec2 u);
+
+// The outcome of scattering a direction at a specular interface.
+struct SpecularBranch {
+    Vec3 direction;
+    Rgb weight;       // throughput multiplier (reflectance, Fresnel, tint)
+    bool transmitted;
+};
+
+// Both branches of a dielectric: reflection (weight F) and, unless totally internally
+// reflected, transmission (weight (1 - F) * tint). `ng` is the outward geometric normal.
+struct DielectricSplit {
+    SpecularBranch reflected;
+    std::optional<SpecularBranch> transmitted;
+};
+DielectricSplit split_dielectric(const Material& m, Vec3 d, Vec3 ng);
+
+}  // namespace penumbra

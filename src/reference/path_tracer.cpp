@@ -1,0 +1,108 @@
+#include "reference/path_tracer.h"
+
+#include "geometry/shapes.h"
+#include "optics/bsdf.h"
+#include "optics/luminaire.h"
+
+namespace penumbra {
+
+namespace {
+
+double power_heuristic(double a, double b) { return a * a / (a * a + b * b); }
+
+// Next-event estimation at a diffuse point: one cone sample per luminaire.
+Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo, Rng& rng,
+                 RayCounts& counts) {
+    Rgb sum(0.0);
+    for (const SphereLuminaire& l : scene.luminaires()) {
+        auto cone = sphere_cone(l, hit.p);
+        Vec2 u = rng.uniform2();  // drawn even when unused, so streams stay aligned
+        if (!cone) continue;
+        ConeSample cs = sample_sphere_cone(l, *cone, u);
+        double cos = dot(cs.direction, n);
+        if (cos <= 0) continue;
+        // Keep the sampled direction and stop just before the luminaire along it (aiming at
+        // a target point instead would bend grazing samples into the sphere's silhouette).
+        Ray shadow = scene.spawn_ray(hit, cs.direction);
+        auto t_light = intersect_sphere(l.center, l.radius, shadow, 0.0, INFINITY);
+        shadow.tmax = (t_light ? *t_light : cs.distance) * (1 - 1e-7);
+        ++counts.shadow;
+        if (scene.occluded(shadow)) continue;
+        double bsdf_pdf = cos * kInvPi;
+        double w = power_heuristic(cs.pdf, bsdf_pdf);
+        sum += albedo * kInvPi * luminaire_radiance(l) * (cos * w / cs.pdf);
+    }
+    return sum;
+}
+
+}  // namespace
+
+Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng,
+               const PathSettings& s, RayCounts& counts) {
+    Rgb radiance(0.0), beta(1.0);
+    Ray ray = camera_ray;
+    bool specular = true;  // last event was specular (or the camera): no MIS on emission
+    double bsdf_pdf = 0;
+    Vec3 prev_point;
+    for (int depth = 0;; ++depth) {
+        Hit hit = scene.intersect(ray);
+        ++(depth == 0 ? counts.camera : counts.bounce);
+        if (!hit.hit_anything()) break;
+        if (hit.hit_luminaire()) {
+            const SphereLuminaire& l = scene.luminaires()[size_t(hit.luminaire)];
+            double w = 1;
+            if (!specular) {
+                auto cone = sphere_cone(l, prev_point);
+                if (cone) w = power_heuristic(bsdf_pdf, 1 / cone->solid_angle());
+            }
+            radiance += beta * luminaire_radiance(l) * w;
+            break;  // luminaires absorb what reaches them
+        }
+        if (depth >= s.max_depth) break;
+
+        const Material& m = scene.material_of(hit.surface);
+        Vec3 dir;
+        switch (m.type) {
+            case MaterialType::Diffuse: {
+                Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
+                radiance += beta * direct_light(scene, hit, n, m.reflectance, rng, counts);
+                dir = sample_cosine_hemisphere(n, rng.uniform2());
+                bsdf_pdf = std::max(dot(dir, n), 0.0) * kInvPi;
+                if (bsdf_pdf <= 0) return radiance;
+                beta *= m.reflectance;
+                specular = false;
+                prev_point = hit.p;
+                break;
+            }
+            case MaterialType::Mirror: {
+                Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
+                dir = reflect(ray.direction, n);
+                beta *= m.reflectance;
+                specular = true;
+                break;
+            }
+            case MaterialType::Dielectric: {
+                DielectricSplit split = split_dielectric(m, ray.direction, hit.ng);
+                double pr = split.transmitted ? split.reflected.weight.x : 1.0;
+                if (rng.uniform() < pr) {
+                    dir = split.reflected.direction;
+                    beta *= split.reflected.weight / pr;
+                } else {
+                    dir = split.transmitted->direction;
+                    beta *= split.transmitted->weight / (1 - pr);
+                }
+                specular = true;
+                break;
+            }
+        }
+        if (depth + 1 >= s.roulette_depth) {
+            double q = std::min(0.95, max_component(beta));
+            if (rng.uniform() >= q) break;
+            beta = beta / q;
+        }
+        ray = scene.spawn_ray(hit, dir);
+    }
+    return radiance;
+}
+
+}  // namespace penumbra

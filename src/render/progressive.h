@@ -1,0 +1,40 @@
+// Whole-image passes over tiles, accumulated in a fixed order: the loop both the path tracer
+// and the eye pass use. A pass adds one sample to every pixel; rendering stops after `spp`
+// passes or when the time limit has run out, whichever comes first (whole passes only).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include "core/image.h"
+#include "core/rng.h"
+#include "core/stats.h"
+
+namespace penumbra {
+
+using ProgressFn = std::function<void(const char* phase, double fraction)>;
+
+struct PassSettings {
+    int width = 0, height = 0;
+    int spp = 1;
+    double time_limit = 0;  // seconds, 0 = none
+    int threads = 0;
+    uint64_t seed = 1;
+    uint64_t stream = 0;  // distinguishes the RNG streams of different methods
+    const char* phase = "render";
+};
+
+// Radiance of one sample of pixel (x, y) in pass `pass`; `rng` is private to this sample.
+using PixelSampler =
+    std::function<Vec3(int x, int y, int pass, Rng& rng, RayCounts& counts)>;
+
+struct PassResult {
+    Image image;  // mean over passes
+    int passes = 0;
+    RayCounts rays;
+};
+
+PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
+                         const ProgressFn& progress);
+
+}  // namespace penumbra

@@ -1,0 +1,28 @@
+// render(): a validated scene in, images and statistics out; no files (STYLE.md rule 3).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/stats.h"
+#include "render/progressive.h"
+#include "scene/scene.h"
+
+namespace penumbra {
+
+struct NamedImage {
+    std::string name;
+    Image image;
+};
+
+struct RenderResult {
+    Image image;
+    RenderStats stats;
+    std::vector<NamedImage> maps;  // illumination maps, when asked for (two-pass only)
+};
+
+RenderResult render(const Scene& scene, const RenderSettings& settings,
+                    const ProgressFn& progress = {});
+
+}  // namespace penumbra
