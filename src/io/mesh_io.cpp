@@ -97,6 +97,25 @@ struct PlyElement {
 
 enum class PlyFormat { Ascii, BinaryLittleEndian, BinaryBigEndian };
 
+// Which value is being read, formatted only when there is an error: building the text for
+// every value would dominate the time to read a large mesh.
+struct PlyValueName {
+    const std::string& element;
+    uint64_t index;
+    const std::string& property;
+    int64_t item = -1;  // list item, or -1 for a scalar
+    bool list_length = false;
+
+    std::string str() const {
+        // Appended piecewise: GCC 12 -O3 warns (-Wrestrict, a false positive) on
+        // "literal" + std::string here.
+        std::string s = list_length ? "the list length of " : "";
+        s.append(element).append(" ").append(std::to_string(index)).append(" ").append(property);
+        if (item >= 0) s.append("[").append(std::to_string(item)).append("]");
+        return s;
+    }
+};
+
 std::vector<std::string_view> split_words(std::string_view line) {
     std::vector<std::string_view> words;
     size_t i = 0;
@@ -115,12 +134,12 @@ class PlyAsciiSource {
     PlyAsciiSource(const std::string& bytes, size_t pos, int line, const std::string& name)
         : bytes_(bytes), pos_(pos), line_(line), name_(name) {}
 
-    double read(PlyType type, const std::string& what) {
+    double read(PlyType type, const PlyValueName& what) {
         while (pos_ < bytes_.size() && std::isspace(static_cast<unsigned char>(bytes_[pos_]))) {
             if (bytes_[pos_] == '\n') ++line_;
             ++pos_;
         }
-        if (pos_ >= bytes_.size()) fail("unexpected end of file; expected " + what);
+        if (pos_ >= bytes_.size()) fail("unexpected end of file; expected " + what.str());
         size_t start = pos_;
         while (pos_ < bytes_.size() && !std::isspace(static_cast<unsigned char>(bytes_[pos_]))) {
             ++pos_;
@@ -130,10 +149,10 @@ class PlyAsciiSource {
         errno = 0;
         double value = std::strtod(token.c_str(), &end);
         if (end != token.c_str() + token.size() || !std::isfinite(value) || errno == ERANGE) {
-            fail("expected a finite number for " + what + ", found '" + token + "'");
+            fail("expected a finite number for " + what.str() + ", found '" + token + "'");
         }
         if (ply_is_integer(type) && value != std::floor(value)) {
-            fail("expected an integer for " + what + ", found '" + token + "'");
+            fail("expected an integer for " + what.str() + ", found '" + token + "'");
         }
         return value;
     }
@@ -157,10 +176,10 @@ class PlyBinarySource {
           swap_(big_endian != (std::endian::native == std::endian::big)),
           name_(name) {}
 
-    double read(PlyType type, const std::string& what) {
+    double read(PlyType type, const PlyValueName& what) {
         int size = ply_type_size(type);
         if (bytes_.size() - pos_ < static_cast<size_t>(size)) {
-            fail("unexpected end of file; expected " + what);
+            fail("unexpected end of file; expected " + what.str());
         }
         unsigned char raw[8];
         std::memcpy(raw, bytes_.data() + pos_, size);
@@ -193,7 +212,7 @@ class PlyBinarySource {
                 value = load<double>(raw);
                 break;
         }
-        if (!std::isfinite(value)) fail("non-finite value for " + what);
+        if (!std::isfinite(value)) fail("non-finite value for " + what.str());
         return value;
     }
 
@@ -365,7 +384,7 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
             polygon.clear();
             for (size_t p = 0; p < element.properties.size(); ++p) {
                 const PlyProperty& prop = element.properties[p];
-                std::string what = element.name + " " + std::to_string(i) + " " + prop.name;
+                PlyValueName what{element.name, i, prop.name};
                 if (!prop.is_list) {
                     double v = source.read(prop.type, what);
                     if (is_vertex) {
@@ -375,8 +394,9 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
                     }
                     continue;
                 }
-                double count = source.read(prop.count_type, "the list length of " + what);
-                if (count < 0) source.fail("negative list length for " + what);
+                PlyValueName length_name{element.name, i, prop.name, -1, true};
+                double count = source.read(prop.count_type, length_name);
+                if (count < 0) source.fail("negative list length for " + length_name.str());
                 bool keep = is_face && static_cast<int>(p) == index_property;
                 if (keep && count < 3) {
                     source.fail("face " + std::to_string(i) + " has " +
@@ -384,8 +404,10 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
                                 " vertices; a face needs at least 3");
                 }
                 for (uint64_t k = 0; k < static_cast<uint64_t>(count); ++k) {
-                    double v = source.read(prop.type, what + "[" + std::to_string(k) + "]");
+                    double v = source.read(prop.type,
+                                           {element.name, i, prop.name, static_cast<int64_t>(k)});
                     if (!keep) continue;
+                    // Checked against the header's count, so faces may precede vertices.
                     if (v < 0 || v >= static_cast<double>(vertex->count) || v != std::floor(v)) {
                         source.fail("face " + std::to_string(i) + " refers to vertex " +
                                     std::to_string(static_cast<long long>(v)) + "; the file has " +
@@ -400,8 +422,6 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
                 mesh.triangles.push_back({polygon[0], polygon[k - 1], polygon[k]});
             }
         }
-        // Only the vertex element needs to precede faces in our bookkeeping: index checks above
-        // use the header's count, so element order in the file does not matter.
     }
     if (mesh.triangles.empty()) throw MeshError(name + ": the file contains no faces");
     return mesh;

@@ -802,29 +802,41 @@ Shape read_shape(const Context& ctx, const Field& f, size_t index,
     return shape;
 }
 
-// One line per key: the "render" block's allowed keys come from this table.
+// Readers for the render table: each sets one RenderSettings member.
+template <auto member, int lo>
+void int_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.int_at_least(f, lo);
+}
+template <auto member>
+void number_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.number(f);
+}
+template <auto member, int lo>
+void number_at_least_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.at_least(f, lo);
+}
+template <auto member>
+void unsigned_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.unsigned_integer(f);
+}
+void method_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.method =
+        c.choice<Method>(f, "method", {{"path", Method::Path}, {"twopass", Method::TwoPass}});
+}
+
+// The "render" block: adding a key is one line here (its allowed keys come from this table).
 struct RenderKey {
     const char* name;
     void (*read)(const Context&, const Field&, RenderSettings&);
 };
 const RenderKey kRenderKeys[] = {
-    {"method",
-     [](const Context& c, const Field& f, RenderSettings& r) {
-         r.method =
-             c.choice<Method>(f, "method", {{"path", Method::Path}, {"twopass", Method::TwoPass}});
-     }},
-    {"spp",
-     [](const Context& c, const Field& f, RenderSettings& r) { r.spp = c.int_at_least(f, 1); }},
-    {"time_limit",
-     [](const Context& c, const Field& f, RenderSettings& r) { r.time_limit = c.at_least(f, 0); }},
-    {"threads",
-     [](const Context& c, const Field& f, RenderSettings& r) { r.threads = c.int_at_least(f, 0); }},
-    {"seed",
-     [](const Context& c, const Field& f, RenderSettings& r) { r.seed = c.unsigned_integer(f); }},
-    {"max_depth", [](const Context& c, const Field& f,
-                     RenderSettings& r) { r.max_depth = c.int_at_least(f, 1); }},
-    {"exposure",
-     [](const Context& c, const Field& f, RenderSettings& r) { r.exposure = c.number(f); }},
+    {"method", method_key},
+    {"spp", int_key<&RenderSettings::spp, 1>},
+    {"time_limit", number_at_least_key<&RenderSettings::time_limit, 0>},
+    {"threads", int_key<&RenderSettings::threads, 0>},
+    {"seed", unsigned_key<&RenderSettings::seed>},
+    {"max_depth", int_key<&RenderSettings::max_depth, 1>},
+    {"exposure", number_key<&RenderSettings::exposure>},
 };
 
 RenderSettings read_render(const Context& ctx, const Field& f) {

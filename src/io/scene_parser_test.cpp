@@ -1,6 +1,7 @@
 #include "io/scene_parser.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <bit>
 #include <cstring>
@@ -150,7 +151,8 @@ TEST(SceneParser, OptionalKeysTakeTheirDefaults) {
 }
 
 TEST(SceneParser, LoadsFromDiskAndReportsMissingFile) {
-    auto path = std::filesystem::path(testing::TempDir()) / "penumbra_parser_load.json";
+    auto path = std::filesystem::path(testing::TempDir()) /
+                ("penumbra_parser_load_" + std::to_string(getpid()) + ".json");
     {
         std::ofstream out(path);
         out << scene_with_shape(
@@ -164,7 +166,7 @@ TEST(SceneParser, LoadsFromDiskAndReportsMissingFile) {
         load_scene(path.string());
         ADD_FAILURE() << "expected a SceneError";
     } catch (const SceneError& e) {
-        EXPECT_CONTAINS(e.what(), "penumbra_parser_load.json");
+        EXPECT_CONTAINS(e.what(), "penumbra_parser_load_" + std::to_string(getpid()) + ".json");
         EXPECT_CONTAINS(e.what(), "cannot open");
     }
 }
@@ -222,6 +224,14 @@ TEST(SceneParserErrors, UnexpectedEndOfInput) {
     std::string e = error_of("{\n  \"shapes\": [\n");
     EXPECT_CONTAINS(e, "scene.json:3:1: error: shapes[0]: invalid JSON");
     EXPECT_CONTAINS(e, "end of input");
+}
+
+TEST(SceneParserErrors, ColumnsCountCharactersNotBytesAndSkipTheBom) {
+    std::string e = error_of("\xEF\xBB\xBF{\"camera\": 1}");
+    EXPECT_CONTAINS(e, "scene.json:1:12: error: camera: expected an object, found a number");
+    // "\u00fc" (two bytes in UTF-8) before the value counts as one column.
+    e = error_of("{\"camera\": {\"\xC3\xBC\": 1}}");
+    EXPECT_CONTAINS(e, "scene.json:1:13: error: camera.\xC3\xBC: unknown key");
 }
 
 TEST(SceneParserErrors, OverflowingNumberIsRejectedAtItsStart) {
@@ -633,7 +643,8 @@ TEST(SceneParserMesh, BinaryPlyBothEndiannesses) {
 }
 
 TEST(SceneParserMesh, BinaryPlyFileThroughTheScene) {
-    auto dir = std::filesystem::path(testing::TempDir()) / "penumbra_parser_ply";
+    auto dir = std::filesystem::path(testing::TempDir()) /
+               ("penumbra_parser_ply_" + std::to_string(getpid()));
     std::filesystem::create_directories(dir / "meshes");
     {
         std::ofstream out(dir / "meshes" / "quad_be.ply", std::ios::binary);
@@ -700,6 +711,7 @@ TEST(SceneParserMesh, BadMeshFilesNameTheScenePositionAndTheFileProblem) {
 
     e = mesh_file_error("bad_index.obj");
     EXPECT_CONTAINS(e, "shapes[0].file: cannot load mesh 'bad_index.obj'");
+    EXPECT_CONTAINS(e, "refers to a vertex that does not exist (the file has 3 vertices)");
 
     e = mesh_file_error("flat.obj");
     EXPECT_CONTAINS(
