@@ -25,6 +25,10 @@ struct RenderArgs {
     double time_limit = 0, exposure = 0;
     uint64_t seed = 0;
     bool quiet = false;
+    int64_t light_rays = 0;
+    std::string kernel, shadow_form, maps_out;
+    bool no_confusion = false;
+    double map_density = 0, map_memory = 0;
 };
 
 long peak_rss_bytes() {
@@ -45,6 +49,24 @@ void check_output_path(const std::string& path, const char* what) {
     if (!fs::is_directory(dir))
         throw std::runtime_error(std::string(what) + " '" + path + "': folder '" + dir.string() +
                                  "' does not exist");
+}
+
+// A surface name made safe as a file name.
+std::string file_name_for(const std::string& name) {
+    std::string out;
+    for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' ? c : '_';
+    return out;
+}
+
+// Irradiance map preview: signed values about mid-grey (shadow deposits are negative), scaled
+// by the largest magnitude.
+Image normalised_preview(const Image& map) {
+    double peak = 0;
+    for (const Vec3& p : map.pixels) peak = std::max(peak, max_abs_component(p));
+    Image out(map.width, map.height);
+    for (size_t i = 0; i < map.pixels.size(); ++i)
+        out.pixels[i] = peak > 0 ? Vec3(0.5) + map.pixels[i] * (0.5 / peak) : Vec3(0.5);
+    return out;
 }
 
 void print_summary(const RenderStats& s, double seconds, const std::string& out) {
@@ -70,6 +92,8 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     check_output_path(a.out, "-o");
     check_output_path(a.png, "--png");
     check_output_path(a.stats, "--stats");
+    if (!a.maps_out.empty() && !fs::is_directory(a.maps_out))
+        throw std::runtime_error("--maps-out '" + a.maps_out + "': no such folder");
 
     Scene scene = load_scene(a.scene);
     RenderSettings s = scene.render;
@@ -81,6 +105,15 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     if (given("--seed")) s.seed = a.seed;
     if (given("--max-depth")) s.max_depth = a.max_depth;
     if (given("--exposure")) s.exposure = a.exposure;
+    if (given("--light-rays")) s.light_rays = a.light_rays;
+    if (given("--kernel"))
+        s.kernel = a.kernel == "circular" ? SplatShape::Circular : SplatShape::Elliptical;
+    if (given("--shadow-form"))
+        s.shadow_form = a.shadow_form == "ratio" ? ShadowForm::Ratio : ShadowForm::Negative;
+    if (a.no_confusion) s.confusion = false;
+    if (given("--map-density")) s.map_density = a.map_density;
+    if (given("--map-memory")) s.map_memory_mb = a.map_memory;
+    s.keep_maps = !a.maps_out.empty();
 
     ProgressBar bar(!a.quiet);
     auto t0 = std::chrono::steady_clock::now();
@@ -91,6 +124,11 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     write_exr(a.out, r.image);
     if (!a.png.empty()) write_png(a.png, r.image, s.exposure);
     if (!a.stats.empty()) write_text_file(a.stats, stats_to_json(r.stats, seconds, peak_rss_bytes()));
+    for (const NamedImage& m : r.maps) {
+        std::string base = (fs::path(a.maps_out) / file_name_for(m.name)).string();
+        write_exr(base + ".exr", m.image);
+        write_png(base + ".png", normalised_preview(m.image), 0, true);
+    }
     if (!a.quiet) print_summary(r.stats, seconds, a.out);
     return 0;
 }
@@ -160,6 +198,23 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--exposure", ra.exposure, "PNG exposure in stops");
     render_cmd->add_option("--stats", ra.stats, "Write statistics as JSON");
     render_cmd->add_flag("--quiet", ra.quiet, "No progress bar and no summary");
+    render_cmd->add_option("--light-rays", ra.light_rays, "Two-pass: pencils per luminaire")
+        ->check(CLI::PositiveNumber);
+    render_cmd->add_option("--kernel", ra.kernel, "Two-pass splat kernel: elliptical or circular")
+        ->check(CLI::IsMember({"elliptical", "circular"}));
+    render_cmd->add_option("--shadow-form", ra.shadow_form,
+                           "Two-pass shadows: negative (the paper) or ratio (E (1 - O/U))")
+        ->check(CLI::IsMember({"negative", "ratio"}));
+    render_cmd->add_flag("--no-confusion", ra.no_confusion,
+                         "Two-pass: point-source shadows (no superquadric of confusion)");
+    render_cmd->add_option("--map-density", ra.map_density,
+                           "Illumination map texels per unit length (default: from the view)")
+        ->check(CLI::NonNegativeNumber);
+    render_cmd->add_option("--map-memory", ra.map_memory,
+                           "Cap on all illumination maps, MiB (default 2048)")
+        ->check(CLI::PositiveNumber);
+    render_cmd->add_option("--maps-out", ra.maps_out,
+                           "Write every illumination map as EXR (irradiance) and PNG to DIR");
 
     CompareArgs ca;
     CLI::App* compare_cmd =

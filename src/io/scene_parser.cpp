@@ -824,6 +824,18 @@ void method_key(const Context& c, const Field& f, RenderSettings& r) {
         c.choice<Method>(f, "method", {{"path", Method::Path}, {"twopass", Method::TwoPass}});
 }
 
+void kernel_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.kernel = c.choice<SplatShape>(f, "kernel", {{"elliptical", SplatShape::Elliptical},
+                                                  {"circular", SplatShape::Circular}});
+}
+void shadow_form_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.shadow_form = c.choice<ShadowForm>(
+        f, "shadow_form", {{"negative", ShadowForm::Negative}, {"ratio", ShadowForm::Ratio}});
+}
+void confusion_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.confusion = c.boolean(f);
+}
+
 // The "render" block: adding a key is one line here (its allowed keys come from this table).
 struct RenderKey {
     const char* name;
@@ -837,6 +849,12 @@ const RenderKey kRenderKeys[] = {
     {"seed", unsigned_key<&RenderSettings::seed>},
     {"max_depth", int_key<&RenderSettings::max_depth, 1>},
     {"exposure", number_key<&RenderSettings::exposure>},
+    {"light_rays", int_key<&RenderSettings::light_rays, 1>},
+    {"kernel", kernel_key},
+    {"shadow_form", shadow_form_key},
+    {"confusion", confusion_key},
+    {"map_density", number_at_least_key<&RenderSettings::map_density, 0>},
+    {"map_memory_mb", number_at_least_key<&RenderSettings::map_memory_mb, 1>},
 };
 
 RenderSettings read_render(const Context& ctx, const Field& f) {

@@ -174,7 +174,8 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
             int a = edges[k].second, b = edges[l].second;
             int ra = find_root(parent, a), rb = find_root(parent, b);
             // Against the roots too, so a gently curved mesh does not chain into one chart.
-            if (ra != rb && coplanar(a, b) && coplanar(ra, rb)) parent[size_t(std::max(ra, rb))] = std::min(ra, rb);
+            if (ra != rb && coplanar(a, b) && coplanar(ra, rb))
+                parent[size_t(std::max(ra, rb))] = std::min(ra, rb);
         }
     }
     // Charts numbered by their first triangle, for a layout independent of anything else.
@@ -488,7 +489,8 @@ Vec2 disc_to_square(Vec2 d) {
 int cube_face(const SurfaceMap& m, Vec3 dir, double* u, double* v) {
     Vec3 l = m.frame.to_local(dir);
     double ax = std::abs(l.x), ay = std::abs(l.y), az = std::abs(l.z);
-    int f = ax >= ay && ax >= az ? (l.x >= 0 ? 0 : 1) : (ay >= az ? (l.y >= 0 ? 2 : 3) : (l.z >= 0 ? 4 : 5));
+    int f = ax >= ay && ax >= az ? (l.x >= 0 ? 0 : 1)
+                                 : (ay >= az ? (l.y >= 0 ? 2 : 3) : (l.z >= 0 ? 4 : 5));
     double along = dot(dir, m.face_axis[size_t(f)]);
     *u = std::clamp(dot(dir, m.face_s[size_t(f)]) / along, -1.0, 1.0);
     *v = std::clamp(dot(dir, m.face_t[size_t(f)]) / along, -1.0, 1.0);
@@ -506,8 +508,9 @@ MapCoord to_map(const SurfaceMap& m, Vec3 p, int prim) {
     switch (m.kind) {
         case MapKind::Planar: {
             int chart = m.prim_chart.empty() ? 0
-                        : (prim >= 0 && size_t(prim) < m.prim_chart.size()) ? m.prim_chart[size_t(prim)]
-                                                                              : -1;
+                        : (prim >= 0 && size_t(prim) < m.prim_chart.size())
+                            ? m.prim_chart[size_t(prim)]
+                            : -1;
             if (chart < 0) return {-1, 0, 0};
             const PlanarChart& c = m.charts[size_t(chart)];
             Vec3 d = p - c.origin;

@@ -62,11 +62,11 @@ struct Taps {
 struct SurfaceMap {
     MapKind kind = MapKind::Planar;
     int surface = -1;
-    int resolution = 0;          // R: texels along map_extent() (resolution.h)
-    int log2_resolution = -1;    // n with R = 2^n, or -1 in density mode
-    int width = 0, height = 0;   // storage grid; a cube map stores its faces as R x 6R
-    bool too_large = false;      // planning stopped: the request cannot be allocated
-    double planned_texels = 0;   // estimate used by the memory check
+    int resolution = 0;         // R: texels along map_extent() (resolution.h)
+    int log2_resolution = -1;   // n with R = 2^n, or -1 in density mode
+    int width = 0, height = 0;  // storage grid; a cube map stores its faces as R x 6R
+    bool too_large = false;     // planning stopped: the request cannot be allocated
+    double planned_texels = 0;  // estimate used by the memory check
 
     // Geometry (copied from the Surface so the map stands alone).
     Vec3 center;

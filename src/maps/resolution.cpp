@@ -83,10 +83,28 @@ double map_extent(const Surface& s) {
             return 2 * s.radius;
         case SurfaceKind::CylinderBand:
             return std::max(2 * kPi * s.radius, s.height);
-        case SurfaceKind::Polygon:
+        case SurfaceKind::Polygon: {
+            // In the polygon's plane, axes along its longest edge: the frame its chart uses.
+            const std::vector<Vec3>& v = s.polygon;
+            size_t best = 0;
+            for (size_t k = 0; k < v.size(); ++k)
+                if (length_squared(v[(k + 1) % v.size()] - v[k]) >
+                    length_squared(v[(best + 1) % v.size()] - v[best]))
+                    best = k;
+            Vec3 n = normalize(cross(v[1] - v[0], v[2] - v[0]));
+            Vec3 e = normalize(v[(best + 1) % v.size()] - v[best]);
+            Vec3 t = cross(n, e);
+            double u0 = INFINITY, u1 = -INFINITY, t0 = INFINITY, t1 = -INFINITY;
+            for (Vec3 q : v) {
+                u0 = std::min(u0, dot(q, e));
+                u1 = std::max(u1, dot(q, e));
+                t0 = std::min(t0, dot(q, t));
+                t1 = std::max(t1, dot(q, t));
+            }
+            return std::max(u1 - u0, t1 - t0);
+        }
         case SurfaceKind::Mesh: {
-            const std::vector<Vec3>& v =
-                s.kind == SurfaceKind::Polygon ? s.polygon : s.mesh_vertices;
+            const std::vector<Vec3>& v = s.mesh_vertices;
             if (v.empty()) return 0;
             Vec3 lo = v[0], hi = v[0];
             for (Vec3 q : v) {

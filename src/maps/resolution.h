@@ -33,8 +33,9 @@ double pixel_angle(const Camera& camera);
 // Distance from `point` to the nearest point of the surface.
 double nearest_distance(const Surface& surface, Vec3 point);
 
-// The length the resolution R counts texels along: the longest side of a polygon's (or a
-// mesh's) bounding box, a disc's diameter, the longer of a band's circumference and height,
+// The length the resolution R counts texels along: the longest side of a polygon's bounding
+// rectangle in its plane (aligned with its longest edge), of a mesh's world bounding box, a
+// disc's diameter, the longer of a band's circumference and height,
 // a sphere's diameter (one cube face spans 2r).
 double map_extent(const Surface& surface);
 

@@ -29,10 +29,10 @@ enum class SplatKernel { Elliptical, Circular };
 
 struct Splat {
     int surface = -1;
-    int prim = 0;        // triangle, for meshes
-    Vec3 p;              // world point on the surface
-    Vec3 power{0.0};     // RGB watts; negative for shadow deposits
-    Vec3 a{0.0}, b{0.0}; // footprint vectors (1 sigma), on the tangent plane at p
+    int prim = 0;         // triangle, for meshes
+    Vec3 p;               // world point on the surface
+    Vec3 power{0.0};      // RGB watts; negative for shadow deposits
+    Vec3 a{0.0}, b{0.0};  // footprint vectors (1 sigma), on the tangent plane at p
 };
 
 // Accumulated power of a texel in fixed point: order-independent under concurrent atomic

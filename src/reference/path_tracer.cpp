@@ -12,7 +12,7 @@ double power_heuristic(double a, double b) { return a * a / (a * a + b * b); }
 
 // Next-event estimation at a diffuse point: one cone sample per luminaire.
 Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo, Rng& rng,
-                 RayCounts& counts) {
+                 RayCounts& counts, uint64_t* by_surface) {
     Rgb sum(0.0);
     for (const SphereLuminaire& l : scene.luminaires()) {
         auto cone = sphere_cone(l, hit.p);
@@ -27,6 +27,7 @@ Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo
         auto t_light = intersect_sphere(l.center, l.radius, shadow, 0.0, INFINITY);
         shadow.tmax = (t_light ? *t_light : cs.distance) * (1 - 1e-7);
         ++counts.shadow;
+        if (by_surface) ++by_surface[hit.surface];
         if (scene.occluded(shadow)) continue;
         double bsdf_pdf = cos * kInvPi;
         double w = power_heuristic(cs.pdf, bsdf_pdf);
@@ -38,7 +39,7 @@ Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo
 }  // namespace
 
 Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng,
-               const PathSettings& s, RayCounts& counts) {
+               const PathSettings& s, RayCounts& counts, uint64_t* shadow_by_surface) {
     Rgb radiance(0.0), beta(1.0);
     Ray ray = camera_ray;
     bool specular = true;  // last event was specular (or the camera): no MIS on emission
@@ -65,7 +66,7 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng,
         switch (m.type) {
             case MaterialType::Diffuse: {
                 Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
-                radiance += beta * direct_light(scene, hit, n, m.reflectance, rng, counts);
+                radiance += beta * direct_light(scene, hit, n, m.reflectance, rng, counts, shadow_by_surface);
                 dir = sample_cosine_hemisphere(n, rng.uniform2());
                 bsdf_pdf = std::max(dot(dir, n), 0.0) * kInvPi;
                 if (bsdf_pdf <= 0) return radiance;

@@ -16,8 +16,9 @@ struct PathSettings {
     int roulette_depth = 3;      // Russian roulette starts after this many events
 };
 
-// Radiance arriving along `ray`.
+// Radiance arriving along `ray`. If `shadow_by_surface` is given, each shadow ray is also
+// counted against the surface it was cast from.
 Rgb trace_path(const TraceableScene& scene, const Ray& ray, Rng& rng, const PathSettings& s,
-               RayCounts& counts);
+               RayCounts& counts, uint64_t* shadow_by_surface = nullptr);
 
 }  // namespace penumbra

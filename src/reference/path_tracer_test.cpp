@@ -15,6 +15,7 @@ TEST(PathTracer, UnoccludedPlaneMatchesClosedForm) {
     // The luminaire is outside the view, so every pixel sees only the floor.
     Scene s = testing::lit_floor(0.5, {2.0, 1.5, -0.4}, 0.2, Rgb(80.0), 24);
     RenderSettings rs;
+    rs.method = Method::Path;
     rs.spp = 64;
     rs.threads = 2;
     RenderResult r = render(s, rs);
@@ -56,6 +57,7 @@ TEST(PathTracer, WhiteFurnaceMatchesGeometricSeries) {
     s.luminaires.push_back(SphereLuminaire{{0, 0, 0}, r, Rgb(phi)});
     s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, Rw}, 0, "wall"});
     RenderSettings rs;
+    rs.method = Method::Path;
     rs.spp = 256;
     rs.max_depth = 200;
     RenderResult res = render(s, rs);
@@ -73,6 +75,7 @@ TEST(PathTracer, ImagesIdenticalAcrossThreadCounts) {
     s.materials.push_back(Material{"glass", MaterialType::Dielectric, Rgb(1.0), 1.5, Rgb(1.0)});
     s.shapes.push_back(Shape{SphereShape{{0.5, 0.4, 0.3}, 0.4}, 1, "ball"});
     RenderSettings rs;
+    rs.method = Method::Path;
     rs.spp = 4;
     rs.threads = 1;
     Image one = render(s, rs).image;

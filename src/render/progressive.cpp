@@ -18,7 +18,8 @@ PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
     int tiles_x = (s.width + kTile - 1) / kTile;
     int tiles_y = (s.height + kTile - 1) / kTile;
     size_t tiles = size_t(tiles_x) * size_t(tiles_y);
-    std::vector<RayCounts> tile_counts(tiles);
+    std::vector<SampleCounts> tile_counts(tiles);
+    for (auto& c : tile_counts) c.per_surface.assign(s.surfaces, 0);
     auto start = std::chrono::steady_clock::now();
     auto elapsed = [&] {
         return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -29,7 +30,7 @@ PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
         // image does not depend on the schedule.
         parallel_for(tiles, s.threads, [&](size_t t) {
             int x0 = int(t % size_t(tiles_x)) * kTile, y0 = int(t / size_t(tiles_x)) * kTile;
-            RayCounts& counts = tile_counts[t];
+            SampleCounts& counts = tile_counts[t];
             for (int y = y0; y < std::min(y0 + kTile, s.height); ++y)
                 for (int x = x0; x < std::min(x0 + kTile, s.width); ++x) {
                     uint64_t pixel = uint64_t(y) * uint64_t(s.width) + uint64_t(x);
@@ -45,7 +46,11 @@ PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
         if (progress) progress(s.phase, fraction);
         if (s.time_limit > 0 && elapsed() >= s.time_limit) break;
     }
-    for (const auto& c : tile_counts) out.rays += c;
+    out.per_surface.assign(s.surfaces, 0);
+    for (const auto& c : tile_counts) {
+        out.rays += c.rays;
+        for (size_t i = 0; i < s.surfaces; ++i) out.per_surface[i] += c.per_surface[i];
+    }
     out.image = Image(s.width, s.height);
     for (size_t i = 0; i < sum.pixels.size(); ++i) out.image.pixels[i] = sum.pixels[i] / out.passes;
     return out;

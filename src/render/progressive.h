@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 #include "core/image.h"
 #include "core/rng.h"
@@ -22,16 +23,25 @@ struct PassSettings {
     uint64_t seed = 1;
     uint64_t stream = 0;  // distinguishes the RNG streams of different methods
     const char* phase = "render";
+    size_t surfaces = 0;  // size of SampleCounts::per_surface
+};
+
+// What a tile's samples count: rays by kind, and one counter per surface (shadow rays cast
+// from it, for the paper's headline figure).
+struct SampleCounts {
+    RayCounts rays;
+    std::vector<uint64_t> per_surface;
 };
 
 // Radiance of one sample of pixel (x, y) in pass `pass`; `rng` is private to this sample.
 using PixelSampler =
-    std::function<Vec3(int x, int y, int pass, Rng& rng, RayCounts& counts)>;
+    std::function<Vec3(int x, int y, int pass, Rng& rng, SampleCounts& counts)>;
 
 struct PassResult {
     Image image;  // mean over passes
     int passes = 0;
     RayCounts rays;
+    std::vector<uint64_t> per_surface;
 };
 
 PassResult render_passes(const PassSettings& s, const PixelSampler& sample,

@@ -2,8 +2,11 @@
 
 #include <chrono>
 
+#include "eyepass/eye_pass.h"
 #include "geometry/camera.h"
 #include "geometry/traceable_scene.h"
+#include "lightpass/light_pass.h"
+#include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
 
 namespace penumbra {
@@ -14,26 +17,55 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+PassSettings pass_settings(const Scene& scene, const RenderSettings& settings, uint64_t stream,
+                           const char* phase, size_t surfaces) {
+    PassSettings p;
+    p.width = scene.camera.width;
+    p.height = scene.camera.height;
+    p.spp = settings.effective_spp();
+    p.time_limit = settings.time_limit;
+    p.threads = settings.threads;
+    p.seed = settings.seed;
+    p.stream = stream;
+    p.phase = phase;
+    p.surfaces = surfaces;
+    return p;
+}
+
+// Pixels whose centre sees each surface first: the "pixels a surface covers" of the paper's
+// headline figure, filled in by the first pass.
+struct Coverage {
+    std::vector<int> first_surface;
+    explicit Coverage(const Camera& c) : first_surface(size_t(c.width) * size_t(c.height), -1) {}
+    void count_into(RenderStats& stats, const TraceableScene& scene,
+                    const std::vector<uint64_t>& shadow_rays) const {
+        std::vector<uint64_t> pixels(scene.surfaces().size(), 0);
+        for (int s : first_surface)
+            if (s >= 0) ++pixels[size_t(s)];
+        for (size_t i = 0; i < pixels.size(); ++i)
+            stats.surfaces.push_back({scene.surface(int(i)).name, pixels[i], shadow_rays[i], 0});
+    }
+};
+
 RenderResult render_path(const Scene& scene, const TraceableScene& traceable,
                          const RenderSettings& settings, const ProgressFn& progress) {
     PinholeCamera camera(scene.camera);
     PathSettings ps;
     ps.max_depth = settings.max_depth;
-    PassSettings pass;
-    pass.width = scene.camera.width;
-    pass.height = scene.camera.height;
-    pass.spp = settings.spp;
-    pass.time_limit = settings.time_limit;
-    pass.threads = settings.threads;
-    pass.seed = settings.seed;
-    pass.stream = 0x7061746875ULL;
-    pass.phase = "path tracing";
+    PassSettings pass = pass_settings(scene, settings, 0x7061746875ULL, "path tracing",
+                                      traceable.surfaces().size());
+    Coverage coverage(scene.camera);
     auto t0 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
         pass,
-        [&](int x, int y, int, Rng& rng, RayCounts& counts) {
+        [&](int x, int y, int p, Rng& rng, SampleCounts& counts) {
             Vec2 j = rng.uniform2();
-            return trace_path(traceable, camera.ray(x + j.x, y + j.y), rng, ps, counts);
+            if (p == 0) {
+                Hit h = traceable.intersect(camera.ray(x + 0.5, y + 0.5));
+                coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] = h.surface;
+            }
+            return trace_path(traceable, camera.ray(x + j.x, y + j.y), rng, ps, counts.rays,
+                              counts.per_surface.data());
         },
         progress);
     RenderResult out;
@@ -44,6 +76,110 @@ RenderResult render_path(const Scene& scene, const TraceableScene& traceable,
     out.stats.add_phase("path tracing", seconds_since(t0));
     out.stats.add_figure("shadow_rays_per_pixel",
                          double(r.rays.shadow) / (double(pass.width) * pass.height));
+    coverage.count_into(out.stats, traceable, r.per_surface);
+    return out;
+}
+
+// Stratified film positions: pass k of n takes cell k of a ceil(sqrt(n))^2 grid.
+Vec2 stratified(int pass, int spp, Vec2 jitter) {
+    int side = std::max(1, int(std::ceil(std::sqrt(double(spp)))));
+    int cell = pass % (side * side);
+    return {(cell % side + jitter.x) / side, (cell / side + jitter.y) / side};
+}
+
+RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
+                            const RenderSettings& settings, const ProgressFn& progress) {
+    RenderResult out;
+    out.stats.method = "twopass";
+
+    auto t0 = std::chrono::steady_clock::now();
+    MapSettings ms;
+    ms.map_density = settings.map_density;
+    ms.memory_cap_bytes = size_t(settings.map_memory_mb * 1024 * 1024);
+    double total_power = 0;
+    for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
+    ms.reference_power = std::max(total_power, 1e-30);
+    SidedMaps sides(traceable, scene.camera, ms);
+
+    // The paper's form keeps one map set for all luminaires; the ratio form needs the
+    // occluded and unoccluded line power of each luminaire separately.
+    bool ratio = settings.shadow_form == ShadowForm::Ratio;
+    size_t sets = ratio ? std::max<size_t>(1, traceable.luminaires().size()) : 1;
+    std::vector<IlluminationMaps> extra;
+    extra.reserve(2 * sets);
+    std::vector<IlluminationMaps*> occluded{&sides.maps()}, unoccluded;
+    for (size_t i = 1; i < sets; ++i) occluded.push_back(&extra.emplace_back(sides.empty_copy()));
+    if (ratio)
+        for (size_t i = 0; i < sets; ++i)
+            unoccluded.push_back(&extra.emplace_back(sides.empty_copy()));
+    out.stats.add_phase("map layout", seconds_since(t0));
+
+    LightPassSettings lps;
+    lps.light_rays = settings.light_rays;
+    lps.kernel =
+        settings.kernel == SplatShape::Circular ? SplatKernel::Circular : SplatKernel::Elliptical;
+    lps.form = settings.shadow_form;
+    lps.confusion = settings.confusion;
+    lps.threads = settings.threads;
+    lps.seed = settings.seed;
+    LightPassResult lp = run_light_pass(traceable, sides, occluded, unoccluded, lps, progress);
+    out.stats.add_phase("light pass", lp.seconds);
+
+    EyePassSettings es;
+    es.max_depth = settings.max_depth;
+    es.form = settings.shadow_form;
+    std::vector<const IlluminationMaps*> occ_c(occluded.begin(), occluded.end());
+    std::vector<const IlluminationMaps*> unocc_c(unoccluded.begin(), unoccluded.end());
+    EyePass eye(traceable, sides, occ_c, unocc_c, es);
+    PinholeCamera camera(scene.camera);
+    PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
+                                      traceable.surfaces().size());
+    Coverage coverage(scene.camera);
+    auto t1 = std::chrono::steady_clock::now();
+    PassResult r = render_passes(
+        pass,
+        [&](int x, int y, int p, Rng& rng, SampleCounts& counts) {
+            Vec2 f = stratified(p, pass.spp, rng.uniform2());
+            int first = -1;
+            Rgb v = eye.radiance(camera.ray(x + f.x, y + f.y), counts.rays, &first);
+            if (p == 0) {
+                Hit h = traceable.intersect(camera.ray(x + 0.5, y + 0.5));
+                coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] = h.surface;
+            }
+            return v;
+        },
+        progress);
+    out.stats.add_phase("eye pass", seconds_since(t1));
+
+    out.image = std::move(r.image);
+    out.stats.samples_per_pixel = r.passes;
+    out.stats.rays = lp.rays;
+    out.stats.rays += r.rays;
+
+    size_t map_bytes = 0;
+    for (const IlluminationMaps* m : occluded) map_bytes += m->memory_bytes();
+    for (const IlluminationMaps* m : unoccluded) map_bytes += m->memory_bytes();
+    uint64_t splats = 0, texel_updates = 0;
+    for (const IlluminationMaps* m : occluded) splats += m->splats(), texel_updates += m->texel_updates();
+    for (const IlluminationMaps* m : unoccluded) splats += m->splats(), texel_updates += m->texel_updates();
+    out.stats.add_figure("light_pass_cells", double(lp.cells));
+    uint64_t dropped = 0;
+    for (const IlluminationMaps* m : occluded) dropped += m->dropped_splats();
+    out.stats.add_figure("splats", double(splats));
+    out.stats.add_figure("dropped_splats", double(dropped));
+    out.stats.add_figure("texel_updates", double(texel_updates));
+    out.stats.add_figure("maps", double(sides.maps().info().size()));
+    out.stats.add_figure("map_memory_bytes", double(map_bytes));
+    out.stats.add_figure("eye_pass_shadow_rays", 0);
+    out.stats.add_figure("shadow_rays_per_pixel",
+                         double(lp.rays.shadow) / (double(pass.width) * pass.height));
+    coverage.count_into(out.stats, traceable, lp.shadow_rays_by_surface);
+    for (const MapInfo& info : sides.maps().info()) {
+        int s = sides.surface_of(info.surface);
+        out.stats.surfaces[size_t(s)].map_texels += info.texels;
+    }
+    if (settings.keep_maps)
+        for (MapImage& m : sides.maps().images()) out.maps.push_back({m.name, std::move(m.irradiance)});
     return out;
 }
 
@@ -54,7 +190,9 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     auto t0 = std::chrono::steady_clock::now();
     TraceableScene traceable(scene);
     double build = seconds_since(t0);
-    RenderResult out = render_path(scene, traceable, settings, progress);
+    RenderResult out = settings.method == Method::Path
+                           ? render_path(scene, traceable, settings, progress)
+                           : render_twopass(scene, traceable, settings, progress);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
     return out;
 }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <variant>
@@ -85,16 +86,37 @@ struct Shape {
 
 enum class Method { Path, TwoPass };
 
+// How the light pass keeps the obstructed part of the direct light (ALGORITHM.md 3.8).
+enum class ShadowForm {
+    Negative,  // the paper: E = E_analytic + map of negative deposits
+    Ratio,     // E = E_analytic (1 - O / U): occluded over unoccluded line power
+};
+
+// Kernel of the light pass's splats: the elliptical pencil footprint, or the paper's circular
+// speed trick (radius = the larger footprint axis).
+enum class SplatShape { Elliptical, Circular };
+
 // Defaults for the command-line flags; a scene's "render" block may set any of them and the
 // command line overrides it.
 struct RenderSettings {
-    Method method = Method::Path;
-    int spp = 64;
+    Method method = Method::TwoPass;
+    int spp = 0;  // 0 = the method's default (path: 64, twopass: 4)
     double time_limit = 0;  // seconds; 0 = none
     int threads = 0;        // 0 = all
     uint64_t seed = 1;
     int max_depth = 8;
     double exposure = 0;  // stops, applied to the PNG only
+
+    // Two-pass method.
+    int64_t light_rays = 1 << 20;  // pencils per luminaire
+    SplatShape kernel = SplatShape::Elliptical;
+    ShadowForm shadow_form = ShadowForm::Negative;
+    bool confusion = true;       // superquadric of confusion (off: point-source shadows)
+    double map_density = 0;      // texels per unit length; 0 = from the view
+    double map_memory_mb = 2048; // cap on all illumination maps together
+    bool keep_maps = false;      // return the maps' images (for --maps-out)
+
+    int effective_spp() const { return spp > 0 ? spp : (method == Method::Path ? 64 : 4); }
 };
 
 struct Scene {

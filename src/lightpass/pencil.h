@@ -1,0 +1,70 @@
+// Pencils (ALGORITHM.md 3.3 and 3.6): an axial ray from the luminaire's centre and the two
+// direction differentials that stand for its paraxial rays (the cell's extent in u and in v),
+// the footprint they cut on a receiver's tangent plane, and the superquadric of confusion:
+// the cone of half-angle asin(R / |c - p|) a spherical luminaire subtends from an occluder
+// point p, which widens the shadow behind p.
+#pragma once
+
+#include "core/math.h"
+
+namespace penumbra {
+
+// Direction on the sphere for (u, v) in [0,1)^2: theta = acos(1 - 2u), phi = 2 pi v.
+inline Vec3 sphere_direction(double u, double v) {
+    double z = 1 - 2 * u;
+    double r = std::sqrt(std::max(0.0, 1 - z * z));
+    double phi = 2 * kPi * v;
+    return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+// An axial direction and its paraxial offsets: d(u + du, v) - d(u, v) and
+// d(u, v + dv) - d(u, v) to first order.
+struct Pencil {
+    Vec3 axis;
+    Vec3 du, dv;
+};
+
+inline Pencil make_pencil(double u, double v, double cell_u, double cell_v) {
+    double z = 1 - 2 * u;
+    // Clamped away from the poles, where the u-differential (equal-area cells become wedges)
+    // grows without bound.
+    double r = std::max(std::sqrt(std::max(0.0, 1 - z * z)), 1e-6);
+    double phi = 2 * kPi * v;
+    double c = std::cos(phi), s = std::sin(phi);
+    Pencil p;
+    p.axis = {r * c, r * s, z};
+    // d/du of (r cos phi, r sin phi, z) with dz/du = -2 and dr/du = 2 z / r.
+    p.du = Vec3(2 * z / r * c, 2 * z / r * s, -2) * cell_u;
+    p.dv = Vec3(-r * s, r * c, 0) * (2 * kPi * cell_v);
+    return p;
+}
+
+// Where a paraxial direction offset `e` lands relative to the axial hit, on the plane with
+// normal n through the point at distance t along `axis`: t (e - axis (e.n) / (axis.n)).
+inline Vec3 footprint_on_plane(Vec3 axis, Vec3 e, double t, Vec3 n) {
+    double an = dot(axis, n);
+    if (std::abs(an) < 1e-12) an = std::copysign(1e-12, an == 0 ? 1.0 : an);
+    return (e - axis * (dot(e, n) / an)) * t;
+}
+
+// Two footprint vectors of the confusion disc: a cone of half-angle beta from an apex at
+// distance `tau` before the receiver along `axis`, as a Gaussian with the disc's variance
+// (a uniform disc of radius rho has sigma = rho / 2 per axis), laid on the receiver's
+// tangent plane: unstretched across the plane of incidence, stretched by 1 / cos(incidence)
+// along it.
+struct FootprintPair {
+    Vec3 a, b;
+    double area() const { return length(cross(a, b)); }
+};
+
+inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double sin_beta) {
+    double tan_beta = sin_beta / std::sqrt(std::max(1e-300, 1 - sin_beta * sin_beta));
+    double sigma = 0.5 * tau * tan_beta;
+    Vec3 w1 = cross(axis, n);
+    if (length_squared(w1) < 1e-20) w1 = Frame(axis).s;
+    w1 = normalize(w1);
+    Vec3 w2 = cross(w1, axis);
+    return {w1 * sigma, footprint_on_plane(axis, w2 * sigma, 1.0, n)};
+}
+
+}  // namespace penumbra

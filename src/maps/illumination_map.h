@@ -1,0 +1,110 @@
+// The illumination maps (ALGORITHM.md section 5): one map per diffuse surface, holding the
+// power the light pass deposits (shadows as negative power, caustics and interreflection as
+// positive) and answering the eye pass's irradiance lookups, E = power / texel area,
+// interpolated bilinearly.
+//
+// Storage is fixed point: each texel channel is an int64 count of quanta of
+// reference_power * 2^-50 (MapSettings), accumulated with relaxed atomic adds. Integer sums do
+// not depend on the order of the adds, so a map built by any number of threads is bit-for-bit
+// the same. The range is +-8192 * reference_power per texel and channel; a quantum is ~1e-15 of
+// the reference, far below what a pencil cell carries.
+//
+// Layout (the parameterisations, parameterisation.h) is immutable after build() and shared:
+// empty_copy() makes a second map set on the same layout, e.g. the "unoccluded" map U kept
+// beside the "occluded" map O (ALGORITHM.md section 3.8).
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "geometry/surface.h"
+#include "maps/parameterisation.h"
+#include "maps/resolution.h"
+#include "maps/splat.h"
+#include "scene/scene.h"
+
+namespace penumbra {
+
+// One map, for statistics and --maps-out.
+struct MapInfo {
+    int surface = -1;
+    std::string name;
+    SurfaceKind kind = SurfaceKind::Polygon;
+    int resolution = 0;         // R (resolution.h)
+    int log2_resolution = -1;   // n, or -1 in density mode
+    int reduced_by = 0;         // levels taken off n to fit the memory cap
+    int width = 0, height = 0;  // storage grid (cube maps: R x 6R)
+    int charts = 1;             // planar charts (meshes), cube faces (6), or 1
+    size_t texels = 0;
+    double texel_size = 0;  // world length of a texel side (nominal; exact for planar maps)
+    size_t bytes = 0;       // tables plus one set of texel power
+};
+
+struct MapImage {
+    int surface = -1;
+    std::string name;  // the surface's name
+    Image irradiance;  // texel layout as stored; cube maps as a 3 x 2 grid of faces
+};
+
+class IlluminationMaps {
+  public:
+    IlluminationMaps();
+    IlluminationMaps(IlluminationMaps&&) noexcept;
+    IlluminationMaps& operator=(IlluminationMaps&&) noexcept;
+    ~IlluminationMaps();
+
+    // Lays out a map for every surface i with wants_map[i] (mirrors and glass need none) and
+    // zeroes it. Throws std::runtime_error if the maps cannot fit settings.memory_cap_bytes.
+    void build(const std::vector<Surface>& surfaces, const std::vector<bool>& wants_map,
+               const Camera& camera, const MapSettings& settings);
+    // A second map set on the same layout, all zero.
+    IlluminationMaps empty_copy() const;
+    void clear();
+
+    bool has_map(int surface) const;
+
+    // Thread-safe; the result does not depend on the order or the thread of the calls. A
+    // splat on a surface without a map is ignored (and counted).
+    void splat(const Splat& splat, SplatKernel kernel);
+    void splat(std::span<const Splat> splats, SplatKernel kernel);
+
+    // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle); zero
+    // on surfaces without a map.
+    Vec3 irradiance(int surface, Vec3 p, int prim = 0) const;
+
+    // Sum of the power deposited on a surface, or on all of them.
+    Vec3 surface_power(int surface) const;
+    Vec3 total_power() const;
+
+    size_t memory_bytes() const;  // shared layout tables plus this set's texel power
+    const std::vector<MapInfo>& info() const;
+    std::vector<MapImage> images() const;
+
+    uint64_t splats() const;          // splats deposited
+    uint64_t dropped_splats() const;  // splats that found no map or no texel
+    uint64_t texel_updates() const;   // texels written by splats
+
+    // Low level, for tests and inspection: a surface's map layout (nullptr if none), and
+    // direct texel access by the map's texel index.
+    const SurfaceMap* map(int surface) const;
+    void add_texel_power(int surface, size_t texel, Vec3 power);
+    Vec3 texel_power(int surface, size_t texel) const;
+    double quanta_per_watt() const;
+
+  private:
+    struct Layout;
+    struct Counters;
+    std::shared_ptr<const Layout> layout_;
+    std::vector<TexelPower> power_;
+    std::unique_ptr<Counters> counters_;
+
+    const TexelPower* texels_of(int surface) const;
+    TexelPower* texels_of(int surface);
+    Vec3 texel_irradiance(const SurfaceMap& m, int chart, size_t index) const;
+};
+
+}  // namespace penumbra

@@ -1,0 +1,237 @@
+#include "maps/illumination_map.h"
+
+#include <gtest/gtest.h>
+
+#include "core/rng.h"
+#include "maps/maps_test_util.h"
+
+namespace penumbra {
+namespace {
+
+using namespace maps_test;
+
+// A uniform flux (power proportional to area, placed by a sampling that knows nothing of the
+// maps' parameterisations) reads back as uniform irradiance everywhere on every shape,
+// right up to the borders, partially covered polygon texels, band seam and cube edges
+// included. Point deposits (sub-texel kernels) so that nothing but the area accounting and
+// the lookup is under test.
+TEST(IlluminationMaps, UniformFluxReadsBackUniform) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 4);
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        for (const AreaSample& at : area_samples(s, 700)) {
+            Splat sp;
+            sp.surface = si;
+            sp.prim = at.prim;
+            sp.p = at.p;
+            sp.power = Vec3(at.area);  // irradiance 1
+            maps.splat(sp, SplatKernel::Elliptical);
+        }
+        EXPECT_NEAR(maps.surface_power(si).x, s.area, 1e-9 * s.area);
+        double worst = 0;
+        for (const AreaSample& at : random_points(s, 4000, 17)) {
+            Vec3 e = maps.irradiance(si, at.p, at.prim);
+            worst = std::max(worst, std::abs(e.x - 1));
+        }
+        EXPECT_LT(worst, 0.005) << s.name;
+    }
+    EXPECT_EQ(maps.dropped_splats(), 0u);
+}
+
+// Gaussian kernels placed uniformly add up to a uniform field away from the borders (the
+// renormalisation at a border concentrates what would have spilled off it, so this is tested
+// where kernels do not reach a border): on the sphere everywhere (faces, edges, corners), the
+// band all the way round its seam, a disc, a quad and the pyramid's two-triangle base across
+// its inner diagonal.
+TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
+    auto surfaces = all_surfaces();
+    const int log2 = 4;
+    IlluminationMaps maps = build_maps(surfaces, log2);
+    const double sigma_texels = 2;
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        const SurfaceMap& m = *maps.map(si);
+        double h = map_extent(s) / m.resolution;
+        for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular}) {
+            maps.clear();
+            for (const AreaSample& at : area_samples(s, 120)) {
+                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+                Splat sp;
+                sp.surface = si;
+                sp.prim = at.prim;
+                sp.p = at.p;
+                sp.power = Vec3(at.area);
+                sp.a = f.e1 * (sigma_texels * h);
+                sp.b = f.e2 * (sigma_texels * h * 0.7);
+                maps.splat(sp, kernel);
+            }
+            double margin = 4 * sigma_texels * h, worst = 0;
+            int tested = 0;
+            for (const AreaSample& at : random_points(s, 3000, 23)) {
+                bool inside = true;
+                switch (s.kind) {
+                    case SurfaceKind::Sphere:
+                        break;
+                    case SurfaceKind::CylinderBand: {
+                        double y = dot(at.p - s.center, s.frame.n);
+                        inside = y > margin && y < s.height - margin;
+                        break;
+                    }
+                    case SurfaceKind::Disc:
+                        inside = length(at.p - s.center) < s.radius - margin;
+                        break;
+                    case SurfaceKind::Polygon:
+                        inside = s.polygon.size() == 4 && nearest_distance(s, at.p) < 1e-9;
+                        if (inside)
+                            for (size_t e = 0; e < 4; ++e) {
+                                Vec3 a = s.polygon[e], b = s.polygon[(e + 1) % 4];
+                                Vec3 d = normalize(b - a);
+                                Vec3 q = at.p - a;
+                                inside = inside && length(q - d * dot(q, d)) > margin;
+                            }
+                        break;
+                    case SurfaceKind::Mesh:
+                        // The base square (y = 0), away from its outer edges.
+                        inside = at.prim < 2 &&
+                                 std::min({at.p.x, 1 - at.p.x, at.p.z, 1 - at.p.z}) > margin;
+                        break;
+                }
+                if (!inside) continue;
+                ++tested;
+                worst = std::max(worst, std::abs(maps.irradiance(si, at.p, at.prim).x - 1));
+            }
+            EXPECT_GT(tested, 50) << s.name;
+            EXPECT_LT(worst, 0.005)
+                << s.name << (kernel == SplatKernel::Circular ? " circular" : "");
+        }
+    }
+}
+
+// Bilinear lookup is exact for a field linear in the map's coordinates, wherever all four
+// taps are on the surface: planar charts (world-linear), a cube face, the band across its seam
+// (linear along the axis).
+TEST(IlluminationMaps, BilinearLookupIsExactForALinearField) {
+    std::vector<Surface> surfaces{make_quad(), make_sphere(), make_band()};
+    IlluminationMaps maps = build_maps(surfaces, 4);
+    auto field_quad = [](Vec3 p) { return 2 + 0.3 * p.x - 0.7 * p.y + 0.2 * p.z; };
+    const SurfaceMap& q = *maps.map(0);
+    for (int j = 0; j < q.height; ++j)
+        for (int i = 0; i < q.width; ++i) {
+            size_t t = q.texel_index(0, i, j);
+            maps.add_texel_power(
+                0, t, Vec3(field_quad(from_map(q, {0, i + 0.5, j + 0.5})) * q.texel_area(0, t)));
+        }
+    const SurfaceMap& c = *maps.map(1);
+    for (int f = 0; f < 6; ++f)
+        for (int j = 0; j < c.resolution; ++j)
+            for (int i = 0; i < c.resolution; ++i) {
+                size_t t = c.texel_index(f, i, j);
+                maps.add_texel_power(1, t, Vec3((1 + 0.1 * i - 0.05 * j + f) * c.texel_area(f, t)));
+            }
+    const SurfaceMap& b = *maps.map(2);
+    for (int j = 0; j < b.height; ++j)
+        for (int i = 0; i < b.width; ++i) {
+            size_t t = b.texel_index(0, i, j);
+            maps.add_texel_power(2, t, Vec3((3 + 0.25 * j) * b.texel_area(0, t)));
+        }
+    Rng rng(4);
+    for (int k = 0; k < 500; ++k) {
+        double x = 0.5 + rng.uniform() * (q.width - 1), y = 0.5 + rng.uniform() * (q.height - 1);
+        Vec3 p = from_map(q, {0, x, y});
+        EXPECT_NEAR(maps.irradiance(0, p).x, field_quad(p), 1e-9);
+        int f = k % 6;
+        double u = 0.5 + rng.uniform() * (c.resolution - 1),
+               v = 0.5 + rng.uniform() * (c.resolution - 1);
+        EXPECT_NEAR(maps.irradiance(1, from_map(c, {f, u, v})).x,
+                    1 + 0.1 * (u - 0.5) - 0.05 * (v - 0.5) + f, 1e-6);
+        double bx = rng.uniform() * b.width, by = 0.5 + rng.uniform() * (b.height - 1);
+        EXPECT_NEAR(maps.irradiance(2, from_map(b, {0, bx, by})).x, 3 + 0.25 * (by - 0.5), 1e-9);
+    }
+}
+
+TEST(IlluminationMaps, AbsurdRequestsStopWithAClearError) {
+    std::vector<Surface> surfaces{make_quad(), make_sphere()};
+    MapSettings settings;
+    settings.map_density = 1e5;  // 2e5 x 1e5 texels on the quad
+    IlluminationMaps maps;
+    try {
+        maps.build(surfaces, {true, true}, Camera{}, settings);
+        FAIL() << "no error";
+    } catch (const std::runtime_error& e) {
+        std::string what = e.what();
+        EXPECT_NE(what.find("'quad'"), std::string::npos) << what;
+        EXPECT_NE(what.find("memory cap"), std::string::npos) << what;
+    }
+    // View-dependent: coarsened to fit, and reported.
+    MapSettings view;
+    view.min_log2 = view.max_log2 = 11;
+    view.min_log2 = 3;
+    view.memory_cap_bytes = 8 << 20;
+    Camera close;
+    close.position = Vec3(1, 0, 0.2);  // almost on the quad: asks for 2^11
+    maps.build(surfaces, {true, true}, close, view);
+    EXPECT_LE(maps.memory_bytes(), view.memory_cap_bytes);
+    EXPECT_GT(maps.info()[0].reduced_by, 0);
+    EXPECT_EQ(maps.info()[0].log2_resolution + maps.info()[0].reduced_by, 11);
+    // Even the coarsest maps do not fit: an error.
+    view.memory_cap_bytes = 1000;
+    EXPECT_THROW(maps.build(surfaces, {true, true}, close, view), std::runtime_error);
+}
+
+TEST(IlluminationMaps, SiblingSetsShareTheLayoutOnly) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps o = build_maps(surfaces, 3);
+    IlluminationMaps u = o.empty_copy();
+    Splat sp;
+    sp.surface = 2;
+    sp.p = surfaces[2].center;
+    sp.power = Vec3(-1);
+    o.splat(sp, SplatKernel::Circular);
+    EXPECT_NEAR(o.total_power().x, -1, 1e-12);
+    EXPECT_EQ(u.total_power(), Vec3(0.0));
+    EXPECT_EQ(o.info().size(), u.info().size());
+    o.clear();
+    EXPECT_EQ(o.total_power(), Vec3(0.0));
+    EXPECT_EQ(o.splats(), 0u);
+}
+
+TEST(IlluminationMaps, SurfacesWithoutMapsAreSkipped) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps;
+    MapSettings settings;
+    settings.min_log2 = settings.max_log2 = 3;
+    maps.build(surfaces, {true, false, true, false, true, false}, Camera{}, settings);
+    EXPECT_TRUE(maps.has_map(0));
+    EXPECT_FALSE(maps.has_map(1));
+    EXPECT_EQ(maps.info().size(), 3u);
+    Splat sp;
+    sp.surface = 1;
+    sp.p = surfaces[1].polygon[0];
+    sp.power = Vec3(1);
+    maps.splat(sp, SplatKernel::Elliptical);
+    EXPECT_EQ(maps.dropped_splats(), 1u);
+    EXPECT_EQ(maps.irradiance(1, sp.p), Vec3(0.0));
+}
+
+// Inspection images: the stored layout (cube maps as 3 x 2 faces), irradiance per texel.
+TEST(IlluminationMaps, ImagesShowTexelIrradiance) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 3);
+    const SurfaceMap& c = *maps.map(4);
+    size_t t = c.texel_index(4, 2, 5);  // face +Z
+    maps.add_texel_power(4, t, Vec3(c.texel_area(4, t) * 7));
+    auto images = maps.images();
+    ASSERT_EQ(images.size(), surfaces.size());
+    EXPECT_EQ(images[4].name, "sphere");
+    EXPECT_EQ(images[4].irradiance.width, 3 * 8);
+    EXPECT_EQ(images[4].irradiance.height, 2 * 8);
+    EXPECT_NEAR(images[4].irradiance.at(1 * 8 + 2, 8 + 5).x, 7, 1e-9);
+    EXPECT_EQ(images[0].irradiance.width, maps.map(0)->width);
+    size_t bytes = 0;
+    for (const MapInfo& i : maps.info()) bytes += i.bytes;
+    EXPECT_EQ(bytes, maps.memory_bytes());
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -1,0 +1,250 @@
+#include "maps/splat.h"
+
+#include <gtest/gtest.h>
+
+#include "core/parallel.h"
+#include "core/rng.h"
+#include "maps/illumination_map.h"
+#include "maps/maps_test_util.h"
+
+namespace penumbra {
+namespace {
+
+using namespace maps_test;
+
+// A splat at p with an ellipse of the given sigmas (in texels) at angle `angle` to the map's
+// first tangent axis.
+Splat make_splat(const IlluminationMaps& maps, int surface, const AreaSample& at, double sigma1,
+                 double sigma2, double angle, Vec3 power) {
+    const SurfaceMap& m = *maps.map(surface);
+    MapCoord c = to_map(m, at.p, at.prim);
+    TangentFrame f = tangent_frame(m, at.p, c);
+    double h = 1 / f.texels_per_unit1;
+    Vec3 d1 = f.e1 * std::cos(angle) + f.e2 * std::sin(angle);
+    Vec3 d2 = f.e2 * std::cos(angle) - f.e1 * std::sin(angle);
+    Splat s;
+    s.surface = surface;
+    s.prim = at.prim;
+    s.p = at.p;
+    s.power = power;
+    s.a = d1 * (sigma1 * h);
+    s.b = d2 * (sigma2 * h);
+    return s;
+}
+
+Vec3 random_power(Rng& rng) {
+    double sign = rng.uniform() < 0.3 ? -1 : 1;
+    return Vec3(rng.uniform() + 0.01, 2 * rng.uniform(), 0.001 + rng.uniform()) * sign;
+}
+
+void expect_conserved(Vec3 before, Vec3 after, Vec3 power, const std::string& what) {
+    for (int c = 0; c < 3; ++c)
+        EXPECT_NEAR(after[c] - before[c], power[c], 1e-6 * std::abs(power[c])) << what;
+}
+
+// Every splat deposits exactly its power, whatever its size and wherever it lands: in the
+// middle, straddling edges (points sampled on the borders), across the band's wrap and cube
+// faces, across chart borders.
+TEST(Splat, EverySplatConservesItsPower) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 4);
+    Rng rng(7);
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        auto points = random_points(surfaces[size_t(si)], 400, 11 + uint64_t(si));
+        for (size_t k = 0; k < points.size(); ++k) {
+            SplatKernel kernel = k % 2 ? SplatKernel::Circular : SplatKernel::Elliptical;
+            double s1 = std::exp(std::log(0.05) + rng.uniform() * std::log(400.0));  // 0.05..20
+            double s2 = s1 * (0.05 + rng.uniform());
+            Splat sp =
+                make_splat(maps, si, points[k], s1, s2, 2 * kPi * rng.uniform(), random_power(rng));
+            Vec3 before = maps.surface_power(si);
+            maps.splat(sp, kernel);
+            expect_conserved(before, maps.surface_power(si), sp.power,
+                             surfaces[size_t(si)].name + " splat " + std::to_string(k));
+        }
+    }
+    EXPECT_EQ(maps.dropped_splats(), 0u);
+}
+
+// Kernels stop at chart borders: a wide splat on one face of the pyramid leaves its other
+// charts untouched (and still deposits everything on its own face).
+TEST(Splat, KernelsNeverCrossChartBorders) {
+    std::vector<Surface> surfaces{make_mesh()};
+    IlluminationMaps maps = build_maps(surfaces, 5);
+    const SurfaceMap& m = *maps.map(0);
+    ASSERT_EQ(m.charts.size(), 5u);  // base (2 triangles) + 4 sides
+    EXPECT_EQ(m.prim_chart[0], m.prim_chart[1]);
+    // Point on triangle 2 (a side), right at its shared edge with the base.
+    Vec3 a = surfaces[0].mesh_vertices[0], b = surfaces[0].mesh_vertices[1];
+    AreaSample at{(a + b) * 0.5 + Vec3(0, 1e-6, 0), 2, 0};
+    Splat sp = make_splat(maps, 0, at, 6, 6, 0, Vec3(1, 2, 3));
+    maps.splat(sp, SplatKernel::Elliptical);
+    int chart = m.prim_chart[2];
+    Vec3 on_chart(0.0), elsewhere(0.0);
+    for (int c = 0; c < int(m.charts.size()); ++c) {
+        GridRect r = m.chart_rect(c);
+        for (int j = 0; j < r.h; ++j)
+            for (int i = 0; i < r.w; ++i)
+                (c == chart ? on_chart : elsewhere) += maps.texel_power(0, m.texel_index(c, i, j));
+    }
+    EXPECT_NEAR(on_chart.y, 2.0, 1e-12);
+    EXPECT_EQ(elsewhere, Vec3(0.0));
+}
+
+// Across the band's seam at phi = 0 the kernel continues: a splat on the seam puts half its
+// power on either side, symmetrically.
+TEST(Splat, KernelsWrapAroundTheBand) {
+    std::vector<Surface> surfaces{make_band()};
+    IlluminationMaps maps = build_maps(surfaces, 6);
+    const SurfaceMap& m = *maps.map(0);
+    const Surface& s = surfaces[0];
+    Vec3 p = s.center + s.frame.s * s.radius + s.frame.n * (0.5 * s.height);
+    Splat sp = make_splat(maps, 0, {p, 0, 0}, 3, 3, 0, Vec3(1));
+    maps.splat(sp, SplatKernel::Elliptical);
+    double left = 0, right = 0;
+    for (int j = 0; j < m.height; ++j)
+        for (int i = 0; i < m.width; ++i) {
+            double e = maps.texel_power(0, m.texel_index(0, i, j)).x;
+            (i < m.width / 2 ? right : left) += e;
+        }
+    EXPECT_NEAR(left + right, 1.0, 1e-12);
+    EXPECT_NEAR(left, 0.5, 1e-9);
+}
+
+// On a sphere the kernel crosses cube faces; its centre of mass stays on the splat point, even
+// at a cube corner where three faces meet.
+TEST(Splat, KernelsRunAcrossCubeFaces) {
+    std::vector<Surface> surfaces{make_sphere()};
+    IlluminationMaps maps = build_maps(surfaces, 5);
+    const SurfaceMap& m = *maps.map(0);
+    const Surface& s = surfaces[0];
+    for (Vec3 d : {Vec3(1, 1, 0), Vec3(1, 1, 1), Vec3(1, 0.2, 0.3)}) {
+        maps.clear();
+        Vec3 p = s.center + normalize(d) * s.radius;
+        Splat sp = make_splat(maps, 0, {p, 0, 0}, 3, 3, 0, Vec3(1));
+        maps.splat(sp, SplatKernel::Elliptical);
+        Vec3 mean(0.0);
+        int faces = 0;
+        for (int f = 0; f < 6; ++f) {
+            double on_face = 0;
+            for (int j = 0; j < m.resolution; ++j)
+                for (int i = 0; i < m.resolution; ++i) {
+                    double w = maps.texel_power(0, m.texel_index(f, i, j)).x;
+                    on_face += w;
+                    mean += normalize(from_map(m, {f, i + 0.5, j + 0.5}) - s.center) * w;
+                }
+            faces += on_face > 1e-3;
+        }
+        EXPECT_NEAR(maps.surface_power(0).x, 1.0, 1e-12);
+        EXPECT_GE(faces, d.z == 0 ? 2 : (d.z == 1 ? 3 : 1));
+        EXPECT_GT(dot(normalize(mean), normalize(d)), 1 - 1e-4) << d.x << d.y << d.z;
+    }
+}
+
+// The deposited kernel has the stated covariance Sigma = a a^T + b b^T (second moments of the
+// texel powers), for the elliptical kernel; the circular one is isotropic with the larger axis.
+TEST(Splat, KernelHasTheStatedCovariance) {
+    std::vector<Surface> surfaces{make_quad()};
+    IlluminationMaps maps = build_maps(surfaces, 8);  // 256 x 128 texels
+    const SurfaceMap& m = *maps.map(0);
+    const PlanarChart& c = m.charts[0];
+    Vec3 p = c.origin + c.s * (128.3 * c.hu) + c.t * (64.7 * c.hv);
+    for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular}) {
+        maps.clear();
+        Splat sp;
+        sp.surface = 0;
+        sp.p = p;
+        sp.power = Vec3(1);
+        sp.a = (c.s * 0.8 + c.t * 0.6) * (12 * c.hu);
+        sp.b = (c.t * 0.8 - c.s * 0.6) * (5 * c.hu);
+        maps.splat(sp, kernel);
+        double mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
+        for (int j = 0; j < c.rect.h; ++j)
+            for (int i = 0; i < c.rect.w; ++i) {
+                double w = maps.texel_power(0, m.texel_index(0, i, j)).x;
+                Vec3 q = from_map(m, {0, i + 0.5, j + 0.5}) - p;
+                double x = dot(q, c.s), y = dot(q, c.t);
+                mx += w * x;
+                my += w * y;
+                sxx += w * x * x;
+                sxy += w * x * y;
+                syy += w * y * y;
+            }
+        double h2 = c.hu * c.hu;
+        EXPECT_NEAR(mx / c.hu, 0, 0.02);
+        EXPECT_NEAR(my / c.hu, 0, 0.02);
+        // Truncation at Mahalanobis 3 keeps 94.9% of the variance per axis (2 - 9e^-4.5/(1-e^-4.5)
+        // over 2), at the 3-sigma square 97.3% (the 1-D truncated normal).
+        double trunc = kernel == SplatKernel::Elliptical ? 0.9494 : 0.9733;
+        if (kernel == SplatKernel::Elliptical) {
+            EXPECT_NEAR(sxx / h2 / trunc, 144 * 0.64 + 25 * 0.36, 1.5);
+            EXPECT_NEAR(sxy / h2 / trunc, (144 - 25) * 0.48, 1.5);
+            EXPECT_NEAR(syy / h2 / trunc, 144 * 0.36 + 25 * 0.64, 1.5);
+        } else {
+            EXPECT_NEAR(sxx / h2 / trunc, 144, 2);
+            EXPECT_NEAR(sxy / h2, 0, 0.5);
+            EXPECT_NEAR(syy / h2 / trunc, 144, 2);
+        }
+    }
+}
+
+// A kernel narrower than half a texel falls back to the lookup's bilinear weights.
+TEST(Splat, SubTexelKernelsDepositBilinearly) {
+    std::vector<Surface> surfaces{make_quad()};
+    IlluminationMaps maps = build_maps(surfaces, 4);
+    const SurfaceMap& m = *maps.map(0);
+    const PlanarChart& c = m.charts[0];
+    Splat sp;
+    sp.surface = 0;
+    sp.p = c.origin + c.s * (5.75 * c.hu) + c.t * (3.6 * c.hv);
+    sp.power = Vec3(1);
+    sp.a = c.s * (0.2 * c.hu);
+    sp.b = c.t * (0.1 * c.hu);
+    maps.splat(sp, SplatKernel::Elliptical);
+    // x: 0.25 of the way from texel 5's centre to 6's; y: 0.1 from 3's to 4's... (3.6 - 3.5).
+    EXPECT_NEAR(maps.texel_power(0, m.texel_index(0, 5, 3)).x, 0.75 * 0.9, 1e-12);
+    EXPECT_NEAR(maps.texel_power(0, m.texel_index(0, 6, 3)).x, 0.25 * 0.9, 1e-12);
+    EXPECT_NEAR(maps.texel_power(0, m.texel_index(0, 5, 4)).x, 0.75 * 0.1, 1e-12);
+    EXPECT_NEAR(maps.texel_power(0, m.texel_index(0, 6, 4)).x, 0.25 * 0.1, 1e-12);
+    EXPECT_EQ(maps.texel_updates(), 4u);
+}
+
+// Fixed-point accumulation: the maps are bit-identical at any thread count and order.
+TEST(Splat, AccumulationIsIndependentOfThreadsAndOrder) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps a = build_maps(surfaces, 5);
+    IlluminationMaps b = a.empty_copy();
+    std::vector<Splat> splats;
+    Rng rng(3);
+    for (int si = 0; si < int(surfaces.size()); ++si)
+        for (const auto& at : random_points(surfaces[size_t(si)], 500, uint64_t(si)))
+            splats.push_back(make_splat(a, si, at, 0.1 + 8 * rng.uniform(), 2 * rng.uniform(),
+                                        rng.uniform() * 6, random_power(rng)));
+    for (const Splat& s : splats) a.splat(s, SplatKernel::Elliptical);
+    // Reverse order, two threads.
+    parallel_for(splats.size(), 2, [&](size_t k) {
+        b.splat(splats[splats.size() - 1 - k], SplatKernel::Elliptical);
+    });
+    for (int si = 0; si < int(surfaces.size()); ++si)
+        for (size_t t = 0; t < a.map(si)->texel_count(); ++t)
+            ASSERT_EQ(a.texel_power(si, t), b.texel_power(si, t)) << si << " " << t;
+}
+
+TEST(Splat, MinorAxisIsFlooredAtHalfATexel) {
+    TangentFrame f;
+    f.e1 = Vec3(1, 0, 0);
+    f.e2 = Vec3(0, 1, 0);
+    f.texels_per_unit1 = f.texels_per_unit2 = 1;
+    // A needle along the diagonal, 4 texels long, no width.
+    KernelShape k =
+        kernel_shape(f, Vec3(4, 4, 0) / std::sqrt(2.0), Vec3(0.0), SplatKernel::Elliptical);
+    EXPECT_FALSE(k.bilinear);
+    double det = k.sxx * k.syy - k.sxy * k.sxy;
+    EXPECT_NEAR(det, 16 * 0.25, 1e-9);  // eigenvalues 16 and 0.25
+    EXPECT_NEAR(k.sxx + k.syy, 16.25, 1e-9);
+    KernelShape tiny = kernel_shape(f, Vec3(0.3, 0, 0), Vec3(0, 0.2, 0), SplatKernel::Circular);
+    EXPECT_TRUE(tiny.bilinear);
+}
+
+}  // namespace
+}  // namespace penumbra
