@@ -53,7 +53,9 @@ double estimated_bytes(const SurfaceMap& m) {
     double texels = m.planned_texels;
     double bytes = texels * double(sizeof(TexelPower));
     if (m.kind == MapKind::Planar) bytes += texels * sizeof(float) + m.table_bytes();
-    if (m.kind == MapKind::Cube) bytes += double(m.resolution) * m.resolution * sizeof(double);
+    if (m.kind == MapKind::Disc) bytes += texels * 2 * sizeof(float);
+    if (m.kind == MapKind::Cube)
+        bytes += texels * sizeof(float) + double(m.resolution) * m.resolution * sizeof(double);
     return bytes;
 }
 

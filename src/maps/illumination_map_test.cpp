@@ -35,6 +35,7 @@ TEST(IlluminationMaps, UniformFluxReadsBackUniform) {
             worst = std::max(worst, std::abs(e.x - 1));
         }
         EXPECT_LT(worst, 0.005) << s.name;
+        RecordProperty("worst_" + s.name, std::to_string(worst));
     }
     EXPECT_EQ(maps.dropped_splats(), 0u);
 }
@@ -46,8 +47,7 @@ TEST(IlluminationMaps, UniformFluxReadsBackUniform) {
 // its inner diagonal.
 TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
     auto surfaces = all_surfaces();
-    const int log2 = 4;
-    IlluminationMaps maps = build_maps(surfaces, log2);
+    IlluminationMaps maps = build_maps(surfaces, 6);
     const double sigma_texels = 2;
     for (int si = 0; si < int(surfaces.size()); ++si) {
         const Surface& s = surfaces[size_t(si)];
@@ -55,7 +55,7 @@ TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
         double h = map_extent(s) / m.resolution;
         for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular}) {
             maps.clear();
-            for (const AreaSample& at : area_samples(s, 120)) {
+            for (const AreaSample& at : area_samples(s, 150)) {
                 TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
                 Splat sp;
                 sp.surface = si;
@@ -63,10 +63,14 @@ TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
                 sp.p = at.p;
                 sp.power = Vec3(at.area);
                 sp.a = f.e1 * (sigma_texels * h);
-                sp.b = f.e2 * (sigma_texels * h * 0.7);
+                // Anisotropic where the kernel field is the same everywhere in map space; on
+                // the sphere the tangent frame turns from point to point, and a field of
+                // turning ellipses is not uniform even in the continuum, so circles there.
+                double aspect = s.kind == SurfaceKind::Sphere ? 1.0 : 0.7;
+                sp.b = f.e2 * (sigma_texels * h * aspect);
                 maps.splat(sp, kernel);
             }
-            double margin = 4 * sigma_texels * h, worst = 0;
+            double margin = (3 * sigma_texels + 1.5) * h, worst = 0;
             int tested = 0;
             for (const AreaSample& at : random_points(s, 3000, 23)) {
                 bool inside = true;
@@ -82,14 +86,12 @@ TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
                         inside = length(at.p - s.center) < s.radius - margin;
                         break;
                     case SurfaceKind::Polygon:
-                        inside = s.polygon.size() == 4 && nearest_distance(s, at.p) < 1e-9;
-                        if (inside)
-                            for (size_t e = 0; e < 4; ++e) {
-                                Vec3 a = s.polygon[e], b = s.polygon[(e + 1) % 4];
-                                Vec3 d = normalize(b - a);
-                                Vec3 q = at.p - a;
-                                inside = inside && length(q - d * dot(q, d)) > margin;
-                            }
+                        inside = nearest_distance(s, at.p) < 1e-9;
+                        for (size_t e = 0; e < s.polygon.size() && inside; ++e) {
+                            Vec3 a = s.polygon[e], b = s.polygon[(e + 1) % s.polygon.size()];
+                            Vec3 d = normalize(b - a), q = at.p - a;
+                            inside = length(q - d * dot(q, d)) > margin;
+                        }
                         break;
                     case SurfaceKind::Mesh:
                         // The base square (y = 0), away from its outer edges.
@@ -101,6 +103,8 @@ TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
                 ++tested;
                 worst = std::max(worst, std::abs(maps.irradiance(si, at.p, at.prim).x - 1));
             }
+            RecordProperty("worst_" + s.name + (kernel == SplatKernel::Circular ? "_circular" : ""),
+                           std::to_string(worst));
             EXPECT_GT(tested, 50) << s.name;
             EXPECT_LT(worst, 0.005)
                 << s.name << (kernel == SplatKernel::Circular ? " circular" : "");
@@ -160,7 +164,7 @@ TEST(IlluminationMaps, AbsurdRequestsStopWithAClearError) {
         FAIL() << "no error";
     } catch (const std::runtime_error& e) {
         std::string what = e.what();
-        EXPECT_NE(what.find("'quad'"), std::string::npos) << what;
+        EXPECT_NE(what.find("'sphere'"), std::string::npos) << what;
         EXPECT_NE(what.find("memory cap"), std::string::npos) << what;
     }
     // View-dependent: coarsened to fit, and reported.

@@ -103,8 +103,9 @@ inline IlluminationMaps build_maps(const std::vector<Surface>& surfaces, int log
     return maps;
 }
 
-// Points uniformly by area, each with the area it stands for: a midpoint grid of n x n strata
-// in a parameterisation that is NOT the map's own (so the maps' area accounting is tested).
+// Points evenly spread by area (about n^2 per triangle or surface), each with the area it
+// stands for, laid out without reference to the maps' parameterisations (so that the maps'
+// area accounting is what gets tested).
 struct AreaSample {
     Vec3 p;
     int prim = 0;
@@ -114,13 +115,16 @@ struct AreaSample {
 inline void triangle_samples(Vec3 a, Vec3 b, Vec3 c, int prim, int n,
                              std::vector<AreaSample>* out) {
     double area = 0.5 * length(cross(b - a, c - a));
+    // A midpoint lattice on the parallelogram a, b, c, folded into the triangle: a regular
+    // lattice along the triangle's own edges, unrelated to the texel grid.
     for (int j = 0; j < n; ++j)
         for (int i = 0; i < n; ++i) {
             double u = (i + 0.5) / n, v = (j + 0.5) / n;
-            // sqrt warp: uniform by area, unrelated to any texel grid.
-            double su = std::sqrt(u);
-            Vec3 p = a * (1 - su) + b * (su * (1 - v)) + c * (su * v);
-            out->push_back({p, prim, area / (double(n) * n)});
+            if (u + v > 1) {
+                u = 1 - u;
+                v = 1 - v;
+            }
+            out->push_back({a + (b - a) * u + (c - a) * v, prim, area / (double(n) * n)});
         }
 }
 
@@ -138,14 +142,17 @@ inline std::vector<AreaSample> area_samples(const Surface& s, int n) {
                                  s.mesh_vertices[size_t(tri[2])], int(t), n, &out);
             }
             break;
-        case SurfaceKind::Disc:
-            for (int j = 0; j < n; ++j)
-                for (int i = 0; i < n; ++i) {
-                    double r = s.radius * std::sqrt((i + 0.5) / n), phi = 2 * kPi * (j + 0.5) / n;
-                    Vec3 p = s.center + (s.frame.s * std::cos(phi) + s.frame.t * std::sin(phi)) * r;
-                    out.push_back({p, 0, s.area / (double(n) * n)});
-                }
+        case SurfaceKind::Disc: {
+            // Vogel's sunflower spiral: even spacing, no clustering at the centre.
+            int count = n * n;
+            for (int k = 0; k < count; ++k) {
+                double r = s.radius * std::sqrt((k + 0.5) / count);
+                double phi = k * kPi * (3 - std::sqrt(5.0));
+                Vec3 p = s.center + (s.frame.s * std::cos(phi) + s.frame.t * std::sin(phi)) * r;
+                out.push_back({p, 0, s.area / count});
+            }
             break;
+        }
         case SurfaceKind::CylinderBand:
             for (int j = 0; j < n; ++j)
                 for (int i = 0; i < n; ++i) {
@@ -156,15 +163,17 @@ inline std::vector<AreaSample> area_samples(const Surface& s, int n) {
                     out.push_back({p, 0, s.area / (double(n) * n)});
                 }
             break;
-        case SurfaceKind::Sphere:
-            for (int j = 0; j < n; ++j)
-                for (int i = 0; i < 2 * n; ++i) {
-                    double z = 1 - 2 * (j + 0.5) / n, phi = 2 * kPi * (i + 0.5) / (2 * n);
-                    double rho = std::sqrt(std::max(0.0, 1 - z * z));
-                    Vec3 d(rho * std::cos(phi), rho * std::sin(phi), z);
-                    out.push_back({s.center + d * s.radius, 0, s.area / (2.0 * n * n)});
-                }
+        case SurfaceKind::Sphere: {
+            // Spherical Fibonacci lattice: even spacing, no clustering at the poles.
+            int count = 2 * n * n;
+            for (int k = 0; k < count; ++k) {
+                double z = 1 - 2 * (k + 0.5) / count, phi = k * kPi * (3 - std::sqrt(5.0));
+                double rho = std::sqrt(std::max(0.0, 1 - z * z));
+                Vec3 d(rho * std::cos(phi), rho * std::sin(phi), z);
+                out.push_back({s.center + d * s.radius, 0, s.area / count});
+            }
             break;
+        }
     }
     return out;
 }

@@ -4,6 +4,7 @@
 #include <cassert>
 #include <numeric>
 
+#include "core/parallel.h"
 #include "maps/resolution.h"
 
 namespace penumbra {
@@ -345,6 +346,58 @@ void build_planar_chart(SurfaceMap& m, int ci) {
         }
 }
 
+// Moments of the cube map's area density J = (1 + u^2 + v^2)^(-3/2) over [0,u] x [0,v]:
+// the integrals of J, u J, v J and u v J, each in closed form.
+struct Moments {
+    double m00, m10, m01, m11;
+};
+Moments moment_corner(double u, double v) {
+    double s = std::sqrt(1 + u * u + v * v);
+    return {std::atan2(u * v, s), -std::log(v + s), -std::log(u + s), -s};
+}
+Moments moments(double u0, double v0, double u1, double v1) {
+    Moments a = moment_corner(u1, v1), b = moment_corner(u0, v1), c = moment_corner(u1, v0),
+            d = moment_corner(u0, v0);
+    return {a.m00 - b.m00 - c.m00 + d.m00, a.m10 - b.m10 - c.m10 + d.m10,
+            a.m01 - b.m01 - c.m01 + d.m01, a.m11 - b.m11 - c.m11 + d.m11};
+}
+
+// The cube map's effective areas: the integral over the sphere of each texel's lookup weight.
+// Between four texel centres the weights are bilinear in the face coordinates, so the integral
+// is exact from the moments above; cells on a face's border take their outer taps from the
+// neighbouring face, as lookups do. (The geometric texel area differs from this by up to ~1%
+// near cube edges, which a uniform field would show as a ripple.)
+void build_cube_effective_areas(SurfaceMap& m) {
+    int r = m.resolution;
+    std::vector<double> eff(m.texel_count(), 0.0);
+    double alpha = 0.5 * r, r2 = m.radius * m.radius;
+    for (int f = 0; f < 6; ++f)
+        for (int cj = -1; cj < r; ++cj)
+            for (int ci = -1; ci < r; ++ci) {
+                double x0 = std::max(ci + 0.5, 0.0), x1 = std::min(ci + 1.5, double(r));
+                double y0 = std::max(cj + 0.5, 0.0), y1 = std::min(cj + 1.5, double(r));
+                double u0 = x0 / alpha - 1, u1 = x1 / alpha - 1;
+                double v0 = y0 / alpha - 1, v1 = y1 / alpha - 1;
+                double uc = (ci + 0.5) / alpha - 1, vc = (cj + 0.5) / alpha - 1;
+                Moments q = moments(u0, v0, u1, v1);
+                // Weight fractions fx = alpha (u - uc), fy = alpha (v - vc) within the cell.
+                double ifx = alpha * (q.m10 - uc * q.m00);
+                double ify = alpha * (q.m01 - vc * q.m00);
+                double ifxy = alpha * alpha * (q.m11 - uc * q.m01 - vc * q.m10 + uc * vc * q.m00);
+                double w[4] = {q.m00 - ifx - ify + ifxy, ifx - ifxy, ify - ifxy, ifxy};
+                for (int k = 0; k < 4; ++k) {
+                    size_t index = 0;
+                    resolve_texel(m, f, ci + (k & 1), cj + (k >> 1), &index);
+                    eff[index] += w[k] * r2;
+                }
+            }
+    m.area_rel.assign(m.texel_count(), 0.0f);
+    for (size_t k = 0; k < eff.size(); ++k) {
+        size_t local = k % (size_t(r) * size_t(r));
+        m.area_rel[k] = float(eff[k] / m.face_area[local]);
+    }
+}
+
 int wrap(int i, int n) {
     int r = i % n;
     return r < 0 ? r + n : r;
@@ -371,7 +424,7 @@ double SurfaceMap::texel_area(int chart, size_t index) const {
             return double(area_rel[index]) * charts[size_t(chart)].texel_area();
         case MapKind::Cube: {
             size_t r = size_t(resolution);
-            return face_area[(index / r % r) * r + index % r];
+            return face_area[(index / r % r) * r + index % r] * double(area_rel[index]);
         }
         default:
             return uniform_texel_area;
@@ -380,7 +433,7 @@ double SurfaceMap::texel_area(int chart, size_t index) const {
 
 size_t SurfaceMap::table_bytes() const {
     size_t bytes = area_rel.capacity() * sizeof(float) + face_area.capacity() * sizeof(double) +
-                   prim_chart.capacity() * sizeof(int);
+                   disc_xy.capacity() * sizeof(float) + prim_chart.capacity() * sizeof(int);
     for (const auto& c : charts)
         bytes += sizeof(PlanarChart) + c.piece_points.capacity() * sizeof(Vec2) +
                  c.piece_start.capacity() * sizeof(int);
@@ -453,6 +506,27 @@ void build_tables(SurfaceMap& m) {
                     m.radius * m.radius *
                     cube_solid_angle(2.0 * i / r - 1, 2.0 * j / r - 1, 2.0 * (i + 1) / r - 1,
                                      2.0 * (j + 1) / r - 1);
+        build_cube_effective_areas(m);
+    } else if (m.kind == MapKind::Disc) {
+        // Each texel's centroid on the disc (the mean of 4 x 4 sub-texel points, the map being
+        // equal-area): splats weigh texels at their centroids, not at the images of their
+        // centres, which near the disc's centre lie ~0.2 texel off (the four central texels
+        // are quarter discs) and would ripple a uniform field by ~1%.
+        int r = m.resolution;
+        m.disc_xy.assign(2 * m.texel_count(), 0.0f);
+        parallel_for(size_t(r), 0, [&](size_t j) {
+            constexpr int n = 4;
+            for (int i = 0; i < r; ++i) {
+                Vec2 sum{0, 0};
+                for (int b = 0; b < n; ++b)
+                    for (int a = 0; a < n; ++a)
+                        sum = sum + square_to_disc({2 * (i + (a + 0.5) / n) / r - 1,
+                                                    2 * (double(j) + (b + 0.5) / n) / r - 1});
+                size_t k = 2 * (j * size_t(r) + size_t(i));
+                m.disc_xy[k] = float(sum.x / (n * n));
+                m.disc_xy[k + 1] = float(sum.y / (n * n));
+            }
+        });
     } else if (m.kind == MapKind::Planar) {
         m.area_rel.assign(m.texel_count(), 0.0f);
         for (int c = 0; c < int(m.charts.size()); ++c) build_planar_chart(m, c);
@@ -657,7 +731,7 @@ Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
     for (int k = 0; k < 4; ++k) {
         int di = k & 1, dj = k >> 1;
         double w = (di ? fx : 1 - fx) * (dj ? fy : 1 - fy);
-        size_t index;
+        size_t index = 0;
         if (w <= 0 || !resolve_texel(m, c.chart, i0 + di, j0 + dj, &index)) continue;
         taps.index[size_t(taps.count)] = index;
         taps.weight[size_t(taps.count)] = w;
@@ -675,7 +749,7 @@ Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
     int ci = int(std::floor(c.x)), cj = int(std::floor(c.y));
     for (int j = cj - 2; j <= cj + 2; ++j)
         for (int i = ci - 2; i <= ci + 2; ++i) {
-            size_t index;
+            size_t index = 0;
             double d2 = (i + 0.5 - c.x) * (i + 0.5 - c.x) + (j + 0.5 - c.y) * (j + 0.5 - c.y);
             if (d2 < best && resolve_texel(m, c.chart, i, j, &index)) {
                 best = d2;

@@ -74,15 +74,21 @@ struct SurfaceMap {
     double radius = 0;
     double length = 0;  // band height
 
-    // Planar: charts, chart of each triangle (-1 for degenerate ones), and each texel's
-    // effective area relative to its chart's texel area (0 = not on the surface; see
-    // build_tables for why "effective").
+    // Planar: charts, and the chart of each triangle (-1 for degenerate ones).
     std::vector<PlanarChart> charts;
     std::vector<int> prim_chart;
+
+    // Effective texel areas. The lookup is a renormalised bilinear basis, so the area a texel
+    // stands for is the integral over the surface of its lookup weight, not the area of its
+    // square; with that area a uniform flux deposited through the same weights reads back
+    // exactly uniform, up to borders and partially covered texels. Planar: relative to the
+    // chart's texel area (0 = not on the surface); Cube: relative to face_area. Disc and band
+    // texels are whole and their grids regular, where the two areas agree.
     std::vector<float> area_rel;
 
     double uniform_texel_area = 0;  // Disc, Band: every texel has this area
-    std::vector<double> face_area;  // Cube: R x R texel areas, identical on all six faces
+    std::vector<double> face_area;  // Cube: exact R x R texel areas (solid angle r^2), per face
+    std::vector<float> disc_xy;     // Disc: texel centroids (x, y) / radius in the disc's frame
     std::array<Vec3, 6> face_axis{}, face_s{}, face_t{};
 
     size_t texel_count() const { return size_t(width) * size_t(height); }
@@ -102,7 +108,7 @@ struct SurfaceMap {
 // check the memory cap before anything large is allocated).
 SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resolution);
 
-// Per-texel tables: planar coverage and effective areas, the cube map's area table.
+// Per-texel tables: planar coverage and effective areas, the cube map's area tables.
 void build_tables(SurfaceMap& map);
 
 // World point -> map coordinates. For meshes `prim` selects the chart; points are projected

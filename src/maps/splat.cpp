@@ -8,7 +8,11 @@ namespace penumbra {
 
 namespace {
 
-constexpr double kTruncation2 = 9.0;   // Mahalanobis distance^2 at 3 sigma
+constexpr double kTruncation2 = 9.0;  // Mahalanobis distance^2 at 3 sigma
+// The Gaussian's value at the cut, subtracted so the kernel falls continuously to zero there:
+// with a hard cut, texels popping in and out of the support as the splat point moves change the
+// normalisation by ~0.2%, which shows as a faint moire in smooth fields.
+const double kCutValue = std::exp(-0.5 * kTruncation2);
 constexpr double kMinVariance = 0.25;  // (0.5 texel)^2: the minor-axis floor
 constexpr int kBoundarySamples = 32;   // points on a curved map's kernel outline
 
@@ -106,24 +110,31 @@ void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatK
     int j0 = std::max(0, int(std::ceil(c.y - ey - 0.5)));
     int j1 = std::min(r.h - 1, int(std::floor(c.y + ey - 0.5)));
     if (kernel == SplatKernel::Circular) {
-        // Axis-aligned in texel space: weights factor into a column and a row profile.
-        int i0 = int(std::ceil(c.x - ex - 0.5)), i1 = int(std::floor(c.x + ex - 0.5));
-        limit(i0, i1, c.x);
-        if (i1 < i0 || j1 < j0) return;
+        // Axis-aligned in texel space: the weight factors into a column and a row profile
+        // (one exp per row and per column, none per texel), truncated to the 3-sigma circle.
+        int c0 = int(std::ceil(c.x - ex - 0.5)), c1 = int(std::floor(c.x + ex - 0.5));
+        limit(c0, c1, c.x);
+        if (c1 < c0 || j1 < j0) return;
         thread_local std::vector<double> gx;
-        gx.resize(size_t(i1 - i0 + 1));
-        for (int i = i0; i <= i1; ++i) {
+        gx.resize(size_t(c1 - c0 + 1));
+        for (int i = c0; i <= c1; ++i) {
             double dx = i + 0.5 - c.x;
-            gx[size_t(i - i0)] = std::exp(-0.5 * dx * dx / k.sxx);
+            gx[size_t(i - c0)] = std::exp(-0.5 * dx * dx / k.sxx);
         }
         for (int j = j0; j <= j1; ++j) {
             double dy = j + 0.5 - c.y;
+            double rest = kTruncation2 - dy * dy / k.syy;
+            if (rest <= 0) continue;
+            double half = std::sqrt(rest * k.sxx);
+            int i0 = std::max(c0, int(std::ceil(c.x - half - 0.5)));
+            int i1 = std::min(c1, int(std::floor(c.x + half - 0.5)));
             double gy = std::exp(-0.5 * dy * dy / k.syy);
             size_t row = size_t(r.y0 + j) * stride;
             for (int i = i0; i <= i1; ++i) {
                 size_t idx = row + column(i);
                 double a = area ? double(area[idx]) : 1.0;
-                if (a > 0) s.push(idx, gx[size_t(i - i0)] * gy * a);
+                double g = gx[size_t(i - c0)] * gy - kCutValue;
+                if (a > 0 && g > 0) s.push(idx, g * a);
             }
         }
         return;
@@ -147,7 +158,7 @@ void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatK
         for (int i = i0; i <= i1; ++i) {
             size_t idx = row + column(i);
             double a = area ? double(area[idx]) : 1.0;
-            if (a > 0) s.push(idx, g * a);
+            if (a > 0) s.push(idx, std::max(g - kCutValue, 0.0) * a);
             g *= ratio;
             ratio *= step;
         }
@@ -165,7 +176,7 @@ Inverse2 world_inverse(const KernelShape& k, const TangentFrame& f, double* max_
 }
 
 // Discs: the concentric map bends kernels near its diagonals and centre, so weights come from
-// distances in the disc's plane between the splat point and each texel's centre.
+// distances in the disc's plane between the splat point and each texel's centroid.
 void disc_gaussian(const SurfaceMap& m, Vec3 p, const KernelShape& k, const TangentFrame& f,
                    Scratch& s) {
     double max_sigma;
@@ -200,19 +211,19 @@ void disc_gaussian(const SurfaceMap& m, Vec3 p, const KernelShape& k, const Tang
         i1 = std::min(R - 1, int(std::floor(x1 + 1.5)));
     int j0 = std::max(0, int(std::floor(y0 - 1.5))),
         j1 = std::min(R - 1, int(std::floor(y1 + 1.5)));
-    double inv = 2.0 / R;
     for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
-            Vec2 q = square_to_disc({(i + 0.5) * inv - 1, (j + 0.5) * inv - 1}) * m.radius;
-            double dx = q.x - pl.x, dy = q.y - pl.y;
+            const float* q = &m.disc_xy[2 * (size_t(j) * size_t(R) + size_t(i))];
+            double dx = q[0] * m.radius - pl.x, dy = q[1] * m.radius - pl.y;
             double mq = pw.xx * dx * dx + 2 * pw.xy * dx * dy + pw.yy * dy * dy;
-            if (mq <= kTruncation2) s.push(size_t(j) * size_t(R) + size_t(i), std::exp(-0.5 * mq));
+            if (mq < kTruncation2)
+                s.push(size_t(j) * size_t(R) + size_t(i), std::exp(-0.5 * mq) - kCutValue);
         }
 }
 
 // Spheres: the kernel lives on the sphere; each texel's offset from the splat point is its
 // geodesic (azimuthal-equidistant) tangent vector, so kernels run across cube faces unchanged.
-// Weights include each texel's exact area: the cube map is not area preserving.
+// Weights include each texel's area: the cube map is not area preserving.
 void cube_gaussian(const SurfaceMap& m, const KernelShape& k, const TangentFrame& f, Scratch& s) {
     double max_sigma;
     Inverse2 pw = world_inverse(k, f, &max_sigma);
@@ -267,9 +278,11 @@ void cube_gaussian(const SurfaceMap& m, const KernelShape& k, const TangentFrame
                 double scale = sin_t > 1e-12 ? r * std::atan2(sin_t, cos_t) / sin_t : r;
                 double d1 = dot(w, f.e1) * scale, d2 = dot(w, f.e2) * scale;
                 double mq = pw.xx * d1 * d1 + 2 * pw.xy * d1 * d2 + pw.yy * d2 * d2;
-                if (mq > kTruncation2) continue;
+                if (mq >= kTruncation2) continue;
                 size_t idx = (size_t(face) * size_t(R) + size_t(j)) * size_t(R) + size_t(i);
-                s.push(idx, std::exp(-0.5 * mq) * m.face_area[size_t(j) * size_t(R) + size_t(i)]);
+                s.push(idx, (std::exp(-0.5 * mq) - kCutValue) *
+                                m.face_area[size_t(j) * size_t(R) + size_t(i)] *
+                                double(m.area_rel[idx]));
             }
         }
     }

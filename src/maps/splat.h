@@ -7,9 +7,10 @@
 // uses Sigma = s^2 I with s the larger axis of that ellipse (max(|a|, |b|) when a is
 // perpendicular to b): the paper's speed trick.
 //
-// Every kernel is truncated at 3 sigma (Mahalanobis distance 3; the circular kernel at the
-// 3-sigma square, which lets it factor into a row and a column), and its weights are
-// renormalised over the texels it covers on the surface, each weighted by the texel's area,
+// Every kernel is truncated at 3 sigma (Mahalanobis distance 3) and falls continuously to zero
+// there: the weight is exp(-d^2/2) - exp(-9/2), whose second moments are 0.880 Sigma. The
+// weights are renormalised over the texels the kernel covers on the surface, each weighted by
+// the texel's area,
 // so a splat deposits exactly its power: nothing is lost off an edge. Kernels continue
 // across the band's wrap and between cube faces (weights from geodesic distance on the
 // sphere), never out of a planar chart. A kernel narrower than half a texel (sigma < 0.5 in

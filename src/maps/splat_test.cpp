@@ -173,9 +173,9 @@ TEST(Splat, KernelHasTheStatedCovariance) {
         double h2 = c.hu * c.hu;
         EXPECT_NEAR(mx / c.hu, 0, 0.02);
         EXPECT_NEAR(my / c.hu, 0, 0.02);
-        // Truncation at Mahalanobis 3 keeps 94.9% of the variance per axis (2 - 9e^-4.5/(1-e^-4.5)
-        // over 2), at the 3-sigma square 97.3% (the 1-D truncated normal).
-        double trunc = kernel == SplatKernel::Elliptical ? 0.9494 : 0.9733;
+        // The kernel is exp(-d^2/2) - exp(-4.5) inside Mahalanobis distance 3: per axis that
+        // keeps (2 - 11 c - 81 c / 4) / (2 (1 - 5.5 c)) = 88.0% of the variance, c = exp(-4.5).
+        const double trunc = 0.8802;
         if (kernel == SplatKernel::Elliptical) {
             EXPECT_NEAR(sxx / h2 / trunc, 144 * 0.64 + 25 * 0.36, 1.5);
             EXPECT_NEAR(sxy / h2 / trunc, (144 - 25) * 0.48, 1.5);

@@ -46,7 +46,9 @@ Scene sphere_over_floor(double light_radius) {
 
 TEST(TwoPass, UnoccludedPlaneIsTheClosedForm) {
     Scene s = testing::lit_floor(0.5, {0.3, 1.2, -0.2}, 0.3, Rgb(100.0), 32);
-    TwoPass tp(s, LightPassSettings{});
+    LightPassSettings lps;
+    lps.bounces = 0;  // a lone plane has nothing to reflect onto, but keep it to direct light
+    TwoPass tp(s, lps);
     const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
     for (double x : {-2.5, -1.0, 0.0, 0.4, 1.7})
         for (double z : {-2.0, 0.0, 2.5}) {
@@ -63,6 +65,7 @@ TEST(TwoPass, UmbraOfALargeOccluderIsDark) {
         LightPassSettings lps;
         lps.form = form;
         lps.light_rays = 1 << 18;
+        lps.bounces = 0;  // direct light only: the umbra is what the shadow lines make
         TwoPass tp(s, lps);
         const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
         for (double x : {0.0, 0.3, -0.5})
@@ -98,6 +101,7 @@ TEST(TwoPass, PenumbraMatchesTheExactVisibleFraction) {
         Scene s = sphere_over_floor(radius);
         LightPassSettings lps;
         lps.light_rays = 1 << 20;
+        lps.bounces = 0;
         TwoPass tp(s, lps, MapSettings{});
         // From the umbra's centre out past the penumbra's outer edge.
         double l1 = penumbra_l1(tp, s, 0.0, 1.4, 70);
@@ -131,6 +135,7 @@ TEST(TwoPass, BoxOnTheFloorShowsNoLeakAtTheContact) {
     s.shapes.push_back(Shape{box({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
     LightPassSettings lps;
     lps.light_rays = 1 << 20;
+    lps.bounces = 0;
     TwoPass tp(s, lps);
     ASSERT_TRUE(tp.scene->surface(1).closed);
     const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
@@ -168,6 +173,7 @@ TEST(TwoPass, ShadowSceneMatchesThePathTracer) {
     rs.method = Method::TwoPass;
     rs.spp = 16;
     rs.light_rays = 1 << 20;
+    rs.bounces = 0;
     RenderResult tp = render(s, rs);
     ImageError e = compare_images(tp.image, reference);
     std::printf("two-pass vs path tracer: relMSE %.3g, means %.5g / %.5g\n", e.rel_mse, e.mean_a,

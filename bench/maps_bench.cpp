@@ -1,0 +1,134 @@
+// Illumination-map splatting speed (ALGORITHM.md sections 3.5 and 5): splats per second for
+// the elliptical kernel and the paper's circular shortcut at 1, 4 and 16 texels of sigma, and
+// the texel updates per second behind them, on a planar map (the common case) and on the
+// curved maps (disc, cube map) whose kernels are evaluated in world space.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "core/rng.h"
+#include "maps/illumination_map.h"
+
+namespace penumbra {
+namespace {
+
+Surface bench_surface(SurfaceKind kind) {
+    Surface s;
+    s.kind = kind;
+    s.name = "bench";
+    switch (kind) {
+        case SurfaceKind::Polygon:
+            s.polygon = {Vec3(0, 0, 0), Vec3(2, 0, 0), Vec3(2, 0, 1), Vec3(0, 0, 1)};
+            s.frame = Frame(Vec3(0, -1, 0));
+            s.area = 2;
+            break;
+        case SurfaceKind::Disc:
+            s.radius = 1;
+            s.frame = Frame(Vec3(0, 1, 0));
+            s.area = kPi;
+            break;
+        case SurfaceKind::Sphere:
+            s.radius = 1;
+            s.area = 4 * kPi;
+            break;
+        default:
+            break;
+    }
+    return s;
+}
+
+struct Fixture {
+    std::vector<Surface> surfaces;
+    IlluminationMaps maps;
+    std::vector<Splat> splats;
+};
+
+// A map with R = 1024 and 4096 splats of the given sigma (texels) at random points, random
+// orientation, aspect 2:1 (so the two kernels differ).
+Fixture& fixture(SurfaceKind kind, double sigma_texels) {
+    static std::vector<std::pair<std::pair<int, double>, Fixture*>> cache;
+    for (auto& [key, f] : cache)
+        if (key.first == int(kind) && key.second == sigma_texels) return *f;
+    auto* f = new Fixture;
+    f->surfaces = {bench_surface(kind)};
+    MapSettings settings;
+    settings.min_log2 = settings.max_log2 = 10;
+    f->maps.build(f->surfaces, {true}, Camera{}, settings);
+    const SurfaceMap& m = *f->maps.map(0);
+    Rng rng(1);
+    for (int k = 0; k < 4096; ++k) {
+        Vec3 p;
+        const Surface& s = f->surfaces[0];
+        if (kind == SurfaceKind::Polygon) {
+            p = Vec3(2 * rng.uniform(), 0, rng.uniform());
+        } else if (kind == SurfaceKind::Disc) {
+            double r = std::sqrt(rng.uniform()), phi = 2 * kPi * rng.uniform();
+            p = s.center + (s.frame.s * std::cos(phi) + s.frame.t * std::sin(phi)) * r;
+        } else {
+            double z = 1 - 2 * rng.uniform(), phi = 2 * kPi * rng.uniform();
+            double rho = std::sqrt(1 - z * z);
+            p = Vec3(rho * std::cos(phi), rho * std::sin(phi), z);
+        }
+        TangentFrame t = tangent_frame(m, p, to_map(m, p, 0));
+        double h = 1 / t.texels_per_unit1, angle = 2 * kPi * rng.uniform();
+        Vec3 d1 = t.e1 * std::cos(angle) + t.e2 * std::sin(angle);
+        Vec3 d2 = t.e2 * std::cos(angle) - t.e1 * std::sin(angle);
+        Splat sp;
+        sp.surface = 0;
+        sp.p = p;
+        sp.power = Vec3(1e-3, 2e-3, -1e-3);
+        sp.a = d1 * (sigma_texels * h);
+        sp.b = d2 * (0.5 * sigma_texels * h);
+        f->splats.push_back(sp);
+    }
+    cache.push_back({{int(kind), sigma_texels}, f});
+    return *f;
+}
+
+void run(benchmark::State& state, SurfaceKind kind, SplatKernel kernel) {
+    Fixture& f = fixture(kind, double(state.range(0)));
+    size_t k = size_t(state.thread_index()) * 977;
+    uint64_t before = f.maps.texel_updates();
+    for (auto _ : state) {
+        f.maps.splat(f.splats[k++ & 4095], kernel);
+    }
+    state.SetItemsProcessed(int64_t(state.iterations()));
+    if (state.thread_index() == 0)
+        state.counters["texel_updates/s"] = benchmark::Counter(
+            double(f.maps.texel_updates() - before), benchmark::Counter::kIsRate);
+}
+
+void BM_SplatPlanarElliptical(benchmark::State& s) {
+    run(s, SurfaceKind::Polygon, SplatKernel::Elliptical);
+}
+void BM_SplatPlanarCircular(benchmark::State& s) {
+    run(s, SurfaceKind::Polygon, SplatKernel::Circular);
+}
+void BM_SplatDiscElliptical(benchmark::State& s) {
+    run(s, SurfaceKind::Disc, SplatKernel::Elliptical);
+}
+void BM_SplatSphereElliptical(benchmark::State& s) {
+    run(s, SurfaceKind::Sphere, SplatKernel::Elliptical);
+}
+void BM_SplatSphereCircular(benchmark::State& s) {
+    run(s, SurfaceKind::Sphere, SplatKernel::Circular);
+}
+
+BENCHMARK(BM_SplatPlanarElliptical)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK(BM_SplatPlanarCircular)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK(BM_SplatPlanarElliptical)->Arg(4)->Threads(2)->UseRealTime();
+BENCHMARK(BM_SplatDiscElliptical)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK(BM_SplatSphereElliptical)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK(BM_SplatSphereCircular)->Arg(4);
+
+// Lookups: the eye pass's side.
+void BM_IrradianceLookup(benchmark::State& state) {
+    Fixture& f = fixture(SurfaceKind::Polygon, 4);
+    size_t k = 0;
+    for (auto _ : state) benchmark::DoNotOptimize(f.maps.irradiance(0, f.splats[k++ & 4095].p));
+    state.SetItemsProcessed(int64_t(state.iterations()));
+}
+BENCHMARK(BM_IrradianceLookup);
+
+}  // namespace
+}  // namespace penumbra
