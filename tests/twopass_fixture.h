@@ -15,6 +15,7 @@ struct TwoPass {
     std::unique_ptr<SidedMaps> sides;
     std::vector<IlluminationMaps> extra;
     std::vector<IlluminationMaps*> occluded, unoccluded;
+    IlluminationMaps* indirect = nullptr;
     std::unique_ptr<EyePass> eye;
     LightPassResult light;
 
@@ -23,16 +24,19 @@ struct TwoPass {
         ms.reference_power = 1000;
         sides = std::make_unique<SidedMaps>(*scene, s.camera, ms);
         occluded.push_back(&sides->maps());
-        if (lps.form == ShadowForm::Ratio) {
-            extra.reserve(1);
+        // The indirect light always gets its own set here, so tests can weigh it alone.
+        extra.reserve(2);
+        if (lps.form == ShadowForm::Ratio)
             unoccluded.push_back(&extra.emplace_back(sides->empty_copy()));
-        }
-        light = run_light_pass(*scene, *sides, occluded, unoccluded, lps, {});
+        indirect = &extra.emplace_back(sides->empty_copy());
+        light = run_light_pass(*scene, *sides, LightPassTargets{occluded, unoccluded, indirect},
+                               lps, {});
         EyePassSettings es;
         es.form = lps.form;
         eye = std::make_unique<EyePass>(
             *scene, *sides, std::vector<const IlluminationMaps*>(occluded.begin(), occluded.end()),
-            std::vector<const IlluminationMaps*>(unoccluded.begin(), unoccluded.end()), es);
+            std::vector<const IlluminationMaps*>(unoccluded.begin(), unoccluded.end()), indirect,
+            es);
     }
 
     // Irradiance the eye pass uses at the floor point below (x, z), seen from above.

@@ -27,7 +27,8 @@ struct RenderArgs {
     bool quiet = false;
     int64_t light_rays = 0;
     std::string kernel, shadow_form, maps_out;
-    bool no_confusion = false;
+    bool no_confusion = false, no_caustics = false;
+    int bounces = 0;
     double map_density = 0, map_memory = 0;
 };
 
@@ -111,6 +112,8 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     if (given("--shadow-form"))
         s.shadow_form = a.shadow_form == "ratio" ? ShadowForm::Ratio : ShadowForm::Negative;
     if (a.no_confusion) s.confusion = false;
+    if (a.no_caustics) s.caustics = false;
+    if (given("--bounces")) s.bounces = a.bounces;
     if (given("--map-density")) s.map_density = a.map_density;
     if (given("--map-memory")) s.map_memory_mb = a.map_memory;
     s.keep_maps = !a.maps_out.empty();
@@ -207,6 +210,11 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"negative", "ratio"}));
     render_cmd->add_flag("--no-confusion", ra.no_confusion,
                          "Two-pass: point-source shadows (no superquadric of confusion)");
+    render_cmd->add_flag("--no-caustics", ra.no_caustics,
+                         "Two-pass: no light through mirrors and glass in the light pass");
+    render_cmd->add_option("--bounces", ra.bounces,
+                           "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
+        ->check(CLI::NonNegativeNumber);
     render_cmd->add_option("--map-density", ra.map_density,
                            "Illumination map texels per unit length (default: from the view)")
         ->check(CLI::NonNegativeNumber);

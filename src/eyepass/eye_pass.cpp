@@ -7,11 +7,13 @@ namespace penumbra {
 
 EyePass::EyePass(const TraceableScene& scene, const SidedMaps& sides,
                  std::vector<const IlluminationMaps*> occluded,
-                 std::vector<const IlluminationMaps*> unoccluded, const EyePassSettings& settings)
+                 std::vector<const IlluminationMaps*> unoccluded, const IlluminationMaps* indirect,
+                 const EyePassSettings& settings)
     : scene_(scene),
       sides_(sides),
       occluded_(std::move(occluded)),
       unoccluded_(std::move(unoccluded)),
+      indirect_(indirect),
       settings_(settings) {}
 
 Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
@@ -39,6 +41,8 @@ Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
             }
         }
     }
+    // Caustics and interreflection, when kept apart from the shadow deposits.
+    if (map >= 0 && indirect_) e += indirect_->irradiance(map, hit.p, hit.prim);
     // Negative-power deposits can undershoot an umbra by their kernel's blur.
     return max(e, Rgb(0.0));
 }

@@ -23,11 +23,12 @@ struct EyePassSettings {
 
 class EyePass {
 public:
-    // `occluded` and `unoccluded` as filled by run_light_pass (unoccluded only for the ratio
-    // form, one set per luminaire).
+    // The maps run_light_pass filled (LightPassTargets): in the ratio form one occluded and
+    // one unoccluded set per luminaire plus the indirect set; in the paper's form one set.
     EyePass(const TraceableScene& scene, const SidedMaps& sides,
             std::vector<const IlluminationMaps*> occluded,
-            std::vector<const IlluminationMaps*> unoccluded, const EyePassSettings& settings);
+            std::vector<const IlluminationMaps*> unoccluded, const IlluminationMaps* indirect,
+            const EyePassSettings& settings);
 
     // Radiance along a camera ray; `first_surface` receives the surface the ray hit first.
     Rgb radiance(const Ray& ray, RayCounts& counts, int* first_surface = nullptr) const;
@@ -41,6 +42,7 @@ private:
     const TraceableScene& scene_;
     const SidedMaps& sides_;
     std::vector<const IlluminationMaps*> occluded_, unoccluded_;
+    const IlluminationMaps* indirect_;
     EyePassSettings settings_;
 };
 

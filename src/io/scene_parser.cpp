@@ -835,6 +835,9 @@ void shadow_form_key(const Context& c, const Field& f, RenderSettings& r) {
 void confusion_key(const Context& c, const Field& f, RenderSettings& r) {
     r.confusion = c.boolean(f);
 }
+void caustics_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.caustics = c.boolean(f);
+}
 
 // The "render" block: adding a key is one line here (its allowed keys come from this table).
 struct RenderKey {
@@ -853,6 +856,8 @@ const RenderKey kRenderKeys[] = {
     {"kernel", kernel_key},
     {"shadow_form", shadow_form_key},
     {"confusion", confusion_key},
+    {"caustics", caustics_key},
+    {"bounces", int_key<&RenderSettings::bounces, 0>},
     {"map_density", number_at_least_key<&RenderSettings::map_density, 0>},
     {"map_memory_mb", number_at_least_key<&RenderSettings::map_memory_mb, 1>},
 };

@@ -1,8 +1,17 @@
 // The light pass (ALGORITHM.md 3): pencils shot from each luminaire's centre over a
-// stratified grid of directions. At the first surface an axial ray meets, its line continues
-// through as a shadow ray, and every further surface it crosses on a lit side receives the
-// cell's power negated (the part of the analytic direct term that cannot arrive), splatted
-// with the larger of the pencil footprint and the superquadric of confusion.
+// stratified grid of directions.
+//  - Shadows: at the first surface an axial ray meets, its line continues through as a
+//    shadow ray, and every further surface it crosses on a lit side receives the cell's power
+//    negated (the part of the analytic direct term that cannot arrive), splatted with the
+//    larger of the pencil footprint and the superquadric of confusion.
+//  - Caustics: from the first hit and every later specular hit the pencil reflects and
+//    refracts (Fresnel split, total internal reflection, tint), its paraxial rays carried as
+//    ray differentials, plus a second pair started with the luminaire's angular radius at the
+//    first specular hit (the confusion of caustics); where it reaches a diffuse surface it
+//    splats +power with the larger footprint.
+//  - Interreflection: diffuse hits shoot cosine-distributed rays carrying reflectance times
+//    power, splatted at their next diffuse hit with a kernel from the ray's solid angle and
+//    distance; Russian roulette ends the chains.
 #pragma once
 
 #include <cstdint>
@@ -20,13 +29,20 @@ struct LightPassSettings {
     int64_t light_rays = 1 << 20;  // pencils per luminaire
     SplatKernel kernel = SplatKernel::Elliptical;
     ShadowForm form = ShadowForm::Negative;
-    bool confusion = true;        // widen shadows by the luminaire's cone (off: point source)
-    double footprint_sigma = 0.6; // kernel sigma in units of the cell spacing on the receiver
+    bool confusion = true;         // widen by the luminaire's cone (off: point source)
+    double footprint_sigma = 0.6;  // kernel sigma in units of the cell spacing on the receiver
     // Jitter each pencil within its cell. Off, the pencils form a lattice and Gaussians of
     // sigma 0.6 spacing sum to a field flat to ~1e-3; jittered, the sum carries ~10% noise
     // at half the sampling frequency, which the negative form shows in full in an umbra.
     bool jitter = false;
     int max_crossings = 64;       // surfaces one shadow line may cross
+    int max_specular = 12;        // specular events along one caustic path
+    double min_weight = 1e-3;     // caustic branches carrying less of the cell are dropped
+    int bounces = 3;              // diffuse interreflection depth (0 = none)
+    // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
+    // is smoother and blurrier (density estimation's bandwidth).
+    double diffuse_overlap = 48;
+    bool caustics = true;
     int threads = 0;
     uint64_t seed = 1;
 };
@@ -34,17 +50,31 @@ struct LightPassSettings {
 struct LightPassResult {
     RayCounts rays;
     uint64_t shadow_splats = 0;
+    uint64_t caustic_splats = 0;
+    uint64_t diffuse_splats = 0;
+    // Illumination events (ALGORITHM.md 4) met along the way: a paraxial ray left the surface
+    // its axial ray hit (or missed), or a caustic wavefront converged.
+    uint64_t edge_events = 0;
+    uint64_t convergence_events = 0;
     int64_t cells = 0;
-    // Shadow rays (line segments) that reached each scene surface, and the negative deposits.
+    Rgb caustic_power{0.0};  // deposited by pencils that went through specular surfaces
+    Rgb diffuse_power{0.0};  // deposited by interreflection rays
+    // Shadow rays (line segments) that reached each scene surface.
     std::vector<uint64_t> shadow_rays_by_surface;
     double seconds = 0;
 };
 
-// Deposits into `occluded` (and, in the ratio form, `unoccluded`, one map set per luminaire
-// in both cases for the ratio form; for the negative form `occluded` has one set).
+// Where the light pass writes. In the paper's form `occluded` has one set, which also takes
+// the caustic and interreflected light (`indirect` may be the same set). In the ratio form,
+// `occluded` and `unoccluded` hold one set per luminaire and `indirect` is its own set.
+struct LightPassTargets {
+    std::vector<IlluminationMaps*> occluded;
+    std::vector<IlluminationMaps*> unoccluded;
+    IlluminationMaps* indirect = nullptr;
+};
+
 LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sides,
-                               std::vector<IlluminationMaps*> occluded,
-                               std::vector<IlluminationMaps*> unoccluded,
-                               const LightPassSettings& settings, const ProgressFn& progress);
+                               const LightPassTargets& targets, const LightPassSettings& settings,
+                               const ProgressFn& progress);
 
 }  // namespace penumbra

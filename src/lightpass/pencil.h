@@ -68,3 +68,29 @@ inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double s
 }
 
 }  // namespace penumbra
+
+namespace penumbra {
+
+// The footprint whose covariance is the sum of two footprints' covariances (the convolution
+// of the two Gaussians), as two orthogonal vectors along its principal axes on the plane
+// with normal n.
+inline FootprintPair combine_footprints(const FootprintPair& x, const FootprintPair& y, Vec3 n) {
+    Frame f(normalize(n));
+    double sxx = 0, sxy = 0, syy = 0;
+    for (Vec3 v : {x.a, x.b, y.a, y.b}) {
+        double a = dot(v, f.s), b = dot(v, f.t);
+        sxx += a * a;
+        sxy += a * b;
+        syy += b * b;
+    }
+    // Eigen-decomposition of the symmetric 2x2 covariance.
+    double mean = 0.5 * (sxx + syy), diff = 0.5 * (sxx - syy);
+    double r = std::sqrt(diff * diff + sxy * sxy);
+    double l1 = mean + r, l2 = std::max(0.0, mean - r);
+    double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+    Vec3 e1 = f.s * std::cos(angle) + f.t * std::sin(angle);
+    Vec3 e2 = cross(f.n, e1);
+    return {e1 * std::sqrt(l1), e2 * std::sqrt(l2)};
+}
+
+}  // namespace penumbra

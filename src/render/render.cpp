@@ -106,12 +106,15 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     bool ratio = settings.shadow_form == ShadowForm::Ratio;
     size_t sets = ratio ? std::max<size_t>(1, traceable.luminaires().size()) : 1;
     std::vector<IlluminationMaps> extra;
-    extra.reserve(2 * sets);
+    extra.reserve(2 * sets + 1);
     std::vector<IlluminationMaps*> occluded{&sides.maps()}, unoccluded;
     for (size_t i = 1; i < sets; ++i) occluded.push_back(&extra.emplace_back(sides.empty_copy()));
-    if (ratio)
+    IlluminationMaps* indirect = &sides.maps();
+    if (ratio) {
         for (size_t i = 0; i < sets; ++i)
             unoccluded.push_back(&extra.emplace_back(sides.empty_copy()));
+        indirect = &extra.emplace_back(sides.empty_copy());
+    }
     out.stats.add_phase("map layout", seconds_since(t0));
 
     LightPassSettings lps;
@@ -120,9 +123,13 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
         settings.kernel == SplatShape::Circular ? SplatKernel::Circular : SplatKernel::Elliptical;
     lps.form = settings.shadow_form;
     lps.confusion = settings.confusion;
+    lps.caustics = settings.caustics;
+    lps.bounces = settings.bounces;
     lps.threads = settings.threads;
     lps.seed = settings.seed;
-    LightPassResult lp = run_light_pass(traceable, sides, occluded, unoccluded, lps, progress);
+    LightPassResult lp =
+        run_light_pass(traceable, sides, LightPassTargets{occluded, unoccluded, ratio ? indirect : nullptr},
+                       lps, progress);
     out.stats.add_phase("light pass", lp.seconds);
 
     EyePassSettings es;
@@ -130,7 +137,7 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     es.form = settings.shadow_form;
     std::vector<const IlluminationMaps*> occ_c(occluded.begin(), occluded.end());
     std::vector<const IlluminationMaps*> unocc_c(unoccluded.begin(), unoccluded.end());
-    EyePass eye(traceable, sides, occ_c, unocc_c, es);
+    EyePass eye(traceable, sides, occ_c, unocc_c, ratio ? indirect : nullptr, es);
     PinholeCamera camera(scene.camera);
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
                                       traceable.surfaces().size());
@@ -163,6 +170,11 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     for (const IlluminationMaps* m : occluded) splats += m->splats(), texel_updates += m->texel_updates();
     for (const IlluminationMaps* m : unoccluded) splats += m->splats(), texel_updates += m->texel_updates();
     out.stats.add_figure("light_pass_cells", double(lp.cells));
+    out.stats.add_figure("shadow_splats", double(lp.shadow_splats));
+    out.stats.add_figure("caustic_splats", double(lp.caustic_splats));
+    out.stats.add_figure("diffuse_splats", double(lp.diffuse_splats));
+    out.stats.add_figure("edge_events", double(lp.edge_events));
+    out.stats.add_figure("convergence_events", double(lp.convergence_events));
     uint64_t dropped = 0;
     for (const IlluminationMaps* m : occluded) dropped += m->dropped_splats();
     out.stats.add_figure("splats", double(splats));

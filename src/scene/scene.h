@@ -112,6 +112,8 @@ struct RenderSettings {
     SplatShape kernel = SplatShape::Elliptical;
     ShadowForm shadow_form = ShadowForm::Negative;
     bool confusion = true;       // superquadric of confusion (off: point-source shadows)
+    bool caustics = true;        // pencils through mirrors and glass
+    int bounces = 3;             // diffuse interreflection depth in the light pass (0 = none)
     double map_density = 0;      // texels per unit length; 0 = from the view
     double map_memory_mb = 2048; // cap on all illumination maps together
     bool keep_maps = false;      // return the maps' images (for --maps-out)
