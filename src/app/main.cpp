@@ -28,7 +28,9 @@ struct RenderArgs {
     int64_t light_rays = 0;
     std::string kernel, shadow_form, maps_out;
     bool no_confusion = false, no_caustics = false;
-    int bounces = 0;
+    int bounces = 0, max_refine = 0;
+    bool no_adaptive = false, no_feeler = false;
+    std::string spot_diagram;
     double map_density = 0, map_memory = 0;
 };
 
@@ -93,6 +95,9 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     check_output_path(a.out, "-o");
     check_output_path(a.png, "--png");
     check_output_path(a.stats, "--stats");
+    check_output_path(a.spot_diagram, "--spot-diagram");
+    if (!a.spot_diagram.empty() && !has_extension(a.spot_diagram, ".png"))
+        throw std::runtime_error("--spot-diagram '" + a.spot_diagram + "': expected a .png file");
     if (!a.maps_out.empty() && !fs::is_directory(a.maps_out))
         throw std::runtime_error("--maps-out '" + a.maps_out + "': no such folder");
 
@@ -114,6 +119,10 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     if (a.no_confusion) s.confusion = false;
     if (a.no_caustics) s.caustics = false;
     if (given("--bounces")) s.bounces = a.bounces;
+    if (a.no_adaptive) s.adaptive = false;
+    if (given("--max-refine")) s.max_refine = a.max_refine;
+    if (a.no_feeler) s.feeler = false;
+    s.keep_spots = !a.spot_diagram.empty();
     if (given("--map-density")) s.map_density = a.map_density;
     if (given("--map-memory")) s.map_memory_mb = a.map_memory;
     s.keep_maps = !a.maps_out.empty();
@@ -127,6 +136,12 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     write_exr(a.out, r.image);
     if (!a.png.empty()) write_png(a.png, r.image, s.exposure);
     if (!a.stats.empty()) write_text_file(a.stats, stats_to_json(r.stats, seconds, peak_rss_bytes()));
+    for (size_t i = 0; i < r.spot_diagrams.size(); ++i) {
+        // The first luminaire's diagram under the given name, any others numbered beside it.
+        std::string path = a.spot_diagram;
+        if (i > 0) path = (fs::path(path).replace_extension("").string() + "-" + std::to_string(i) + ".png");
+        write_png(path, r.spot_diagrams[i].image, 0, true);
+    }
     for (const NamedImage& m : r.maps) {
         std::string base = (fs::path(a.maps_out) / file_name_for(m.name)).string();
         write_exr(base + ".exr", m.image);
@@ -215,6 +230,15 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--bounces", ra.bounces,
                            "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
         ->check(CLI::NonNegativeNumber);
+    render_cmd->add_flag("--no-adaptive", ra.no_adaptive,
+                         "Two-pass: no refinement of light-pass cells on illumination events");
+    render_cmd->add_option("--max-refine", ra.max_refine,
+                           "Two-pass: levels of refinement on events (default 3)")
+        ->check(CLI::NonNegativeNumber);
+    render_cmd->add_flag("--no-feeler", ra.no_feeler,
+                         "Two-pass: sample every direction, without the feeler pass");
+    render_cmd->add_option("--spot-diagram", ra.spot_diagram,
+                           "Two-pass: draw the light-pass samples in direction space to a PNG");
     render_cmd->add_option("--map-density", ra.map_density,
                            "Illumination map texels per unit length (default: from the view)")
         ->check(CLI::NonNegativeNumber);

@@ -832,11 +832,9 @@ void shadow_form_key(const Context& c, const Field& f, RenderSettings& r) {
     r.shadow_form = c.choice<ShadowForm>(
         f, "shadow_form", {{"negative", ShadowForm::Negative}, {"ratio", ShadowForm::Ratio}});
 }
-void confusion_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.confusion = c.boolean(f);
-}
-void caustics_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.caustics = c.boolean(f);
+template <auto member>
+void bool_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.boolean(f);
 }
 
 // The "render" block: adding a key is one line here (its allowed keys come from this table).
@@ -855,9 +853,12 @@ const RenderKey kRenderKeys[] = {
     {"light_rays", int_key<&RenderSettings::light_rays, 1>},
     {"kernel", kernel_key},
     {"shadow_form", shadow_form_key},
-    {"confusion", confusion_key},
-    {"caustics", caustics_key},
+    {"confusion", bool_key<&RenderSettings::confusion>},
+    {"caustics", bool_key<&RenderSettings::caustics>},
     {"bounces", int_key<&RenderSettings::bounces, 0>},
+    {"adaptive", bool_key<&RenderSettings::adaptive>},
+    {"max_refine", int_key<&RenderSettings::max_refine, 0>},
+    {"feeler", bool_key<&RenderSettings::feeler>},
     {"map_density", number_at_least_key<&RenderSettings::map_density, 0>},
     {"map_memory_mb", number_at_least_key<&RenderSettings::map_memory_mb, 1>},
 };

@@ -6,9 +6,8 @@
 
 #include "core/parallel.h"
 #include "core/rng.h"
-#include "lightpass/differentials.h"
 #include "lightpass/pencil.h"
-#include "optics/bsdf.h"
+#include "lightpass/pencil_tracer.h"
 
 namespace penumbra {
 
@@ -28,312 +27,137 @@ Grid grid_for(int64_t pencils) {
     return g;
 }
 
-// What one row of cells counted; rows are summed in order afterwards.
-struct Tally {
-    RayCounts rays;
-    std::vector<uint64_t> by_surface;
-    uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
-    uint64_t edge_events = 0, convergence_events = 0;
-    Rgb caustic_power{0.0}, diffuse_power{0.0};
-};
+// The feeler pass (ALGORITHM.md 3.2): one ray per block of cells. A block is sampled in full
+// if its feeler, or a neighbour's, met geometry, so silhouettes between feelers survive.
+struct Feeler {
+    int block = 8;
+    int bu = 1, bv = 1;
+    std::vector<uint8_t> active;
+    int diffuse_hits = 0, rays = 0;
 
-// A pencil in flight after its first hit: the axial ray, its paraxial differentials, and
-// (for light from the luminaire through specular surfaces) the confusion pair.
-struct Beam {
-    Ray ray;
-    RayDifferentials pencil;     // light pencils: full cell extent; diffuse rays: 1 sigma
-    RayDifferentials confusion;  // 1 sigma of the luminaire's disc, from the first specular hit
-    bool has_confusion = false;
-    bool from_diffuse = false;   // shot by interreflection (footprint already 1 sigma)
-    Rgb power{0.0};
-    int specular = 0;  // specular events so far
-    int bounce = 0;    // diffuse reflections so far
-};
-
-// Two unit vectors across direction d.
-std::array<Vec3, 2> across(Vec3 d) {
-    Frame f(d);
-    return {f.s, f.t};
-}
-
-// Area of the wavefront's cross-section (offsets projected across the ray) after travelling t.
-double cross_section(const RayDifferentials& r, Vec3 d, double t) {
-    Vec3 a = r.dp[0] + r.dd[0] * t, b = r.dp[1] + r.dd[1] * t;
-    a = a - d * dot(a, d);
-    b = b - d * dot(b, d);
-    return length(cross(a, b));
-}
-
-class Worker {
-public:
-    Worker(const TraceableScene& scene, const SidedMaps& sides, const LightPassTargets& targets,
-           const LightPassSettings& settings, size_t light_index, Grid grid, double diffuse_rays)
-        : scene_(scene),
-          sides_(sides),
-          settings_(settings),
-          light_(scene.luminaires()[light_index]),
-          light_index_(light_index),
-          grid_(grid),
-          cell_power_(light_.power / double(grid.cells())),
-          diffuse_rays_(std::max(1.0, diffuse_rays)) {
-        bool ratio = settings.form == ShadowForm::Ratio;
-        occluded_ = targets.occluded[ratio ? light_index : 0];
-        unoccluded_ = ratio ? targets.unoccluded[light_index] : nullptr;
-        indirect_ = targets.indirect ? targets.indirect : occluded_;
-    }
-
-    void trace_cell(int i, int j, Tally& tally) const {
-        Rng rng(settings_.seed, 0x6c69676874ULL + light_index_,
-                uint64_t(i) * uint64_t(grid_.nv) + uint64_t(j));
-        Vec2 jitter = settings_.jitter ? rng.uniform2() : Vec2(0.5, 0.5);
-        double cu = 1.0 / grid_.nu, cv = 1.0 / grid_.nv;
-        Pencil pencil = make_pencil((i + jitter.x) * cu, (j + jitter.y) * cv, cu, cv);
-
-        Ray ray{light_.center, pencil.axis, INFINITY};
-        Hit hit = scene_.intersect(ray, kQuery);
-        ++tally.rays.light;
-        if (!hit.hit_surface()) return;
-        shadow_line(pencil, hit, tally);
-
-        const Material& m = scene_.material_of(hit.surface);
-        if (m.type == MaterialType::Diffuse) {
-            // The direct light here is the eye pass's analytic term; what it reflects is not.
-            if (settings_.bounces > 0) {
-                Side side = arrival_side(pencil.axis, hit.ng);
-                Vec3 n = side == kFront ? hit.ng : -hit.ng;
-                double k = settings_.footprint_sigma;
-                FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
-                                     footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
-                shoot_diffuse(hit, n, origin, cell_power_, m.reflectance, 1, i, j, rng, tally);
+    Feeler(const TraceableScene& scene, const SphereLuminaire& l, Grid g, int block_size,
+           bool enabled)
+        : block(std::max(1, block_size)) {
+        bu = (g.nu + block - 1) / block;
+        bv = (g.nv + block - 1) / block;
+        std::vector<uint8_t> hit(size_t(bu) * size_t(bv), 0);
+        for (int i = 0; i < bu; ++i)
+            for (int j = 0; j < bv; ++j) {
+                // The block's centre, in the fine grid's parameters.
+                double u = std::min(1.0, (i + 0.5) * block / g.nu);
+                double v = std::min(1.0, (j + 0.5) * block / g.nv);
+                Hit h = scene.intersect(Ray{l.center, sphere_direction(u, v), INFINITY},
+                                        RayQuery{true});
+                ++rays;
+                if (h.hit_surface()) {
+                    hit[size_t(i) * size_t(bv) + size_t(j)] = 1;
+                    if (scene.material_of(h.surface).type == MaterialType::Diffuse) ++diffuse_hits;
+                }
             }
+        active.assign(hit.size(), enabled ? 0 : 1);
+        if (!enabled) return;
+        for (int i = 0; i < bu; ++i)
+            for (int j = 0; j < bv; ++j) {
+                bool any = false;
+                for (int di = -1; di <= 1 && !any; ++di)
+                    for (int dj = -1; dj <= 1 && !any; ++dj) {
+                        int ii = i + di, jj = ((j + dj) % bv + bv) % bv;  // v wraps around
+                        if (ii < 0 || ii >= bu) continue;
+                        any = hit[size_t(ii) * size_t(bv) + size_t(jj)] != 0;
+                    }
+                active[size_t(i) * size_t(bv) + size_t(j)] = any;
+            }
+    }
+    bool sampled(int i, int j) const {
+        return active[size_t(i / block) * size_t(bv) + size_t(j / block)] != 0;
+    }
+    double diffuse_fraction() const { return rays ? double(diffuse_hits) / rays : 0; }
+};
+
+// Adaptive sampling on illumination events (ALGORITHM.md 4). A cheap probe of every initial
+// cell finds the events (edges, and caustic wavefronts converging); the cells around each
+// event are refined in a graded band,
+// max_refine levels at the event and one level less per cell away, so neighbouring kernels
+// never differ by more than a factor of two in width (an abrupt change would leave ripples
+// where wide and narrow Gaussians overlap unevenly). Refinement also stops where kernels
+// reach about one texel of their map: finer detail cannot be shown. Deciding before
+// tracing means no sample's deposits ever have to be thrown away; the splat list still
+// holds each sample's whole ray tree until the sample is done.
+class AdaptiveSampler {
+public:
+    AdaptiveSampler(const PencilTracer& tracer, const LightPassSettings& s, Grid g, size_t light)
+        : tracer_(tracer), s_(s), grid_(g), light_(light) {}
+
+    // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid),
+    // to be split down to `target` levels before it is traced.
+    void sample(int64_t iu, int64_t iv, int depth, int target, SpotKind added, int i, int j,
+                Tally& tally) const {
+        double scale = std::ldexp(1.0, -depth);
+        double cu = scale / grid_.nu, cv = scale / grid_.nv;
+        if (depth < target) {
+            // Each child carries a quarter of the power, so the total is unchanged.
+            ++tally.refined_cells;
+            for (int k = 0; k < 4; ++k)
+                sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, target, added, i, j,
+                       tally);
             return;
         }
-        if (!settings_.caustics) return;
-        Beam beam;
-        beam.ray = ray;
-        beam.power = cell_power_;
-        beam.pencil.dd = {pencil.du, pencil.dv};
-        beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
-        check_paraxials(pencil, hit, tally);
-        if (settings_.confusion) {
-            // Seen from the first specular hit the luminaire spans asin(R / distance): rays
-            // from all of it meet here and leave in a cone (ALGORITHM.md 3.6).
-            double d = length(hit.p - light_.center);
-            double sin_b = std::min(1.0, light_.radius / d);
-            double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
-            auto e = across(ray.direction);
-            beam.confusion.dd = {e[0] * sigma, e[1] * sigma};
-            beam.has_confusion = true;
+        double u = (double(iu) + 0.5) * cu, v = (double(iv) + 0.5) * cv;
+        // One stream per cell at every depth.
+        Rng rng(s_.seed, 0x6c69676874ULL + light_,
+                mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv));
+        SplatList list;
+        bool events = s_.adaptive && depth < s_.max_refine;
+        SampleOutcome out = tracer_.trace(u, v, cu, cv, depth == 0 ? i : -1, depth == 0 ? j : -1,
+                                          events, rng, list, tally);
+        list.apply(s_.kernel);
+        ++tally.accepted_cells;
+        tally.shadow_splats += out.shadow_splats;
+        tally.caustic_splats += out.caustic_splats;
+        tally.diffuse_splats += out.diffuse_splats;
+        tally.caustic_power += out.caustic_power;
+        tally.diffuse_power += out.diffuse_power;
+        if (s_.record_spots && out.hit) {
+            SpotKind kind = depth > 0 ? added
+                            : out.caustic ? SpotKind::Caustic
+                            : out.shadow  ? SpotKind::Shadow
+                                          : SpotKind::Lit;
+            tally.spots.push_back({float(u), float(v), float(cu), float(cv), kind, uint8_t(depth)});
         }
-        scatter_specular(beam, hit, rng, tally);
     }
 
 private:
-    static constexpr RayQuery kQuery{true};
-
-    // The line continues through the first surface; each further crossing on a side with a
-    // map receives the cell's power negated.
-    void shadow_line(const Pencil& pencil, Hit hit, Tally& tally) const {
-        Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
-        if (unoccluded_) shadow_deposit(*unoccluded_, hit, pencil, apex, false, tally);
-        Ray ray;
-        for (int crossing = 1; crossing < settings_.max_crossings; ++crossing) {
-            ray = scene_.spawn_ray(hit, pencil.axis);
-            hit = scene_.intersect(ray, kQuery);
-            ++tally.rays.shadow;
-            if (!hit.hit_surface()) return;
-            ++tally.by_surface[size_t(hit.surface)];
-            if (shadow_deposit(*occluded_, hit, pencil, apex, true, tally) && unoccluded_)
-                shadow_deposit(*unoccluded_, hit, pencil, apex, false, tally);
-            apex = hit.p;
-        }
-    }
-
-    bool shadow_deposit(IlluminationMaps& maps, const Hit& hit, const Pencil& pencil, Vec3 apex,
-                        bool occluded_line, Tally& tally) const {
-        Side side = arrival_side(pencil.axis, hit.ng);
-        int map = sides_.map_index(hit.surface, side);
-        if (map < 0) return false;
-        Vec3 n = side == kFront ? hit.ng : -hit.ng;
-        double t = length(hit.p - light_.center);
-        double k = settings_.footprint_sigma;
-        FootprintPair fp{footprint_on_plane(pencil.axis, pencil.du * k, t, n),
-                         footprint_on_plane(pencil.axis, pencil.dv * k, t, n)};
-        if (occluded_line && settings_.confusion) {
-            double to_apex = length(apex - light_.center);
-            double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
-            FootprintPair conf =
-                confusion_footprint(pencil.axis, n, length(hit.p - apex), sin_beta);
-            if (conf.area() > fp.area()) fp = conf;
-        }
-        bool negate = occluded_line && settings_.form == ShadowForm::Negative;
-        splat(maps, map, hit, negate ? -cell_power_ : cell_power_, fp);
-        ++tally.shadow_splats;
-        return true;
-    }
-
-    void splat(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-               const FootprintPair& fp) const {
-        Splat s;
-        s.surface = map;
-        s.prim = hit.prim;
-        s.p = hit.p;
-        s.power = power;
-        s.a = fp.a;
-        s.b = fp.b;
-        maps.splat(s, settings_.kernel);
-    }
-
-    // The exact paraxial rays from the centre: if either meets a different surface than the
-    // axial ray (or nothing), the pencil straddles an edge: an illumination event.
-    void check_paraxials(const Pencil& pencil, const Hit& axial, Tally& tally) const {
-        for (Vec3 e : {pencil.du, pencil.dv}) {
-            Hit h = scene_.intersect(Ray{light_.center, normalize(pencil.axis + e), INFINITY}, kQuery);
-            ++tally.rays.light;
-            if (h.surface != axial.surface) {
-                ++tally.edge_events;
-                return;
-            }
-        }
-    }
-
-    // Follows a beam that has just hit a specular surface.
-    void scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, Tally& tally) const {
-        if (beam.specular >= settings_.max_specular) return;
-        const Surface& surf = scene_.surface(hit.surface);
-        const Material& m = scene_.material_of(hit.surface);
-        Vec3 d = beam.ray.direction;
-        double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
-        Vec3 n = hit.ng * sign;
-        auto branch = [&](Vec3 dir, Rgb weight, bool refracted, double eta) {
-            Beam child = beam;
-            child.power = beam.power * weight;
-            if (max_component(child.power) < settings_.min_weight * max_component(cell_power_))
-                return;
-            child.specular = beam.specular + 1;
-            if (refracted) {
-                child.pencil = refract_differentials(beam.pencil, d, n, eta, dir, surf, sign);
-                child.confusion = refract_differentials(beam.confusion, d, n, eta, dir, surf, sign);
-            } else {
-                child.pencil = reflect_differentials(beam.pencil, d, n, surf, sign);
-                child.confusion = reflect_differentials(beam.confusion, d, n, surf, sign);
-            }
-            child.ray = scene_.spawn_ray(hit, dir);
-            advance(child, rng, tally);
-        };
-        if (m.type == MaterialType::Mirror) {
-            branch(reflect(d, n), m.reflectance, false, 1);
-        } else if (m.type == MaterialType::Dielectric) {
-            DielectricSplit split = split_dielectric(m, d, hit.ng);
-            double eta = sign > 0 ? 1.0 / m.ior : m.ior;
-            branch(split.reflected.direction, split.reflected.weight, false, 1);
-            if (split.transmitted)
-                branch(split.transmitted->direction, split.transmitted->weight, true, eta);
-        }
-    }
-
-    // Traces a beam's next segment and acts on what it meets.
-    void advance(Beam& beam, Rng& rng, Tally& tally) const {
-        Hit hit = scene_.intersect(beam.ray, kQuery);
-        ++(beam.from_diffuse ? tally.rays.diffuse : tally.rays.caustic);
-        if (!hit.hit_surface()) return;
-        Vec3 d = beam.ray.direction;
-        double before = cross_section(beam.pencil, d, 0);
-        double after = cross_section(beam.pencil, d, hit.t);
-        beam.pencil = transfer(beam.pencil, d, hit.t, hit.ng);
-        if (beam.has_confusion) beam.confusion = transfer(beam.confusion, d, hit.t, hit.ng);
-        const Material& m = scene_.material_of(hit.surface);
-        if (m.type != MaterialType::Diffuse) {
-            scatter_specular(beam, hit, rng, tally);
-            return;
-        }
-        if (!beam.from_diffuse && after < 0.999 * before) ++tally.convergence_events;
-        Side side = arrival_side(d, hit.ng);
-        int map = sides_.map_index(hit.surface, side);
-        Vec3 nn = side == kFront ? hit.ng : -hit.ng;
-        FootprintPair fp;
-        if (beam.from_diffuse) {
-            // The spread of the emitting patch and the ray's cone, convolved.
-            fp = combine_footprints({beam.pencil.dp[0], beam.pencil.dp[1]},
-                                    {beam.confusion.dp[0], beam.confusion.dp[1]}, nn);
-        } else {
-            double k = settings_.footprint_sigma;
-            fp = {beam.pencil.dp[0] * k, beam.pencil.dp[1] * k};
-            if (beam.has_confusion) {
-                FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
-                if (conf.area() > fp.area()) fp = conf;
-            }
-        }
-        if (map >= 0) {
-            splat(*indirect_, map, hit, beam.power, fp);
-            if (beam.from_diffuse) {
-                ++tally.diffuse_splats;
-                tally.diffuse_power += beam.power;
-            } else {
-                ++tally.caustic_splats;
-                tally.caustic_power += beam.power;
-            }
-        }
-        if (beam.bounce < settings_.bounces)
-            shoot_diffuse(hit, nn, fp, beam.power, m.reflectance, beam.bounce + 1, -1, -1, rng,
-                          tally);
-    }
-
-    // Interreflection: a cosine-distributed ray carrying the reflected power. Its kernel
-    // convolves two spreads, both widened to hold `diffuse_overlap` neighbours (density
-    // estimation): the patch it leaves (the footprint `origin` of the light that arrived),
-    // which bounds kernels near corners and contacts, and the solid angle it stands for,
-    // pi / (N cos theta) for N rays of this luminaire's diffuse shooting, which sets them far
-    // away.
-    void shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& origin, Rgb incoming,
-                       Rgb rho, int bounce, int i, int j, Rng& rng, Tally& tally) const {
-        Rgb power = incoming * rho;
-        if (max_component(power) <= 0) return;
-        if (bounce > 1) {
-            // Russian roulette on the reflectance: survivors carry power / q.
-            double q = std::min(1.0, max_component(rho));
-            if (rng.uniform() >= q) return;
-            power = power / q;
-        }
-        Vec2 u = rng.uniform2();
-        if (i >= 0) {
-            // First bounce: stratify over 8 x 8 blocks of neighbouring cells, each cell a
-            // stratum of the hemisphere (scrambled per block so strata do not line up).
-            uint64_t block = mix64(uint64_t(i / 8) * 0x9e3779b97f4a7c15ULL + uint64_t(j / 8));
-            int stratum = int((uint64_t((i % 8) * 8 + (j % 8)) + block) % 64);
-            u = Vec2((stratum % 8 + u.x) / 8, (stratum / 8 + u.y) / 8);
-        }
-        Vec3 dir = sample_cosine_hemisphere(n, u);
-        double cos = std::max(dot(dir, n), 0.05);
-        double omega = kPi / (diffuse_rays_ * cos);
-        double widen = std::sqrt(settings_.diffuse_overlap / (2 * kPi));
-        double sigma = widen * std::sqrt(omega);
-        auto e = across(dir);
-        Beam beam;
-        beam.ray = scene_.spawn_ray(hit, dir);
-        // The origin's spread is carried with no direction offset: it is moved along the ray
-        // and laid on the receiver's plane like any paraxial offset.
-        beam.pencil.dp = {origin.a * widen, origin.b * widen};
-        beam.confusion.dd = {e[0] * sigma, e[1] * sigma};
-        beam.has_confusion = true;
-        beam.from_diffuse = true;
-        beam.power = power;
-        beam.bounce = bounce;
-        advance(beam, rng, tally);
-    }
-
-    const TraceableScene& scene_;
-    const SidedMaps& sides_;
-    const LightPassSettings& settings_;
-    const SphereLuminaire& light_;
-    size_t light_index_;
+    const PencilTracer& tracer_;
+    const LightPassSettings& s_;
     Grid grid_;
-    Rgb cell_power_;
-    double diffuse_rays_;
-    IlluminationMaps* occluded_ = nullptr;
-    IlluminationMaps* unoccluded_ = nullptr;
-    IlluminationMaps* indirect_ = nullptr;
+    size_t light_;
 };
+
+// Refinement targets of the initial cells: max_refine levels at an edge event, one level less
+// per cell of (Chebyshev) distance from it, capped where kernels would shrink below a texel.
+std::vector<uint8_t> refinement_band(const std::vector<uint8_t>& edge,
+                                     const std::vector<uint8_t>& cap, Grid g, int levels,
+                                     std::vector<uint8_t>& kind) {
+    std::vector<uint8_t> target(edge.size(), 0);
+    kind.assign(edge.size(), 0);
+    int reach = levels - 1;
+    for (int i = 0; i < g.nu; ++i)
+        for (int j = 0; j < g.nv; ++j) {
+            if (!edge[size_t(i) * size_t(g.nv) + size_t(j)]) continue;
+            for (int di = -reach; di <= reach; ++di)
+                for (int dj = -reach; dj <= reach; ++dj) {
+                    int ii = i + di, jj = ((j + dj) % g.nv + g.nv) % g.nv;  // v wraps around
+                    if (ii < 0 || ii >= g.nu) continue;
+                    size_t k = size_t(ii) * size_t(g.nv) + size_t(jj);
+                    int want = std::min<int>(levels - std::max(std::abs(di), std::abs(dj)), cap[k]);
+                    if (want > target[k]) {
+                        target[k] = uint8_t(want);
+                        kind[k] = edge[size_t(i) * size_t(g.nv) + size_t(j)];
+                    }
+                }
+        }
+    return target;
+}
 
 }  // namespace
 
@@ -350,32 +174,56 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
     std::mutex progress_mutex;
 
     for (size_t li = 0; li < lights.size(); ++li) {
-        // A coarse look at what the luminaire sees, to size the interreflection kernels.
-        Grid coarse{32, 64};
-        int diffuse_hits = 0;
-        for (int i = 0; i < coarse.nu; ++i)
-            for (int j = 0; j < coarse.nv; ++j) {
-                Vec3 d = sphere_direction((i + 0.5) / coarse.nu, (j + 0.5) / coarse.nv);
-                Hit h = scene.intersect(Ray{lights[li].center, d, INFINITY}, RayQuery{true});
-                ++out.rays.feeler;
-                if (h.hit_surface() && scene.material_of(h.surface).type == MaterialType::Diffuse)
-                    ++diffuse_hits;
-            }
-        double diffuse_rays = double(grid.cells()) * diffuse_hits / double(coarse.cells());
-        Worker worker(scene, sides, targets, settings, li, grid, diffuse_rays);
+        Feeler feeler(scene, lights[li], grid, settings.feeler_block, settings.feeler);
+        out.rays.feeler += uint64_t(feeler.rays);
+        // The feeler's view also sizes the interreflection kernels.
+        double diffuse_rays = double(grid.cells()) * feeler.diffuse_fraction();
+        PencilTracer tracer(scene, sides, targets, settings, li, diffuse_rays);
+        AdaptiveSampler sampler(tracer, settings, grid, li);
 
         std::vector<Tally> rows(size_t(grid.nu));
+        for (Tally& t : rows) t.by_surface.assign(scene.surfaces().size(), 0);
+        std::vector<int64_t> skipped(size_t(grid.nu), 0);
+        std::vector<uint8_t> target(size_t(grid.cells()), 0), kind(target.size(), 0);
+        if (settings.adaptive && settings.max_refine > 0) {
+            std::vector<uint8_t> edge(target.size(), 0), cap(target.size(), 0);
+            double cu = 1.0 / grid.nu, cv = 1.0 / grid.nv;
+            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+                for (int j = 0; j < grid.nv; ++j) {
+                    if (!feeler.sampled(int(i), j)) continue;
+                    Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
+                    size_t k = i * size_t(grid.nv) + size_t(j);
+                    edge[k] = p.edge ? 1 : (p.focus && settings.refine_focus ? 2 : 0);
+                    // Halving the cell halves the kernel: levels until it is about a texel.
+                    double levels = std::isfinite(p.kernel_texels)
+                                        ? std::floor(std::log2(std::max(1.0, p.kernel_texels)))
+                                        : settings.max_refine;
+                    cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
+                }
+            });
+            target = refinement_band(edge, cap, grid, settings.max_refine, kind);
+        }
         parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
             Tally& t = rows[i];
-            t.by_surface.assign(scene.surfaces().size(), 0);
-            for (int j = 0; j < grid.nv; ++j) worker.trace_cell(int(i), j, t);
+            for (int j = 0; j < grid.nv; ++j) {
+                if (!feeler.sampled(int(i), j)) {
+                    ++skipped[i];
+                    continue;
+                }
+                size_t k = i * size_t(grid.nv) + size_t(j);
+                sampler.sample(int64_t(i), j, 0, target[k],
+                               kind[k] == 2 ? SpotKind::FocusAdded : SpotKind::EdgeAdded, int(i), j,
+                               t);
+            }
             int64_t done = ++rows_done;
             if (progress && (done % 16 == 0 || done == rows_total)) {
                 std::lock_guard<std::mutex> lock(progress_mutex);
                 progress("light pass", double(done) / double(rows_total));
             }
         });
-        for (const Tally& t : rows) {
+        std::vector<SpotSample> spots;
+        for (size_t i = 0; i < rows.size(); ++i) {
+            const Tally& t = rows[i];
             out.rays += t.rays;
             out.shadow_splats += t.shadow_splats;
             out.caustic_splats += t.caustic_splats;
@@ -384,9 +232,14 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
             out.convergence_events += t.convergence_events;
             out.caustic_power += t.caustic_power;
             out.diffuse_power += t.diffuse_power;
+            out.refined_cells += int64_t(t.refined_cells);
+            out.samples += int64_t(t.accepted_cells);
+            out.skipped_cells += skipped[i];
             for (size_t s = 0; s < t.by_surface.size(); ++s)
                 out.shadow_rays_by_surface[s] += t.by_surface[s];
+            spots.insert(spots.end(), t.spots.begin(), t.spots.end());
         }
+        out.spots.push_back(std::move(spots));
         out.cells += grid.cells();
     }
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

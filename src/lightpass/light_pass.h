@@ -18,7 +18,9 @@
 #include <vector>
 
 #include "core/stats.h"
+#include "lightpass/spot_diagram.h"
 #include "geometry/traceable_scene.h"
+#include "maps/illumination_map.h"
 #include "maps/sided_maps.h"
 #include "render/progressive.h"
 #include "scene/scene.h"
@@ -26,9 +28,9 @@
 namespace penumbra {
 
 struct LightPassSettings {
-    int64_t light_rays = 1 << 20;  // pencils per luminaire
+    int64_t light_rays = 1 << 18;  // pencils per luminaire on the initial grid
     SplatKernel kernel = SplatKernel::Elliptical;
-    ShadowForm form = ShadowForm::Negative;
+    ShadowForm form = ShadowForm::Ratio;
     bool confusion = true;         // widen by the luminaire's cone (off: point source)
     double footprint_sigma = 0.6;  // kernel sigma in units of the cell spacing on the receiver
     // Jitter each pencil within its cell. Off, the pencils form a lattice and Gaussians of
@@ -43,6 +45,23 @@ struct LightPassSettings {
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 48;
     bool caustics = true;
+    // Adaptive sampling on illumination events (ALGORITHM.md 4): a cell whose paraxial rays
+    // meet other surfaces, or whose caustic wavefront converges (cross-section shrinking below
+    // `convergence_ratio` over its last segment), is split into four, down to `max_refine`
+    // levels or until its kernels are about one texel.
+    bool adaptive = true;
+    int max_refine = 3;
+    double convergence_ratio = 0.5;
+    // Refine at caustic foci too. Off by default: caustic kernels of different widths that
+    // meet where refined and unrefined cells border overlap unevenly, and without the ratio
+    // form's normalisation that ripple measured worse than no refinement (see the notes of
+    // the adaptive-sampling issue). Focus events are still found, counted and drawn.
+    bool refine_focus = false;
+    // The feeler pass: one ray per `feeler_block` x `feeler_block` cells; only blocks where
+    // it or a neighbour met geometry are sampled in full.
+    bool feeler = true;
+    int feeler_block = 8;
+    bool record_spots = false;  // keep the samples for the spot diagram
     int threads = 0;
     uint64_t seed = 1;
 };
@@ -56,11 +75,15 @@ struct LightPassResult {
     // its axial ray hit (or missed), or a caustic wavefront converged.
     uint64_t edge_events = 0;
     uint64_t convergence_events = 0;
-    int64_t cells = 0;
+    int64_t cells = 0;          // cells of the initial grids
+    int64_t skipped_cells = 0;  // left out because the feeler pass saw nothing near them
+    int64_t refined_cells = 0;  // split on an event
+    int64_t samples = 0;        // accepted samples (cells whose deposits were applied)
     Rgb caustic_power{0.0};  // deposited by pencils that went through specular surfaces
     Rgb diffuse_power{0.0};  // deposited by interreflection rays
     // Shadow rays (line segments) that reached each scene surface.
     std::vector<uint64_t> shadow_rays_by_surface;
+    std::vector<std::vector<SpotSample>> spots;  // per luminaire, if record_spots
     double seconds = 0;
 };
 

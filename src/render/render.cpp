@@ -6,6 +6,7 @@
 #include "geometry/camera.h"
 #include "geometry/traceable_scene.h"
 #include "lightpass/light_pass.h"
+#include "lightpass/spot_diagram.h"
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
 
@@ -125,6 +126,10 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     lps.confusion = settings.confusion;
     lps.caustics = settings.caustics;
     lps.bounces = settings.bounces;
+    lps.adaptive = settings.adaptive;
+    lps.max_refine = settings.max_refine;
+    lps.feeler = settings.feeler;
+    lps.record_spots = settings.keep_spots;
     lps.threads = settings.threads;
     lps.seed = settings.seed;
     LightPassResult lp =
@@ -173,6 +178,9 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.add_figure("shadow_splats", double(lp.shadow_splats));
     out.stats.add_figure("caustic_splats", double(lp.caustic_splats));
     out.stats.add_figure("diffuse_splats", double(lp.diffuse_splats));
+    out.stats.add_figure("light_pass_samples", double(lp.samples));
+    out.stats.add_figure("refined_cells", double(lp.refined_cells));
+    out.stats.add_figure("feeler_skipped_cells", double(lp.skipped_cells));
     out.stats.add_figure("edge_events", double(lp.edge_events));
     out.stats.add_figure("convergence_events", double(lp.convergence_events));
     uint64_t dropped = 0;
@@ -190,6 +198,9 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
         int s = sides.surface_of(info.surface);
         out.stats.surfaces[size_t(s)].map_texels += info.texels;
     }
+    for (size_t i = 0; i < lp.spots.size() && settings.keep_spots; ++i)
+        out.spot_diagrams.push_back(
+            {"luminaire" + std::to_string(i), draw_spot_diagram(lp.spots[i], 1024)});
     if (settings.keep_maps)
         for (MapImage& m : sides.maps().images()) out.maps.push_back({m.name, std::move(m.irradiance)});
     return out;

@@ -20,6 +20,7 @@ struct RenderResult {
     Image image;
     RenderStats stats;
     std::vector<NamedImage> maps;  // illumination maps, when asked for (two-pass only)
+    std::vector<NamedImage> spot_diagrams;  // one per luminaire, when asked for
 };
 
 RenderResult render(const Scene& scene, const RenderSettings& settings,

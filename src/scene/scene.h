@@ -108,12 +108,16 @@ struct RenderSettings {
     double exposure = 0;  // stops, applied to the PNG only
 
     // Two-pass method.
-    int64_t light_rays = 1 << 20;  // pencils per luminaire
+    int64_t light_rays = 1 << 18;  // pencils per luminaire on the initial grid
     SplatShape kernel = SplatShape::Elliptical;
-    ShadowForm shadow_form = ShadowForm::Negative;
+    ShadowForm shadow_form = ShadowForm::Ratio;
     bool confusion = true;       // superquadric of confusion (off: point-source shadows)
     bool caustics = true;        // pencils through mirrors and glass
     int bounces = 3;             // diffuse interreflection depth in the light pass (0 = none)
+    bool adaptive = true;        // refine light-pass cells on illumination events
+    int max_refine = 3;          // levels of refinement
+    bool feeler = true;          // skip directions a coarse feeler pass found empty
+    bool keep_spots = false;     // return the spot diagram (for --spot-diagram)
     double map_density = 0;      // texels per unit length; 0 = from the view
     double map_memory_mb = 2048; // cap on all illumination maps together
     bool keep_maps = false;      // return the maps' images (for --maps-out)

@@ -1,0 +1,416 @@
+#include "lightpass/pencil_tracer.h"
+
+#include "lightpass/differentials.h"
+#include "lightpass/pencil.h"
+#include "optics/bsdf.h"
+
+namespace penumbra {
+
+namespace {
+
+constexpr RayQuery kLightQuery{true};
+
+// Two unit vectors across direction d.
+std::array<Vec3, 2> across(Vec3 d) {
+    Frame f(d);
+    return {f.s, f.t};
+}
+
+// Area of the wavefront's cross-section (offsets projected across the ray) after travelling t.
+double cross_section(const RayDifferentials& r, Vec3 d, double t) {
+    Vec3 a = r.dp[0] + r.dd[0] * t, b = r.dp[1] + r.dd[1] * t;
+    a = a - d * dot(a, d);
+    b = b - d * dot(b, d);
+    return length(cross(a, b));
+}
+
+// The smaller principal standard deviation of a footprint (the kernel's minor axis).
+double minor_sigma(const FootprintPair& fp) {
+    double aa = dot(fp.a, fp.a), bb = dot(fp.b, fp.b), ab = dot(fp.a, fp.b);
+    double mean = 0.5 * (aa + bb), r = std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab);
+    return std::sqrt(std::max(0.0, mean - r));
+}
+
+}  // namespace
+
+// A pencil in flight after its first hit: the axial ray, its paraxial differentials, and
+// (for light from the luminaire through specular surfaces) the confusion pair.
+struct PencilTracer::Beam {
+    Ray ray;
+    RayDifferentials pencil;     // light pencils: full cell extent; diffuse rays: 1 sigma
+    RayDifferentials confusion;  // 1 sigma of the luminaire's disc, from the first specular hit
+    bool has_confusion = false;
+    bool from_diffuse = false;   // shot by interreflection
+    Rgb power{0.0};
+    Rgb cell_power{0.0};         // what the sample started with (for the weight cut-off)
+    int specular = 0;
+    int bounce = 0;
+};
+
+PencilTracer::PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
+                           const LightPassTargets& targets, const LightPassSettings& settings,
+                           size_t light_index, double diffuse_rays)
+    : scene_(scene),
+      sides_(sides),
+      settings_(settings),
+      light_(scene.luminaires()[light_index]),
+      light_index_(light_index),
+      diffuse_rays_(std::max(1.0, diffuse_rays)) {
+    bool ratio = settings.form == ShadowForm::Ratio;
+    occluded_ = targets.occluded[ratio ? light_index : 0];
+    unoccluded_ = ratio ? targets.unoccluded[light_index] : nullptr;
+    indirect_ = targets.indirect ? targets.indirect : occluded_;
+    texel_size_.assign(size_t(sides.map_count()), INFINITY);
+    for (const MapInfo& info : occluded_->info())
+        if (info.surface >= 0 && info.surface < sides.map_count())
+            texel_size_[size_t(info.surface)] = info.texel_size;
+}
+
+void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
+                       const FootprintPair& fp, SampleOutcome& out, SplatList& list) const {
+    Splat s;
+    s.surface = map;
+    s.prim = hit.prim;
+    s.p = hit.p;
+    s.power = power;
+    s.a = fp.a;
+    s.b = fp.b;
+    list.add(maps, s);
+    double texel = texel_size_[size_t(map)];
+    if (texel > 0 && std::isfinite(texel))
+        out.min_kernel_texels = std::min(out.min_kernel_texels, minor_sigma(fp) / texel);
+}
+
+SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int i, int j,
+                                  bool events, Rng& rng, SplatList& list, Tally& tally) const {
+    SampleOutcome out;
+    Pencil pencil = make_pencil(u, v, cu, cv);
+    Rgb cell_power = light_.power * (cu * cv);
+
+    Ray ray{light_.center, pencil.axis, INFINITY};
+    Hit hit = scene_.intersect(ray, kLightQuery);
+    ++tally.rays.light;
+    if (!hit.hit_surface()) return out;
+    out.hit = true;
+    shadow_line(pencil.axis, pencil.du, pencil.dv, hit, cell_power, out, list, tally);
+
+    const Material& m = scene_.material_of(hit.surface);
+    if (m.type == MaterialType::Diffuse) {
+        // The direct light here is the eye pass's analytic term; what it reflects is not.
+        if (settings_.bounces > 0) {
+            Side side = arrival_side(pencil.axis, hit.ng);
+            Vec3 n = side == kFront ? hit.ng : -hit.ng;
+            double k = settings_.footprint_sigma;
+            FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
+                                 footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
+            shoot_diffuse(hit, n, origin, cell_power, m.reflectance, 1, i, j, rng, out, list,
+                          tally);
+        }
+    } else if (settings_.caustics) {
+        Beam beam;
+        beam.ray = ray;
+        beam.power = beam.cell_power = cell_power;
+        beam.pencil.dd = {pencil.du, pencil.dv};
+        beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
+        if (settings_.confusion) {
+            // Seen from the first specular hit the luminaire spans asin(R / distance): rays
+            // from all of it meet here and leave in a cone (ALGORITHM.md 3.6).
+            double d = length(hit.p - light_.center);
+            double sin_b = std::min(1.0, light_.radius / d);
+            double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
+            auto e = across(ray.direction);
+            beam.confusion.dd = {e[0] * sigma, e[1] * sigma};
+            beam.has_confusion = true;
+        }
+        scatter_specular(beam, hit, rng, out, list, tally);
+    }
+
+    if (!events) out.convergence = false;
+    if (out.convergence) ++tally.convergence_events;
+    return out;
+}
+
+Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally) const {
+    Probe p;
+    Pencil pencil = make_pencil(u, v, cu, cv);
+    std::vector<int> centre =
+        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus);
+    // An edge matters only where some line crosses more than one surface or goes through a
+    // specular one (a shadow or caustic boundary), not between two plainly lit surfaces.
+    bool layered = centre.size() > 1;
+    for (Vec3 corner : {pencil.du * 0.5 + pencil.dv * 0.5, -(pencil.du * 0.5 + pencil.dv * 0.5)}) {
+        std::vector<int> other = path_signature(normalize(pencil.axis + corner), tally);
+        if (other != centre) {
+            layered = layered || other.size() > 1;
+            p.edge = p.edge || layered;
+        }
+    }
+    if (p.edge) ++tally.edge_events;
+    if (p.focus) ++tally.convergence_events;
+    return p;
+}
+
+void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit,
+                               Rgb power, SampleOutcome& out, SplatList& list,
+                               Tally& tally) const {
+    Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
+    // Splats the line's power where it crosses a lit side: negated into the occluded map in
+    // the paper's form; in the ratio form into the occluded map O and, with the very same
+    // kernel, into the unoccluded map U, so that whatever the kernels do (overlap unevenly
+    // where refined and unrefined cells meet) cancels in O / U.
+    auto deposit = [&](const Hit& h, bool occluded_line) {
+        Side side = arrival_side(axis, h.ng);
+        int map = sides_.map_index(h.surface, side);
+        if (map < 0) return false;
+        Vec3 n = side == kFront ? h.ng : -h.ng;
+        double t = length(h.p - light_.center);
+        double k = settings_.footprint_sigma;
+        FootprintPair fp{footprint_on_plane(axis, du * k, t, n),
+                         footprint_on_plane(axis, dv * k, t, n)};
+        if (occluded_line && settings_.confusion) {
+            double to_apex = length(apex - light_.center);
+            double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
+            FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
+            if (conf.area() > fp.area()) fp = conf;
+        }
+        if (occluded_line) {
+            bool negate = settings_.form == ShadowForm::Negative;
+            add(*occluded_, map, h, negate ? -power : power, fp, out, list);
+            ++out.shadow_splats;
+        }
+        if (unoccluded_) {
+            add(*unoccluded_, map, h, power, fp, out, list);
+            ++out.shadow_splats;
+        }
+        return true;
+    };
+    deposit(hit, false);
+    for (int crossing = 1; crossing < settings_.max_crossings; ++crossing) {
+        Ray ray = scene_.spawn_ray(hit, axis);
+        hit = scene_.intersect(ray, kLightQuery);
+        ++tally.rays.shadow;
+        if (!hit.hit_surface()) return;
+        ++tally.by_surface[size_t(hit.surface)];
+        if (deposit(hit, true)) out.shadow = true;
+        apex = hit.p;
+    }
+}
+
+std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* kernel_texels,
+                                              const Pencil& pencil, bool* converging) const {
+    std::vector<int> sig;
+    Ray ray{light_.center, dir, INFINITY};
+    Hit hit = scene_.intersect(ray, kLightQuery);
+    ++tally.rays.light;
+    sig.push_back(hit.surface);
+    if (!hit.hit_surface()) return sig;
+    Hit first = hit;
+    // The pencil's footprint, in texels, where the line crosses a mapped side: the widest
+    // says how far refinement can go before kernels shrink below a texel.
+    auto measure = [&](const Hit& h) {
+        if (!kernel_texels) return;
+        Side side = arrival_side(dir, h.ng);
+        int map = sides_.map_index(h.surface, side);
+        if (map < 0) return;
+        Vec3 n = side == kFront ? h.ng : -h.ng;
+        double k = settings_.footprint_sigma;
+        FootprintPair fp{footprint_on_plane(dir, pencil.du * k, h.t, n),
+                         footprint_on_plane(dir, pencil.dv * k, h.t, n)};
+        double texel = texel_size_[size_t(map)];
+        if (texel > 0 && std::isfinite(texel))
+            *kernel_texels = std::max(*kernel_texels == INFINITY ? 0.0 : *kernel_texels,
+                                      minor_sigma(fp) / texel);
+    };
+    measure(hit);
+    double t = hit.t;
+    for (int crossing = 1; crossing < settings_.max_crossings; ++crossing) {
+        hit = scene_.intersect(scene_.spawn_ray(hit, dir), kLightQuery);
+        ++tally.rays.light;
+        if (!hit.hit_surface()) break;
+        t += hit.t;
+        Hit at = hit;
+        at.t = t;
+        measure(at);
+        sig.push_back(hit.surface);
+    }
+    if (!settings_.caustics || scene_.material_of(first.surface).type == MaterialType::Diffuse)
+        return sig;
+    // The strongest branch of the specular chain from the first hit, with the pencil's
+    // differentials carried along when asked: a wavefront converging onto the diffuse surface
+    // at the end is a focus event.
+    sig.push_back(-2);
+    hit = first;
+    Vec3 d = dir;
+    RayDifferentials diff;
+    diff.dd = {pencil.du, pencil.dv};
+    diff = transfer(diff, d, first.t, first.ng);
+    for (int k = 0; k < 8 && hit.hit_surface(); ++k) {
+        const Material& m = scene_.material_of(hit.surface);
+        const Surface& surf = scene_.surface(hit.surface);
+        double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
+        Vec3 n = hit.ng * sign;
+        Vec3 in = d;
+        if (m.type == MaterialType::Mirror) {
+            d = reflect(d, n);
+            diff = reflect_differentials(diff, in, n, surf, sign);
+        } else {
+            DielectricSplit split = split_dielectric(m, d, hit.ng);
+            bool refracts = split.transmitted &&
+                            max_component(split.transmitted->weight) >= split.reflected.weight.x;
+            d = refracts ? split.transmitted->direction : split.reflected.direction;
+            diff = refracts ? refract_differentials(diff, in, n, sign > 0 ? 1.0 / m.ior : m.ior, d,
+                                                    surf, sign)
+                            : reflect_differentials(diff, in, n, surf, sign);
+            sig.push_back(refracts ? -3 : -4);
+        }
+        hit = scene_.intersect(scene_.spawn_ray(hit, d), kLightQuery);
+        ++tally.rays.light;
+        sig.push_back(hit.surface);
+        if (!hit.hit_surface()) break;
+        double before = cross_section(diff, d, 0), after = cross_section(diff, d, hit.t);
+        diff = transfer(diff, d, hit.t, hit.ng);
+        if (scene_.material_of(hit.surface).type == MaterialType::Diffuse) {
+            if (converging && after < settings_.convergence_ratio * before) *converging = true;
+            Side side = arrival_side(d, hit.ng);
+            int map = sides_.map_index(hit.surface, side);
+            if (kernel_texels && map >= 0) {
+                double k = settings_.footprint_sigma;
+                double texel = texel_size_[size_t(map)];
+                double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
+                if (texel > 0 && std::isfinite(texel))
+                    *kernel_texels =
+                        std::max(*kernel_texels == INFINITY ? 0.0 : *kernel_texels, sigma);
+            }
+            break;
+        }
+    }
+    return sig;
+}
+
+void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng,
+                                    SampleOutcome& out, SplatList& list, Tally& tally) const {
+    if (beam.specular >= settings_.max_specular) return;
+    const Surface& surf = scene_.surface(hit.surface);
+    const Material& m = scene_.material_of(hit.surface);
+    Vec3 d = beam.ray.direction;
+    double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
+    Vec3 n = hit.ng * sign;
+    auto branch = [&](Vec3 dir, Rgb weight, bool refracted, double eta) {
+        Beam child = beam;
+        child.power = beam.power * weight;
+        if (max_component(child.power) < settings_.min_weight * max_component(beam.cell_power))
+            return;
+        child.specular = beam.specular + 1;
+        if (refracted) {
+            child.pencil = refract_differentials(beam.pencil, d, n, eta, dir, surf, sign);
+            child.confusion = refract_differentials(beam.confusion, d, n, eta, dir, surf, sign);
+        } else {
+            child.pencil = reflect_differentials(beam.pencil, d, n, surf, sign);
+            child.confusion = reflect_differentials(beam.confusion, d, n, surf, sign);
+        }
+        child.ray = scene_.spawn_ray(hit, dir);
+        advance(child, rng, out, list, tally);
+    };
+    if (m.type == MaterialType::Mirror) {
+        branch(reflect(d, n), m.reflectance, false, 1);
+    } else if (m.type == MaterialType::Dielectric) {
+        DielectricSplit split = split_dielectric(m, d, hit.ng);
+        double eta = sign > 0 ? 1.0 / m.ior : m.ior;
+        branch(split.reflected.direction, split.reflected.weight, false, 1);
+        if (split.transmitted)
+            branch(split.transmitted->direction, split.transmitted->weight, true, eta);
+    }
+}
+
+void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& list,
+                           Tally& tally) const {
+    Hit hit = scene_.intersect(beam.ray, kLightQuery);
+    ++(beam.from_diffuse ? tally.rays.diffuse : tally.rays.caustic);
+    if (!hit.hit_surface()) return;
+    Vec3 d = beam.ray.direction;
+    double before = cross_section(beam.pencil, d, 0);
+    double after = cross_section(beam.pencil, d, hit.t);
+    beam.pencil = transfer(beam.pencil, d, hit.t, hit.ng);
+    if (beam.has_confusion) beam.confusion = transfer(beam.confusion, d, hit.t, hit.ng);
+    const Material& m = scene_.material_of(hit.surface);
+    if (m.type != MaterialType::Diffuse) {
+        scatter_specular(beam, hit, rng, out, list, tally);
+        return;
+    }
+    if (!beam.from_diffuse && after < settings_.convergence_ratio * before) out.convergence = true;
+    Side side = arrival_side(d, hit.ng);
+    int map = sides_.map_index(hit.surface, side);
+    Vec3 nn = side == kFront ? hit.ng : -hit.ng;
+    FootprintPair fp;
+    if (beam.from_diffuse) {
+        // The spread of the emitting patch and the ray's cone, convolved.
+        fp = combine_footprints({beam.pencil.dp[0], beam.pencil.dp[1]},
+                                {beam.confusion.dp[0], beam.confusion.dp[1]}, nn);
+    } else {
+        double k = settings_.footprint_sigma;
+        fp = {beam.pencil.dp[0] * k, beam.pencil.dp[1] * k};
+        if (beam.has_confusion) {
+            FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
+            if (conf.area() > fp.area()) fp = conf;
+        }
+    }
+    if (map >= 0) {
+        add(*indirect_, map, hit, beam.power, fp, out, list);
+        if (beam.from_diffuse) {
+            ++out.diffuse_splats;
+            out.diffuse_power += beam.power;
+        } else {
+            ++out.caustic_splats;
+            out.caustic_power += beam.power;
+            out.caustic = true;
+        }
+    }
+    if (beam.bounce < settings_.bounces)
+        shoot_diffuse(hit, nn, fp, beam.power, m.reflectance, beam.bounce + 1, -1, -1, rng, out,
+                      list, tally);
+}
+
+// Interreflection: a cosine-distributed ray carrying the reflected power. Its kernel
+// convolves two spreads, both widened to hold `diffuse_overlap` neighbours (density
+// estimation): the patch it leaves (the footprint `origin` of the light that arrived), which
+// bounds kernels near corners and contacts, and the solid angle it stands for,
+// pi / (N cos theta) for N rays of this luminaire's diffuse shooting, which sets them far away.
+void PencilTracer::shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& origin,
+                                 Rgb incoming, Rgb rho, int bounce, int i, int j, Rng& rng,
+                                 SampleOutcome& out, SplatList& list, Tally& tally) const {
+    Rgb power = incoming * rho;
+    if (max_component(power) <= 0) return;
+    if (bounce > 1) {
+        // Russian roulette on the reflectance: survivors carry power / q.
+        double q = std::min(1.0, max_component(rho));
+        if (rng.uniform() >= q) return;
+        power = power / q;
+    }
+    Vec2 u = rng.uniform2();
+    if (i >= 0) {
+        // First bounce: stratify over 8 x 8 blocks of neighbouring cells, each cell a stratum
+        // of the hemisphere (scrambled per block so strata do not line up).
+        uint64_t block = mix64(uint64_t(i / 8) * 0x9e3779b97f4a7c15ULL + uint64_t(j / 8));
+        int stratum = int((uint64_t((i % 8) * 8 + (j % 8)) + block) % 64);
+        u = Vec2((stratum % 8 + u.x) / 8, (stratum / 8 + u.y) / 8);
+    }
+    Vec3 dir = sample_cosine_hemisphere(n, u);
+    double cos = std::max(dot(dir, n), 0.05);
+    double omega = kPi / (diffuse_rays_ * cos);
+    double widen = std::sqrt(settings_.diffuse_overlap / (2 * kPi));
+    double sigma = widen * std::sqrt(omega);
+    auto e = across(dir);
+    Beam beam;
+    beam.ray = scene_.spawn_ray(hit, dir);
+    // The origin's spread is carried with no direction offset: it is moved along the ray and
+    // laid on the receiver's plane like any paraxial offset.
+    beam.pencil.dp = {origin.a * widen, origin.b * widen};
+    beam.confusion.dd = {e[0] * sigma, e[1] * sigma};
+    beam.has_confusion = true;
+    beam.from_diffuse = true;
+    beam.power = beam.cell_power = power;
+    beam.bounce = bounce;
+    advance(beam, rng, out, list, tally);
+}
+
+}  // namespace penumbra

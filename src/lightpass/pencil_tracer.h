@@ -1,0 +1,100 @@
+// One light-pass sample: a pencil from a luminaire's centre over one cell of directions,
+// traced through everything it meets (ALGORITHM.md 3, steps 3-6), its deposits collected in
+// a splat list, and the illumination events it found reported (ALGORITHM.md 4).
+#pragma once
+
+#include <vector>
+
+#include "core/rng.h"
+#include "core/stats.h"
+#include "geometry/traceable_scene.h"
+#include "lightpass/light_pass.h"
+#include "lightpass/pencil.h"
+#include "lightpass/splat_list.h"
+#include "lightpass/spot_diagram.h"
+
+namespace penumbra {
+
+// What one row of cells counted; rows are summed in order afterwards.
+struct Tally {
+    RayCounts rays;
+    std::vector<uint64_t> by_surface;
+    uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
+    uint64_t edge_events = 0, convergence_events = 0;
+    uint64_t refined_cells = 0, accepted_cells = 0;
+    Rgb caustic_power{0.0}, diffuse_power{0.0};
+    std::vector<SpotSample> spots;
+};
+
+struct SampleOutcome {
+    bool edge = false;         // paraxial rays met other surfaces (or nothing)
+    bool convergence = false;  // a caustic wavefront converged onto a diffuse surface
+    bool hit = false;          // the axial ray met a surface
+    bool shadow = false;       // it deposited negative power (or occluded line power)
+    bool caustic = false;      // it deposited light through mirrors or glass
+    // The narrowest kernel deposited, in texels of its map (refinement stops near one).
+    double min_kernel_texels = INFINITY;
+    // Counts of what `list` holds, added to the tally only if the sample is accepted.
+    uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
+    Rgb caustic_power{0.0}, diffuse_power{0.0};
+};
+
+// What the cheap look before sampling found about a cell (ALGORITHM.md 4).
+struct Probe {
+    bool edge = false;   // the centre's and the corners' rays visit different surfaces
+    bool focus = false;  // its caustic wavefront converges onto a diffuse surface
+    // The widest kernel the cell's pencil would deposit along its line, in texels.
+    double kernel_texels = INFINITY;
+};
+
+class PencilTracer {
+public:
+    PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
+                 const LightPassTargets& targets, const LightPassSettings& settings,
+                 size_t light_index, double diffuse_rays);
+
+    // Exact rays at the cell's centre and two opposite corners, followed through every
+    // crossing and along the strongest branch of any specular chain: an edge event when their
+    // sequences of surfaces differ.
+    Probe probe(double u, double v, double cu, double cv, Tally& tally) const;
+
+    // Traces the cell centred at (u, v) of extent (cu, cv); `events` asks for convergence
+    // events to be reported. Deposits go to `list`.
+    SampleOutcome trace(double u, double v, double cu, double cv, int i, int j, bool events,
+                        Rng& rng, SplatList& list, Tally& tally) const;
+
+    const SphereLuminaire& light() const { return light_; }
+
+private:
+    struct Beam;
+    struct Path;
+
+    void shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
+                     SampleOutcome& out, SplatList& list, Tally& tally) const;
+    void scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, SampleOutcome& out,
+                          SplatList& list, Tally& tally) const;
+    void advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& list, Tally& tally) const;
+    void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
+                       Rgb rho, int bounce, int i, int j, Rng& rng, SampleOutcome& out,
+                       SplatList& list, Tally& tally) const;
+    void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
+             const struct FootprintPair& fp, SampleOutcome& out, SplatList& list) const;
+    // The surfaces an exact ray from the centre meets: its shadow line, then the strongest
+    // branch of its specular chain. Edges show as differences between neighbours.
+    // With `kernel_texels`, also the widest footprint of `pencil` along the line.
+    std::vector<int> path_signature(Vec3 dir, Tally& tally, double* kernel_texels = nullptr,
+                                    const Pencil& pencil = {}, bool* converging = nullptr) const;
+
+    const TraceableScene& scene_;
+    const SidedMaps& sides_;
+    const LightPassSettings& settings_;
+    const SphereLuminaire& light_;
+    size_t light_index_;
+    double diffuse_rays_;
+    std::vector<double> texel_size_;  // per map
+    IlluminationMaps* occluded_ = nullptr;
+    IlluminationMaps* unoccluded_ = nullptr;
+    IlluminationMaps* indirect_ = nullptr;
+};
+
+}  // namespace penumbra

@@ -1,0 +1,31 @@
+// Deferred splat lists (ALGORITHM.md 3.7): the deposits of one sample's whole ray tree, held
+// until the sample is accepted. On an illumination event the list is thrown away and the
+// sample's cell is split instead, so nothing already deposited has to be un-shot.
+#pragma once
+
+#include <vector>
+
+#include "maps/illumination_map.h"
+
+namespace penumbra {
+
+struct Deposit {
+    IlluminationMaps* maps;
+    Splat splat;
+};
+
+class SplatList {
+public:
+    void add(IlluminationMaps& maps, const Splat& s) { items_.push_back({&maps, s}); }
+    void clear() { items_.clear(); }
+    bool empty() const { return items_.empty(); }
+    const std::vector<Deposit>& items() const { return items_; }
+    void apply(SplatKernel kernel) const {
+        for (const Deposit& d : items_) d.maps->splat(d.splat, kernel);
+    }
+
+private:
+    std::vector<Deposit> items_;
+};
+
+}  // namespace penumbra
