@@ -155,9 +155,13 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                                Tally& tally) const {
     Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
-    // the paper's form; in the ratio form into the occluded map O and, with the very same
-    // kernel, into the unoccluded map U, so that whatever the kernels do (overlap unevenly
-    // where refined and unrefined cells meet) cancels in O / U.
+    // the paper's form, with the larger of the pencil and the confusion footprint. In the
+    // ratio form the occluded map O gets it positive, and the unoccluded map U gets every
+    // crossing, occluded or not, with the pencil footprint alone: U is the line density the
+    // analytic term stands for, so it must not depend on occlusion; and where refined and
+    // unrefined cells meet (there the confusion is narrow and O's kernels are the pencil's
+    // too) the uneven overlap of kernels of different widths is the same in O and U and
+    // cancels in O / U.
     auto deposit = [&](const Hit& h, bool occluded_line) {
         Side side = arrival_side(axis, h.ng);
         int map = sides_.map_index(h.surface, side);
@@ -165,21 +169,22 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         Vec3 n = side == kFront ? h.ng : -h.ng;
         double t = length(h.p - light_.center);
         double k = settings_.footprint_sigma;
-        FootprintPair fp{footprint_on_plane(axis, du * k, t, n),
-                         footprint_on_plane(axis, dv * k, t, n)};
-        if (occluded_line && settings_.confusion) {
-            double to_apex = length(apex - light_.center);
-            double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
-            FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
-            if (conf.area() > fp.area()) fp = conf;
-        }
+        const FootprintPair pencil_fp{footprint_on_plane(axis, du * k, t, n),
+                                      footprint_on_plane(axis, dv * k, t, n)};
         if (occluded_line) {
+            FootprintPair fp = pencil_fp;
+            if (settings_.confusion) {
+                double to_apex = length(apex - light_.center);
+                double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
+                FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
+                if (conf.area() > fp.area()) fp = conf;
+            }
             bool negate = settings_.form == ShadowForm::Negative;
             add(*occluded_, map, h, negate ? -power : power, fp, out, list);
             ++out.shadow_splats;
         }
         if (unoccluded_) {
-            add(*unoccluded_, map, h, power, fp, out, list);
+            add(*unoccluded_, map, h, power, pencil_fp, out, list);
             ++out.shadow_splats;
         }
         return true;
@@ -324,7 +329,9 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng,
 
 void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& list,
                            Tally& tally) const {
-    Hit hit = scene_.intersect(beam.ray, kLightQuery);
+    // Scattered light does meet luminaires, and ends there: they absorb what reaches them,
+    // as in the reference path tracer. (Lines from a luminaire's centre pass through them.)
+    Hit hit = scene_.intersect(beam.ray);
     ++(beam.from_diffuse ? tally.rays.diffuse : tally.rays.caustic);
     if (!hit.hit_surface()) return;
     Vec3 d = beam.ray.direction;

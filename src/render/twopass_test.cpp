@@ -55,7 +55,8 @@ TEST(TwoPass, UnoccludedPlaneIsTheClosedForm) {
             double expected = unoccluded_irradiance(l, {x, 0, z}, {0, 1, 0}).x;
             EXPECT_NEAR(tp.floor_irradiance(x, z), expected, 1e-9 * expected);
         }
-    EXPECT_EQ(tp.light.shadow_splats, 0u);  // nothing occludes: nothing deposited
+    // Nothing occludes: nothing is deposited as occluded.
+    EXPECT_EQ(tp.occluded[0]->total_power(), Rgb(0.0));
 }
 
 TEST(TwoPass, UmbraOfALargeOccluderIsDark) {
@@ -96,23 +97,31 @@ double penumbra_l1(const TwoPass& tp, const Scene& s, double x0, double x1, int 
     return err / ref;
 }
 
+// The paper's form with uniform sampling, and the default (ratio form, adaptive).
 TEST(TwoPass, PenumbraMatchesTheExactVisibleFraction) {
     for (double radius : {0.15, 0.4}) {
         Scene s = sphere_over_floor(radius);
-        LightPassSettings lps;
-        lps.light_rays = 1 << 20;
-        lps.bounces = 0;
-        TwoPass tp(s, lps, MapSettings{});
-        // From the umbra's centre out past the penumbra's outer edge.
-        double l1 = penumbra_l1(tp, s, 0.0, 1.4, 70);
-        RecordProperty("penumbra_l1_r" + std::to_string(int(radius * 100)), std::to_string(l1));
-        std::printf("penumbra L1 (luminaire radius %.2f): %.4f\n", radius, l1);
-        EXPECT_LT(l1, 0.05) << "luminaire radius " << radius;
-        // Without the superquadric of confusion the shadow is hard and the error large:
-        // the test can tell the two apart.
-        lps.confusion = false;
-        TwoPass hard(s, lps, MapSettings{});
-        EXPECT_GT(penumbra_l1(hard, s, 0.0, 1.4, 70), 1.5 * l1) << "luminaire radius " << radius;
+        for (ShadowForm form : {ShadowForm::Negative, ShadowForm::Ratio})
+            for (bool adaptive : {form == ShadowForm::Ratio}) {
+                LightPassSettings lps;
+                lps.light_rays = 1 << 20;
+                lps.bounces = 0;
+                lps.form = form;
+                lps.adaptive = adaptive;
+                TwoPass tp(s, lps, MapSettings{});
+                // From the umbra's centre out past the penumbra's outer edge.
+                double l1 = penumbra_l1(tp, s, 0.0, 1.4, 70);
+                std::printf("penumbra L1 (luminaire radius %.2f, %s form, %s): %.4f\n", radius,
+                            form == ShadowForm::Ratio ? "ratio" : "negative",
+                            adaptive ? "adaptive" : "uniform", l1);
+                EXPECT_LT(l1, 0.05) << "luminaire radius " << radius;
+                // Without the superquadric of confusion the shadow is hard and the error
+                // large: the test can tell the two apart.
+                lps.confusion = false;
+                TwoPass hard(s, lps, MapSettings{});
+                EXPECT_GT(penumbra_l1(hard, s, 0.0, 1.4, 70), 1.5 * l1)
+                    << "luminaire radius " << radius;
+            }
     }
 }
 
