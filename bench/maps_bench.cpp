@@ -1,7 +1,8 @@
 // Illumination-map splatting speed (ALGORITHM.md sections 3.5 and 5): splats per second for
-// the elliptical kernel and the paper's circular shortcut at 1, 4 and 16 texels of sigma, and
-// the texel updates per second behind them, on a planar map (the common case) and on the
-// curved maps (disc, cube map) whose kernels are evaluated in world space.
+// the elliptical kernel and the paper's circular shortcut at 1, 4, 16, 64 and 256 texels of
+// sigma (the wide ones are the light pass's interreflection and divergent caustic kernels), and
+// the texel updates per second and per splat behind them, on a planar map (the common case) and on
+// the curved maps (disc, cube map) whose kernels are evaluated in world space.
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -93,9 +94,12 @@ void run(benchmark::State& state, SurfaceKind kind, SplatKernel kernel) {
         f.maps.splat(f.splats[k++ & 4095], kernel);
     }
     state.SetItemsProcessed(int64_t(state.iterations()));
-    if (state.thread_index() == 0)
-        state.counters["texel_updates/s"] = benchmark::Counter(
-            double(f.maps.texel_updates() - before), benchmark::Counter::kIsRate);
+    if (state.thread_index() == 0) {
+        double updates = double(f.maps.texel_updates() - before);
+        state.counters["texel_updates/s"] =
+            benchmark::Counter(updates, benchmark::Counter::kIsRate);
+        state.counters["texels/splat"] = updates / double(state.iterations() * state.threads());
+    }
 }
 
 void BM_SplatPlanarElliptical(benchmark::State& s) {
@@ -114,12 +118,12 @@ void BM_SplatSphereCircular(benchmark::State& s) {
     run(s, SurfaceKind::Sphere, SplatKernel::Circular);
 }
 
-BENCHMARK(BM_SplatPlanarElliptical)->Arg(1)->Arg(4)->Arg(16);
-BENCHMARK(BM_SplatPlanarCircular)->Arg(1)->Arg(4)->Arg(16);
+BENCHMARK(BM_SplatPlanarElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
+BENCHMARK(BM_SplatPlanarCircular)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatPlanarElliptical)->Arg(4)->Threads(2)->UseRealTime();
-BENCHMARK(BM_SplatDiscElliptical)->Arg(1)->Arg(4)->Arg(16);
-BENCHMARK(BM_SplatSphereElliptical)->Arg(1)->Arg(4)->Arg(16);
-BENCHMARK(BM_SplatSphereCircular)->Arg(4);
+BENCHMARK(BM_SplatDiscElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
+BENCHMARK(BM_SplatSphereElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
+BENCHMARK(BM_SplatSphereCircular)->Arg(4)->Arg(64);
 
 // Lookups: the eye pass's side.
 void BM_IrradianceLookup(benchmark::State& state) {

@@ -28,7 +28,7 @@
 namespace penumbra {
 
 struct LightPassSettings {
-    int64_t light_rays = 1 << 18;  // pencils per luminaire on the initial grid
+    int64_t light_rays = 1 << 20;  // pencils per luminaire on the initial grid
     SplatKernel kernel = SplatKernel::Elliptical;
     ShadowForm form = ShadowForm::Ratio;
     bool confusion = true;         // widen by the luminaire's cone (off: point source)
@@ -43,7 +43,7 @@ struct LightPassSettings {
     int bounces = 3;              // diffuse interreflection depth (0 = none)
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
-    double diffuse_overlap = 48;
+    double diffuse_overlap = 256;
     bool caustics = true;
     // Adaptive sampling on illumination events (ALGORITHM.md 4): a cell whose paraxial rays
     // meet other surfaces, or whose caustic wavefront converges (cross-section shrinking below

@@ -1,6 +1,7 @@
 #include "maps/illumination_map.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cstdio>
 #include <stdexcept>
@@ -9,12 +10,20 @@
 
 namespace penumbra {
 
+// A map and its coarser levels; level k's texels start at offset[k] in the power array.
+struct IlluminationMaps::Pyramid {
+    std::vector<SurfaceMap> levels;
+    std::vector<const SurfaceMap*> level_ptrs;
+    std::vector<size_t> offset;
+    size_t first_flag = 0;  // index of level 0's flag in touched_
+};
+
 struct IlluminationMaps::Layout {
-    std::vector<SurfaceMap> maps;
+    std::vector<Pyramid> maps;
     std::vector<int> surface_map;  // surface -> index into maps, or -1
-    std::vector<size_t> offset;    // first texel of each map in the power array
     std::vector<MapInfo> info;
-    size_t texels = 0;
+    size_t texels = 0;  // all levels of all maps
+    size_t levels = 0;  // all levels of all maps
     size_t table_bytes = 0;
     double quanta_per_watt = 1;
 };
@@ -49,6 +58,9 @@ namespace {
 
 constexpr double kMiB = 1024.0 * 1024.0;
 
+// Levels per pyramid at most (the level pointers live on the stack in splat_impl()).
+constexpr int kMaxLevels = 24;
+
 double estimated_bytes(const SurfaceMap& m) {
     double texels = m.planned_texels;
     double bytes = texels * double(sizeof(TexelPower));
@@ -57,6 +69,29 @@ double estimated_bytes(const SurfaceMap& m) {
     if (m.kind == MapKind::Cube)
         bytes += texels * sizeof(float) + double(m.resolution) * m.resolution * sizeof(double);
     return bytes;
+}
+
+double estimated_bytes(const std::vector<SurfaceMap>& levels) {
+    double bytes = 0;
+    for (const SurfaceMap& m : levels) bytes += estimated_bytes(m);
+    return bytes;
+}
+
+// Level 0 at resolution R, then R / 2^k (rounded up) while that is 4 texels or more and the
+// grid still shrinks to at most half the texels of the level above.
+std::vector<SurfaceMap> plan_pyramid(const Surface& s, int surface, int resolution, int log2) {
+    std::vector<SurfaceMap> levels{plan_surface_map(s, surface, resolution)};
+    levels[0].log2_resolution = log2;
+    if (levels[0].too_large) return levels;
+    for (int k = 1; k < kMaxLevels; ++k) {
+        int r = int((int64_t(resolution) + (int64_t(1) << k) - 1) >> k);
+        if (r < 4) break;
+        SurfaceMap m = plan_surface_map(s, surface, r);
+        if (m.too_large || m.planned_texels > 0.5 * levels.back().planned_texels) break;
+        m.log2_resolution = log2 >= 0 ? log2 - k : -1;
+        levels.push_back(std::move(m));
+    }
+    return levels;
 }
 
 SurfaceKind kind_of(const SurfaceMap& m, const std::vector<Surface>& surfaces) {
@@ -74,21 +109,22 @@ double nominal_texel_size(const SurfaceMap& m) {
     }
 }
 
-[[noreturn]] void throw_over_cap(const std::vector<SurfaceMap>& plans,
+[[noreturn]] void throw_over_cap(const std::vector<std::vector<SurfaceMap>>& plans,
                                  const std::vector<Surface>& surfaces, double total,
                                  const MapSettings& settings) {
-    const SurfaceMap* big = &plans[0];
+    const std::vector<SurfaceMap>* big = &plans[0];
     for (const auto& m : plans)
         if (estimated_bytes(m) > estimated_bytes(*big)) big = &m;
+    const SurfaceMap& top = big->front();
     char buf[512];
-    std::string size = big->too_large ? "more than 2^36 texels"
-                                      : std::to_string(big->width) + " x " +
-                                            std::to_string(big->height) + " texels";
+    std::string size =
+        top.too_large ? "more than 2^36 texels"
+                      : std::to_string(top.width) + " x " + std::to_string(top.height) + " texels";
     std::snprintf(buf, sizeof(buf),
                   "illumination maps need %.1f MiB, over the memory cap of %.1f MiB; the largest "
-                  "is surface '%s' at resolution %d (%s, %.1f MiB). %s",
+                  "is surface '%s' at resolution %d (%s, %.1f MiB with its coarser levels). %s",
                   total / kMiB, double(settings.memory_cap_bytes) / kMiB,
-                  surfaces[size_t(big->surface)].name.c_str(), big->resolution, size.c_str(),
+                  surfaces[size_t(top.surface)].name.c_str(), top.resolution, size.c_str(),
                   estimated_bytes(*big) / kMiB,
                   settings.map_density > 0 ? "Lower map_density or raise the memory cap."
                                            : "Lower max_log2 or raise the memory cap.");
@@ -109,12 +145,11 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
     assert(settings.reference_power > 0);
     auto layout = std::make_shared<Layout>();
     layout->quanta_per_watt = 0x1p50 / settings.reference_power;
-    std::vector<SurfaceMap> plans;
+    std::vector<std::vector<SurfaceMap>> plans;
     for (size_t i = 0; i < surfaces.size(); ++i) {
         if (i >= wants_map.size() || !wants_map[i]) continue;
         MapResolution r = choose_resolution(surfaces[i], camera, settings);
-        plans.push_back(plan_surface_map(surfaces[i], int(i), r.resolution));
-        plans.back().log2_resolution = r.log2;
+        plans.push_back(plan_pyramid(surfaces[i], int(i), r.resolution, r.log2));
     }
     std::vector<int> reduced(plans.size(), 0);
     auto total_bytes = [&] {
@@ -128,25 +163,29 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         if (settings.map_density > 0) throw_over_cap(plans, surfaces, total, settings);
         int pick = -1;
         for (size_t k = 0; k < plans.size(); ++k)
-            if (plans[k].log2_resolution > settings.min_log2 &&
+            if (plans[k][0].log2_resolution > settings.min_log2 &&
                 (pick < 0 || estimated_bytes(plans[k]) > estimated_bytes(plans[size_t(pick)])))
                 pick = int(k);
         if (pick < 0) throw_over_cap(plans, surfaces, total, settings);
-        SurfaceMap& m = plans[size_t(pick)];
-        int n = m.log2_resolution - 1;
-        m = plan_surface_map(surfaces[size_t(m.surface)], m.surface, 1 << n);
-        m.log2_resolution = n;
+        std::vector<SurfaceMap>& m = plans[size_t(pick)];
+        int n = m[0].log2_resolution - 1, surface = m[0].surface;
+        m = plan_pyramid(surfaces[size_t(surface)], surface, 1 << n, n);
         ++reduced[size_t(pick)];
     }
-    parallel_for(plans.size(), 0, [&](size_t k) { build_tables(plans[k]); });
+    std::vector<SurfaceMap*> all;
+    for (auto& p : plans)
+        for (SurfaceMap& m : p) all.push_back(&m);
+    parallel_for(all.size(), 0, [&](size_t k) { build_tables(*all[k]); });
 
     layout->surface_map.assign(surfaces.size(), -1);
+    layout->maps.resize(plans.size());
     for (size_t k = 0; k < plans.size(); ++k) {
-        const SurfaceMap& m = plans[k];
+        Pyramid& p = layout->maps[k];
+        p.levels = std::move(plans[k]);
+        p.first_flag = layout->levels;
+        layout->levels += p.levels.size();
+        const SurfaceMap& m = p.levels[0];
         layout->surface_map[size_t(m.surface)] = int(k);
-        layout->offset.push_back(layout->texels);
-        layout->texels += m.texel_count();
-        layout->table_bytes += m.table_bytes();
         MapInfo info;
         info.surface = m.surface;
         info.name = surfaces[size_t(m.surface)].name;
@@ -160,13 +199,21 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
                       : m.kind == MapKind::Cube ? 6
                                                 : 1;
         info.texels = m.texel_count();
+        info.levels = int(p.levels.size());
         info.texel_size = nominal_texel_size(m);
-        info.bytes = m.table_bytes() + m.texel_count() * sizeof(TexelPower);
+        for (const SurfaceMap& l : p.levels) {
+            p.level_ptrs.push_back(&l);
+            p.offset.push_back(layout->texels);
+            layout->texels += l.texel_count();
+            layout->table_bytes += l.table_bytes();
+            info.pyramid_texels += l.texel_count();
+            info.bytes += l.table_bytes() + l.texel_count() * sizeof(TexelPower);
+        }
         layout->info.push_back(std::move(info));
     }
-    layout->maps = std::move(plans);
     layout_ = std::move(layout);
     power_.assign(layout_->texels, TexelPower{});
+    touched_.assign(layout_->levels, 0);
     counters_->reset();
 }
 
@@ -174,77 +221,135 @@ IlluminationMaps IlluminationMaps::empty_copy() const {
     IlluminationMaps copy;
     copy.layout_ = layout_;
     copy.power_.assign(layout_->texels, TexelPower{});
+    copy.touched_.assign(layout_->levels, 0);
     return copy;
 }
 
 void IlluminationMaps::clear() {
     std::fill(power_.begin(), power_.end(), TexelPower{});
+    std::fill(touched_.begin(), touched_.end(), 0);
     counters_->reset();
 }
 
 bool IlluminationMaps::has_map(int surface) const { return map(surface) != nullptr; }
 
-const SurfaceMap* IlluminationMaps::map(int surface) const {
+const IlluminationMaps::Pyramid* IlluminationMaps::pyramid(int surface) const {
     if (surface < 0 || size_t(surface) >= layout_->surface_map.size()) return nullptr;
     int k = layout_->surface_map[size_t(surface)];
     return k < 0 ? nullptr : &layout_->maps[size_t(k)];
 }
 
-const TexelPower* IlluminationMaps::texels_of(int surface) const {
-    return power_.data() + layout_->offset[size_t(layout_->surface_map[size_t(surface)])];
+const SurfaceMap* IlluminationMaps::map(int surface, int level) const {
+    const Pyramid* p = pyramid(surface);
+    if (!p || level < 0 || size_t(level) >= p->levels.size()) return nullptr;
+    return &p->levels[size_t(level)];
 }
 
-TexelPower* IlluminationMaps::texels_of(int surface) {
-    return power_.data() + layout_->offset[size_t(layout_->surface_map[size_t(surface)])];
+int IlluminationMaps::levels(int surface) const {
+    const Pyramid* p = pyramid(surface);
+    return p ? int(p->levels.size()) : 0;
 }
 
-void IlluminationMaps::splat(const Splat& s, SplatKernel kernel) {
+const TexelPower* IlluminationMaps::texels_of(const Pyramid& p, int level) const {
+    return power_.data() + p.offset[size_t(level)];
+}
+
+TexelPower* IlluminationMaps::texels_of(const Pyramid& p, int level) {
+    return power_.data() + p.offset[size_t(level)];
+}
+
+void IlluminationMaps::touch(const Pyramid& p, int level) {
+    uint8_t& flag = touched_[p.first_flag + size_t(level)];
+    std::atomic_ref<uint8_t> f(flag);
+    if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
+}
+
+bool IlluminationMaps::touched(const Pyramid& p, int level) const {
+    uint8_t& flag = const_cast<uint8_t&>(touched_[p.first_flag + size_t(level)]);
+    return std::atomic_ref<uint8_t>(flag).load(std::memory_order_relaxed) != 0;
+}
+
+void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level) {
     Counters::Shard& c = counters_->mine();
-    const SurfaceMap* m = map(s.surface);
-    int written = m ? splat_into(*m, texels_of(s.surface), layout_->quanta_per_watt, s, kernel) : 0;
+    const Pyramid* p = pyramid(s.surface);
+    int written = 0;
+    unsigned used = 0;
+    if (p) {
+        std::array<TexelPower*, kMaxLevels> texels;
+        for (size_t k = 0; k < p->levels.size(); ++k) texels[k] = texels_of(*p, int(k));
+        written = splat_into(p->level_ptrs, std::span(texels.data(), p->levels.size()),
+                             layout_->quanta_per_watt, s, kernel, level, &used);
+    }
     if (written == 0) {
         c.dropped.fetch_add(1, std::memory_order_relaxed);
         return;
     }
+    for (int k = 0; k < int(p->levels.size()); ++k)
+        if (used >> k & 1) touch(*p, k);
     c.splats.fetch_add(1, std::memory_order_relaxed);
     c.updates.fetch_add(uint64_t(written), std::memory_order_relaxed);
 }
 
+void IlluminationMaps::splat(const Splat& s, SplatKernel kernel) { splat_impl(s, kernel, -1); }
+
 void IlluminationMaps::splat(std::span<const Splat> splats, SplatKernel kernel) {
-    for (const Splat& s : splats) splat(s, kernel);
+    for (const Splat& s : splats) splat_impl(s, kernel, -1);
 }
 
-Vec3 IlluminationMaps::texel_irradiance(const SurfaceMap& m, int chart, size_t index) const {
-    const int64_t* p = texels_of(m.surface)[index].rgb;
-    double inv = 1 / (layout_->quanta_per_watt * m.texel_area(chart, index));
-    return {double(p[0]) * inv, double(p[1]) * inv, double(p[2]) * inv};
+void IlluminationMaps::splat_at_level(const Splat& s, SplatKernel kernel, int level) {
+    assert(level >= 0);
+    splat_impl(s, kernel, level);
 }
 
-Vec3 IlluminationMaps::irradiance(int surface, Vec3 p, int prim) const {
-    const SurfaceMap* m = map(surface);
-    if (!m) return Vec3(0.0);
-    MapCoord c = to_map(*m, p, prim);
-    Taps taps = bilinear_taps(*m, c);
+Vec3 IlluminationMaps::texel_irradiance(const Pyramid& p, int level, int chart,
+                                        size_t index) const {
+    const int64_t* t = texels_of(p, level)[index].rgb;
+    double inv = 1 / (layout_->quanta_per_watt * p.levels[size_t(level)].texel_area(chart, index));
+    return {double(t[0]) * inv, double(t[1]) * inv, double(t[2]) * inv};
+}
+
+Vec3 IlluminationMaps::lookup(const Pyramid& p, int level, MapCoord c) const {
+    Taps taps = bilinear_taps(p.levels[size_t(level)], c);
     Vec3 e(0.0);
     for (int k = 0; k < taps.count; ++k)
-        e += texel_irradiance(*m, c.chart, taps.index[size_t(k)]) * taps.weight[size_t(k)];
+        e += texel_irradiance(p, level, c.chart, taps.index[size_t(k)]) * taps.weight[size_t(k)];
     return e;
 }
 
+Vec3 IlluminationMaps::irradiance(int surface, Vec3 p, int prim) const {
+    const Pyramid* py = pyramid(surface);
+    if (!py) return Vec3(0.0);
+    const SurfaceMap& fine = py->levels[0];
+    MapCoord c = to_map(fine, p, prim);
+    Vec3 e(0.0);
+    for (int k = 0; k < int(py->levels.size()); ++k)
+        if (touched(*py, k))
+            e += lookup(*py, k, k == 0 ? c : to_level(fine, py->levels[size_t(k)], c));
+    return e;
+}
+
+Vec3 IlluminationMaps::level_irradiance(int surface, int level, Vec3 p, int prim) const {
+    const Pyramid* py = pyramid(surface);
+    if (!py || level < 0 || size_t(level) >= py->levels.size()) return Vec3(0.0);
+    return lookup(*py, level, to_map(py->levels[size_t(level)], p, prim));
+}
+
 Vec3 IlluminationMaps::surface_power(int surface) const {
-    const SurfaceMap* m = map(surface);
-    if (!m) return Vec3(0.0);
-    const TexelPower* t = texels_of(surface);
+    const Pyramid* py = pyramid(surface);
+    if (!py) return Vec3(0.0);
     __int128 sum[3] = {0, 0, 0};
-    for (size_t i = 0; i < m->texel_count(); ++i)
-        for (int c = 0; c < 3; ++c) sum[c] += t[i].rgb[c];
+    for (int k = 0; k < int(py->levels.size()); ++k) {
+        const TexelPower* t = texels_of(*py, k);
+        for (size_t i = 0; i < py->levels[size_t(k)].texel_count(); ++i)
+            for (int c = 0; c < 3; ++c) sum[c] += t[i].rgb[c];
+    }
     double inv = 1 / layout_->quanta_per_watt;
     return Vec3(double(sum[0]), double(sum[1]), double(sum[2])) * inv;
 }
 
 Vec3 IlluminationMaps::total_power() const {
     Vec3 total(0.0);
-    for (const auto& m : layout_->maps) total += surface_power(m.surface);
+    for (const auto& p : layout_->maps) total += surface_power(p.levels[0].surface);
     return total;
 }
 
@@ -257,7 +362,8 @@ const std::vector<MapInfo>& IlluminationMaps::info() const { return layout_->inf
 std::vector<MapImage> IlluminationMaps::images() const {
     std::vector<MapImage> out;
     for (size_t k = 0; k < layout_->maps.size(); ++k) {
-        const SurfaceMap& m = layout_->maps[k];
+        const Pyramid& p = layout_->maps[k];
+        const SurfaceMap& m = p.levels[0];
         MapImage mi;
         mi.surface = m.surface;
         mi.name = layout_->info[k].name;
@@ -276,8 +382,13 @@ std::vector<MapImage> IlluminationMaps::images() const {
             for (int j = 0; j < r.h; ++j)
                 for (int i = 0; i < r.w; ++i) {
                     size_t idx = m.texel_index(c, i, j);
-                    if (m.texel_area(c, idx) > 0)
-                        mi.irradiance.at(ox + i, oy + j) = texel_irradiance(m, c, idx);
+                    if (m.texel_area(c, idx) <= 0) continue;
+                    Vec3 e = touched(p, 0) ? texel_irradiance(p, 0, c, idx) : Vec3(0.0);
+                    MapCoord centre{c, i + 0.5, j + 0.5};
+                    for (int l = 1; l < int(p.levels.size()); ++l)
+                        if (touched(p, l))
+                            e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
+                    mi.irradiance.at(ox + i, oy + j) = e;
                 }
         }
         out.push_back(std::move(mi));
@@ -293,20 +404,22 @@ uint64_t IlluminationMaps::texel_updates() const {
     return counters_->sum(&Counters::Shard::updates);
 }
 
-void IlluminationMaps::add_texel_power(int surface, size_t texel, Vec3 power) {
-    assert(map(surface) && texel < map(surface)->texel_count());
-    int64_t* t = texels_of(surface)[texel].rgb;
+void IlluminationMaps::add_texel_power(int surface, int level, size_t texel, Vec3 power) {
+    assert(map(surface, level) && texel < map(surface, level)->texel_count());
+    const Pyramid& p = *pyramid(surface);
+    int64_t* t = texels_of(p, level)[texel].rgb;
     for (int c = 0; c < 3; ++c) {
         double q = power[c] * layout_->quanta_per_watt;
         std::atomic_ref<int64_t>(t[c]).fetch_add(int64_t(q + (q >= 0 ? 0.5 : -0.5)),
                                                  std::memory_order_relaxed);
     }
+    touch(p, level);
 }
 
-Vec3 IlluminationMaps::texel_power(int surface, size_t texel) const {
-    const int64_t* t = texels_of(surface)[texel].rgb;
+Vec3 IlluminationMaps::texel_power(int surface, int level, size_t texel) const {
+    const int64_t* t = texels_of(*pyramid(surface), level)[texel].rgb;
     double inv = 1 / layout_->quanta_per_watt;
-    return Vec3(double(t[0]), double(t[1]), double(t[2])) * inv;
+    return Vec3(double(t[0]) * inv, double(t[1]) * inv, double(t[2]) * inv);
 }
 
 double IlluminationMaps::quanta_per_watt() const { return layout_->quanta_per_watt; }

@@ -9,6 +9,17 @@
 // the same. The range is +-8192 * reference_power per texel and channel; a quantum is ~1e-15 of
 // the reference, far below what a pencil cell carries.
 //
+// A pyramid per map: level 0 is the map at its chosen resolution R, level k the same
+// parameterisation on a grid of about R / 2^k (a disc's or band's grid, each cube face, each
+// mesh chart coarsened; polygon and chart grids refitted to their domain, so texels stay
+// whole). A splat goes to the level where its kernel's minor-axis sigma is 2 to 4 texels
+// (splat.h), so the light pass's wide interreflection and caustic kernels cost a few hundred
+// texel writes instead of (6 sigma)^2. Each level is a complete map in its own right (E =
+// power / that level's effective texel area), and a lookup adds the bilinear lookups of all
+// levels. Levels stop where the grid would be under 4 texels across (R / 2^k < 4) or would no
+// longer shrink to at most half the texels (a mesh whose charts are a texel or two each: its
+// kernels are bounded by their charts anyway).
+//
 // Layout (the parameterisations, parameterisation.h) is immutable after build() and shared:
 // empty_copy() makes a second map set on the same layout, e.g. the "unoccluded" map U kept
 // beside the "occluded" map O (ALGORITHM.md section 3.8).
@@ -39,15 +50,18 @@ struct MapInfo {
     int reduced_by = 0;         // levels taken off n to fit the memory cap
     int width = 0, height = 0;  // storage grid (cube maps: R x 6R)
     int charts = 1;             // planar charts (meshes), cube faces (6), or 1
-    size_t texels = 0;
-    double texel_size = 0;  // world length of a texel side (nominal; exact for planar maps)
-    size_t bytes = 0;       // tables plus one set of texel power
+    size_t texels = 0;          // level 0
+    int levels = 1;             // pyramid levels, level 0 included
+    size_t pyramid_texels = 0;  // all levels
+    double texel_size = 0;      // world length of a texel side (nominal; exact for planar maps)
+    size_t bytes = 0;           // tables plus one set of texel power, all levels
 };
 
 struct MapImage {
     int surface = -1;
     std::string name;  // the surface's name
-    Image irradiance;  // texel layout as stored; cube maps as a 3 x 2 grid of faces
+    Image irradiance;  // level 0's texel layout; cube maps as a 3 x 2 grid of faces. Each
+                       // texel shows the irradiance of all levels summed at its centre.
 };
 
 class IlluminationMaps {
@@ -72,15 +86,15 @@ class IlluminationMaps {
     void splat(const Splat& splat, SplatKernel kernel);
     void splat(std::span<const Splat> splats, SplatKernel kernel);
 
-    // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle); zero
-    // on surfaces without a map.
+    // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle), all
+    // pyramid levels summed; zero on surfaces without a map.
     Vec3 irradiance(int surface, Vec3 p, int prim = 0) const;
 
     // Sum of the power deposited on a surface, or on all of them.
     Vec3 surface_power(int surface) const;
     Vec3 total_power() const;
 
-    size_t memory_bytes() const;  // shared layout tables plus this set's texel power
+    size_t memory_bytes() const;  // shared layout tables plus this set's texel power (all levels)
     const std::vector<MapInfo>& info() const;
     std::vector<MapImage> images() const;
 
@@ -88,23 +102,41 @@ class IlluminationMaps {
     uint64_t dropped_splats() const;  // splats that found no map or no texel
     uint64_t texel_updates() const;   // texels written by splats
 
-    // Low level, for tests and inspection: a surface's map layout (nullptr if none), and
-    // direct texel access by the map's texel index.
-    const SurfaceMap* map(int surface) const;
-    void add_texel_power(int surface, size_t texel, Vec3 power);
-    Vec3 texel_power(int surface, size_t texel) const;
+    // Low level, for tests and inspection: a surface's map layout (nullptr if none) on level
+    // 0 or a coarser level, the number of levels (0 without a map), direct texel access by a
+    // level's texel index, and a splat forced onto a given level.
+    const SurfaceMap* map(int surface, int level = 0) const;
+    int levels(int surface) const;
+    void add_texel_power(int surface, size_t texel, Vec3 power) {
+        add_texel_power(surface, 0, texel, power);
+    }
+    void add_texel_power(int surface, int level, size_t texel, Vec3 power);
+    Vec3 texel_power(int surface, size_t texel) const { return texel_power(surface, 0, texel); }
+    Vec3 texel_power(int surface, int level, size_t texel) const;
+    // Irradiance of one level alone.
+    Vec3 level_irradiance(int surface, int level, Vec3 p, int prim = 0) const;
+    void splat_at_level(const Splat& splat, SplatKernel kernel, int level);
     double quanta_per_watt() const;
 
   private:
     struct Layout;
+    struct Pyramid;
     struct Counters;
     std::shared_ptr<const Layout> layout_;
     std::vector<TexelPower> power_;
+    // Per level of every pyramid: whether anything was deposited there (lookups skip the
+    // levels that are still empty). Set with relaxed atomic stores; only ever 0 -> 1.
+    std::vector<uint8_t> touched_;
     std::unique_ptr<Counters> counters_;
 
-    const TexelPower* texels_of(int surface) const;
-    TexelPower* texels_of(int surface);
-    Vec3 texel_irradiance(const SurfaceMap& m, int chart, size_t index) const;
+    const Pyramid* pyramid(int surface) const;
+    const TexelPower* texels_of(const Pyramid& p, int level) const;
+    TexelPower* texels_of(const Pyramid& p, int level);
+    void touch(const Pyramid& p, int level);
+    bool touched(const Pyramid& p, int level) const;
+    void splat_impl(const Splat& splat, SplatKernel kernel, int level);
+    Vec3 lookup(const Pyramid& p, int level, MapCoord c) const;
+    Vec3 texel_irradiance(const Pyramid& p, int level, int chart, size_t index) const;
 };
 
 }  // namespace penumbra

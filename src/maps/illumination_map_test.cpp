@@ -40,11 +40,170 @@ TEST(IlluminationMaps, UniformFluxReadsBackUniform) {
     EXPECT_EQ(maps.dropped_splats(), 0u);
 }
 
-// Gaussian kernels placed uniformly add up to a uniform field away from the borders (the
-// renormalisation at a border concentrates what would have spilled off it, so this is tested
-// where kernels do not reach a border): on the sphere everywhere (faces, edges, corners), the
-// band all the way round its seam, a disc, a quad and the pyramid's two-triangle base across
-// its inner diagonal.
+// The same on every coarser level of the pyramids: each level is a complete map, and a flux
+// deposited on it reads back uniform through the summed lookup (the other levels empty).
+TEST(IlluminationMaps, UniformFluxReadsBackUniformOnEveryLevel) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 5);
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        ASSERT_GE(maps.levels(si), s.kind == SurfaceKind::Mesh ? 2 : 3) << s.name;
+        for (int level = 1; level < maps.levels(si); ++level) {
+            maps.clear();
+            for (const AreaSample& at : area_samples(s, 400)) {
+                Splat sp;
+                sp.surface = si;
+                sp.prim = at.prim;
+                sp.p = at.p;
+                sp.power = Vec3(at.area);
+                maps.splat_at_level(sp, SplatKernel::Elliptical, level);
+            }
+            EXPECT_NEAR(maps.surface_power(si).x, s.area, 1e-9 * s.area);
+            double worst = 0;
+            for (const AreaSample& at : random_points(s, 2000, 17)) {
+                EXPECT_EQ(maps.level_irradiance(si, 0, at.p, at.prim), Vec3(0.0));
+                worst = std::max(worst, std::abs(maps.irradiance(si, at.p, at.prim).x - 1));
+            }
+            EXPECT_LT(worst, 0.005) << s.name << " level " << level;
+        }
+    }
+    EXPECT_EQ(maps.dropped_splats(), 0u);
+}
+
+// A uniform field of splats of mixed sizes, sigma 2 to 14 texels, so that it lands on levels 0
+// to 3 and is split between neighbouring ones, reads back uniform: on the quad, the band and
+// the sphere everywhere, on the disc away from the rim the widest kernels reach (the rim is
+// not straight), on the pyramid's base square (right-angled corners). (Narrower kernels would test
+// the sample lattice more than the maps: at 10 samples per texel sigma = 0.7 splats ripple by 2%.)
+TEST(IlluminationMaps, MixedFineAndCoarseSplatsReadBackUniform) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 7);
+    const std::vector<double> sigmas{2.0, 3.5, 7.0, 14.0};
+    std::vector<int> levels_used(surfaces.size(), 0);
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        if (s.name == "triangle") continue;  // too small for the margin of the widest kernels
+        const SurfaceMap& m = *maps.map(si);
+        double h = map_extent(s) / m.resolution;
+        auto samples = area_samples(s, 150);
+        for (size_t k = 0; k < sigmas.size(); ++k)
+            for (const AreaSample& at : samples) {
+                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+                Splat sp;
+                sp.surface = si;
+                sp.prim = at.prim;
+                sp.p = at.p;
+                sp.power = Vec3(at.area / double(sigmas.size()));
+                sp.a = f.e1 * (sigmas[k] * h);
+                sp.b = f.e2 * (sigmas[k] * h * (s.kind == SurfaceKind::Sphere ? 1.0 : 0.8));
+                maps.splat(sp, k % 2 ? SplatKernel::Circular : SplatKernel::Elliptical);
+            }
+        EXPECT_NEAR(maps.surface_power(si).x, s.area, 1e-9 * s.area);
+        for (int l = 0; l < maps.levels(si); ++l) {
+            double on_level = 0;
+            for (size_t t = 0; t < maps.map(si, l)->texel_count(); ++t)
+                on_level += maps.texel_power(si, l, t).x;
+            levels_used[size_t(si)] += on_level > 1e-3 * s.area;
+        }
+        EXPECT_GE(levels_used[size_t(si)], s.kind == SurfaceKind::Mesh ? 2 : 4) << s.name;
+        double margin = (3 * sigmas.back() + 1.5) * h, worst = 0;
+        int tested = 0;
+        for (const AreaSample& at : random_points(s, 3000, 29)) {
+            bool inside = true;
+            switch (s.kind) {
+                case SurfaceKind::Disc:
+                    inside = length(at.p - s.center) < s.radius - margin;
+                    break;
+                case SurfaceKind::Mesh:
+                    inside = at.prim < 2;  // the base square: right-angled corners only
+                    break;
+                default:
+                    break;
+            }
+            if (!inside) continue;
+            ++tested;
+            worst = std::max(worst, std::abs(maps.irradiance(si, at.p, at.prim).x - 1));
+        }
+        RecordProperty("worst_" + s.name, std::to_string(worst));
+        EXPECT_GT(tested, 30) << s.name;
+        EXPECT_LT(worst, 0.01) << s.name;
+    }
+}
+
+// Up to the border: the part of a kernel that falls across a straight border is folded back
+// (splat.h), so a uniform field of splats of sigma 2, 4 and 8 texels (levels 0, 1 and 2 of the
+// pyramid) reads back uniform right up to a quad's edges and corners and the band's ends, and
+// within ~1% at a disc's rim (the rim is taken as locally straight: the error grows as sigma /
+// radius, here 1/16). Without the fold it read 0.81 at a quad's edge texel and 1.07 three
+// texels in.
+TEST(IlluminationMaps, UniformFieldReadsBackUniformUpToTheBorder) {
+    std::vector<Surface> surfaces{make_quad(), make_disc(), make_band()};
+    IlluminationMaps maps = build_maps(surfaces, 6);
+    IlluminationMaps fine_disc = build_maps({make_disc()}, 8);
+    const std::vector<double> depths{0, 0.5, 1, 1.5, 2, 3, 4, 6, 8, 12};
+    for (double sigma : {2.0, 4.0, 8.0})
+        for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular}) {
+            maps.clear();
+            fine_disc.clear();
+            for (int si = 0; si < 4; ++si) {
+                IlluminationMaps& target = si == 3 ? fine_disc : maps;
+                int index = si == 3 ? 0 : si;
+                const Surface& s = surfaces[size_t(si == 3 ? 1 : si)];
+                if (si == 1) continue;  // the disc on the finer map set
+                const SurfaceMap& m = *target.map(index);
+                double h = map_extent(s) / m.resolution;
+                for (const AreaSample& at : area_samples(s, si == 3 ? 320 : 150)) {
+                    TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+                    Splat sp;
+                    sp.surface = index;
+                    sp.p = at.p;
+                    sp.power = Vec3(at.area);
+                    sp.a = f.e1 * (sigma * h);
+                    sp.b = f.e2 * (sigma * h * 0.7);
+                    target.splat(sp, kernel);
+                }
+            }
+            std::string what = std::to_string(int(sigma)) +
+                               (kernel == SplatKernel::Circular ? " circular" : " elliptical");
+            // Quad: along three edges and into a corner.
+            const Surface& q = surfaces[0];
+            Vec3 o = q.polygon[0], u = q.polygon[1] - o, v = q.polygon[3] - o;
+            double hq = map_extent(q) / maps.map(0)->resolution;
+            Vec3 du = normalize(u) * hq, dv = normalize(v) * hq;
+            double worst_quad = 0, worst_disc = 0, worst_band = 0;
+            for (double d : depths) {
+                for (Vec3 p : {o + u * 0.37 + dv * d, o + v * 0.43 + du * d,
+                               o + u + v * 0.61 - du * d, o + (du + dv) * d})
+                    worst_quad = std::max(worst_quad, std::abs(maps.irradiance(0, p).x - 1));
+                const Surface& disc = surfaces[1];
+                double hd = map_extent(disc) / fine_disc.map(0)->resolution;
+                for (double angle : {0.3, 1.2, 2.5, 4.0, 5.5}) {
+                    Vec3 dir = disc.frame.s * std::cos(angle) + disc.frame.t * std::sin(angle);
+                    Vec3 p = disc.center + dir * (disc.radius - d * hd);
+                    worst_disc = std::max(worst_disc, std::abs(fine_disc.irradiance(0, p).x - 1));
+                }
+                const Surface& b = surfaces[2];
+                double hb = map_extent(b) / maps.map(2)->resolution;
+                for (double angle : {0.0, 2.0, 4.5}) {
+                    Vec3 r = (b.frame.s * std::cos(angle) + b.frame.t * std::sin(angle)) * b.radius;
+                    for (Vec3 p : {b.center + r + b.frame.n * (d * hb),
+                                   b.center + r + b.frame.n * (b.height - d * hb)})
+                        worst_band = std::max(worst_band, std::abs(maps.irradiance(2, p).x - 1));
+                }
+            }
+            RecordProperty("worst_" + what, std::to_string(worst_quad) + " " +
+                                                std::to_string(worst_disc) + " " +
+                                                std::to_string(worst_band));
+            EXPECT_LT(worst_quad, 0.005) << what;
+            EXPECT_LT(worst_disc, 0.02) << what;
+            EXPECT_LT(worst_band, 0.005) << what;
+        }
+}
+
+// Gaussian kernels placed uniformly add up to a uniform field away from the borders (borders:
+// the test above): on the sphere everywhere (faces, edges, corners), the band all the way
+// round its seam, a disc, a quad and the pyramid's two-triangle base across its inner
+// diagonal.
 TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
     auto surfaces = all_surfaces();
     IlluminationMaps maps = build_maps(surfaces, 6);

@@ -106,6 +106,19 @@ PlanarChart make_chart(const std::vector<Vec3>& points, const std::vector<int>& 
     return c;
 }
 
+// Records piece edge q (from corner q to the next corner of its piece) as a chart border,
+// oriented with the piece on its left. Scaling by hu, hv > 0 keeps the orientation, so "left"
+// holds in texel and in world coordinates alike.
+void add_border(PlanarChart& c, int piece, int q) {
+    int first = c.piece_start[size_t(piece)], end = c.piece_start[size_t(piece + 1)];
+    Vec2 a = c.piece_points[size_t(q)], b = c.piece_points[size_t(q + 1 < end ? q + 1 : first)];
+    Vec2 centroid{0, 0};
+    for (int k = first; k < end; ++k) centroid = centroid + c.piece_points[size_t(k)];
+    centroid = centroid * (1.0 / (end - first));
+    double side = (b.x - a.x) * (centroid.y - a.y) - (b.y - a.y) * (centroid.x - a.x);
+    c.borders.push_back(side >= 0 ? ChartBorder{a, b} : ChartBorder{b, a});
+}
+
 int find_root(std::vector<int>& parent, int i) {
     while (parent[size_t(i)] != i) {
         parent[size_t(i)] = parent[size_t(parent[size_t(i)])];
@@ -128,6 +141,7 @@ void plan_polygon(SurfaceMap& m, const Surface& s, double h) {
                                poly[(best + 1) % poly.size()] - poly[best], h, 0, &texels);
     m.planned_texels = texels;
     if (c.rect.w == 0) return;
+    for (int q = 0; q < int(poly.size()); ++q) add_border(c, 0, q);
     m.width = c.rect.w;
     m.height = c.rect.h;
     m.charts.push_back(std::move(c));
@@ -203,7 +217,7 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
             for (int k = 0; k < 3; ++k) {
                 uint64_t a = uint32_t(tris[size_t(ti)][size_t(k)]);
                 uint64_t b = uint32_t(tris[size_t(ti)][size_t((k + 1) % 3)]);
-                ge.push_back({std::min(a, b) << 32 | std::max(a, b), ti});
+                ge.push_back({std::min(a, b) << 32 | std::max(a, b), int(pts.size())});
                 pts.push_back(verts[size_t(a)]);
             }
         for (size_t k = 0; k < group.size(); ++k) starts.push_back(int(3 * (k + 1)));
@@ -228,6 +242,12 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
         if (m.charts.back().rect.w == 0 || total > kMaxPlannedTexels) {
             m.planned_texels = std::max(total, kMaxPlannedTexels + 1);
             return;
+        }
+        // Edges used by one triangle of the group (by vertex index) are the chart's outline.
+        for (size_t k = 0; k < ge.size(); ++k) {
+            bool shared = (k > 0 && ge[k - 1].first == ge[k].first) ||
+                          (k + 1 < ge.size() && ge[k + 1].first == ge[k].first);
+            if (!shared) add_border(m.charts.back(), ge[k].second / 3, ge[k].second);
         }
     }
     m.planned_texels = total;
@@ -436,7 +456,8 @@ size_t SurfaceMap::table_bytes() const {
                    disc_xy.capacity() * sizeof(float) + prim_chart.capacity() * sizeof(int);
     for (const auto& c : charts)
         bytes += sizeof(PlanarChart) + c.piece_points.capacity() * sizeof(Vec2) +
-                 c.piece_start.capacity() * sizeof(int);
+                 c.piece_start.capacity() * sizeof(int) +
+                 c.borders.capacity() * sizeof(ChartBorder);
     return bytes;
 }
 
@@ -639,6 +660,18 @@ Vec3 from_map(const SurfaceMap& m, MapCoord c) {
         }
     }
     return {};
+}
+
+MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c) {
+    if (c.chart < 0) return c;
+    if (from.kind == MapKind::Planar) {
+        const PlanarChart &a = from.charts[size_t(c.chart)], &b = to.charts[size_t(c.chart)];
+        Vec3 d = a.origin - b.origin;  // the charts share their axes s, t
+        return {c.chart, (c.x * a.hu + dot(d, a.s)) / b.hu, (c.y * a.hv + dot(d, a.t)) / b.hv};
+    }
+    // Discs, bands and cube faces: the grids span the same domain.
+    GridRect ra = from.chart_rect(c.chart), rb = to.chart_rect(c.chart);
+    return {c.chart, c.x * rb.w / ra.w, c.y * rb.h / ra.h};
 }
 
 TangentFrame tangent_frame(const SurfaceMap& m, Vec3 p, MapCoord c) {

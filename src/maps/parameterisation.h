@@ -31,6 +31,13 @@ struct GridRect {
     int x0 = 0, y0 = 0, w = 0, h = 0;
 };
 
+// A straight piece of a chart's outline (an edge of its domain not shared with another of its
+// triangles), in chart texel coordinates, oriented so that the surface lies on its left.
+// Splats reflect the part of a kernel that falls across it back onto the surface (splat.h).
+struct ChartBorder {
+    Vec2 a, b;
+};
+
 // A planar chart: a rectangle of texels onto which coplanar triangles (or one convex polygon)
 // are projected in parallel along the plane normal.
 struct PlanarChart {
@@ -42,6 +49,7 @@ struct PlanarChart {
     // piece_points[piece_start[k] .. piece_start[k + 1]).
     std::vector<Vec2> piece_points;
     std::vector<int> piece_start{0};
+    std::vector<ChartBorder> borders;
     int piece_count() const { return int(piece_start.size()) - 1; }
     double texel_area() const { return hu * hv; }
 };
@@ -117,6 +125,11 @@ MapCoord to_map(const SurfaceMap& map, Vec3 p, int prim);
 
 // Map coordinates -> world point (inverse of to_map on the surface).
 Vec3 from_map(const SurfaceMap& map, MapCoord c);
+
+// The same surface point on another grid of the same surface (a coarser level of a map
+// pyramid, illumination_map.h): both maps planned from the same Surface, so charts and faces
+// correspond one to one and only the texel scale (and a mesh chart's gutter) differs.
+MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c);
 
 // Orthonormal tangent axes at a point of the surface, and how many texels one world unit
 // spans along each (exact for planar charts and bands; for discs and spheres an isotropic

@@ -1,5 +1,6 @@
 #include "maps/splat.h"
 
+#include <array>
 #include <atomic>
 #include <cassert>
 #include <vector>
@@ -31,9 +32,9 @@ struct Scratch {
     }
 };
 
-Scratch& scratch() {
-    thread_local Scratch s;
-    return s;
+Scratch& scratch(int which) {
+    thread_local Scratch s[2];
+    return s[which];
 }
 
 inline int64_t round_to_int(double x) { return int64_t(x + (x >= 0 ? 0.5 : -0.5)); }
@@ -42,10 +43,16 @@ inline void atomic_add(int64_t& target, int64_t v) {
     std::atomic_ref<int64_t>(target).fetch_add(v, std::memory_order_relaxed);
 }
 
-// Adds power * weight / sum(weights) to each texel in fixed point. Rounding every share would
-// lose or gain up to half a quantum per texel, so the rounding residual goes to the texel of
-// largest weight: the integer total is exactly round(power * scale), whatever the kernel.
-int commit(TexelPower* texels, const Scratch& s, Vec3 power, double scale) {
+double weight_sum(const Scratch& s) {
+    double sum = 0;
+    for (double w : s.weight) sum += w;
+    return sum;
+}
+
+// Adds total * weight / sum(weights) quanta to each texel. Rounding every share would lose or
+// gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
+// weight: the texels receive exactly `total`, whatever the kernel.
+int commit(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
     double sum = 0;
     size_t best = 0;
     for (size_t k = 0; k < s.weight.size(); ++k) {
@@ -53,13 +60,9 @@ int commit(TexelPower* texels, const Scratch& s, Vec3 power, double scale) {
         if (s.weight[k] > s.weight[best]) best = k;
     }
     if (!(sum > 0)) return 0;
-    double f[3], total_d[3] = {power.x * scale, power.y * scale, power.z * scale};
-    int64_t total[3], acc[3] = {0, 0, 0};
-    for (int c = 0; c < 3; ++c) {
-        assert(std::abs(total_d[c]) < 0x1p62);
-        total[c] = round_to_int(total_d[c]);
-        f[c] = total_d[c] / sum;
-    }
+    double f[3];
+    int64_t acc[3] = {0, 0, 0};
+    for (int c = 0; c < 3; ++c) f[c] = double(total[c]) / sum;
     for (size_t k = 0; k < s.weight.size(); ++k) {
         int64_t* t = texels[s.index[k]].rgb;
         double w = s.weight[k];
@@ -82,13 +85,108 @@ Inverse2 inverse(double sxx, double sxy, double syy) {
     return {syy / det, -sxy / det, sxx / det};
 }
 
+// An affine involution of chart texel coordinates, x -> L x + t: the mirror across a chart
+// border or a band end (or two perpendicular mirrors in turn, a half turn about a corner).
+struct Mirror {
+    double l00 = 1, l01 = 0, l10 = 0, l11 = 1, tx = 0, ty = 0;
+    Vec2 apply(Vec2 p) const { return {l00 * p.x + l01 * p.y + tx, l10 * p.x + l11 * p.y + ty}; }
+    Mirror then(const Mirror& o) const {  // o after this
+        return {o.l00 * l00 + o.l01 * l10,      o.l00 * l01 + o.l01 * l11,
+                o.l10 * l00 + o.l11 * l10,      o.l10 * l01 + o.l11 * l11,
+                o.l00 * tx + o.l01 * ty + o.tx, o.l10 * tx + o.l11 * ty + o.ty};
+    }
+};
+
+// A Gaussian kernel in texel coordinates: centre and covariance.
+struct GridKernel {
+    double cx, cy, sxx, sxy, syy;
+};
+
+// The kernel whose value at x is the original's at M(x): the mirror image of the kernel.
+// M is an involution, so its centre is M(centre) and its covariance L Sigma L^T.
+GridKernel mirrored(const GridKernel& k, const Mirror& m) {
+    Vec2 c = m.apply({k.cx, k.cy});
+    // L Sigma, then (L Sigma) L^T.
+    double a00 = m.l00 * k.sxx + m.l01 * k.sxy, a01 = m.l00 * k.sxy + m.l01 * k.syy;
+    double a10 = m.l10 * k.sxx + m.l11 * k.sxy, a11 = m.l10 * k.sxy + m.l11 * k.syy;
+    return {c.x, c.y, a00 * m.l00 + a01 * m.l01, a00 * m.l10 + a01 * m.l11,
+            a10 * m.l10 + a11 * m.l11};
+}
+
+constexpr int kMaxMirrors = 8;
+
+struct Mirrors {
+    int count = 0;
+    std::array<Mirror, kMaxMirrors> m;
+    std::array<Vec2, kMaxMirrors> normal;  // unit inward normal in world-scaled coordinates
+    bool push(const Mirror& mirror, Vec2 n) {
+        if (count == kMaxMirrors) return false;
+        m[size_t(count)] = mirror;
+        normal[size_t(count++)] = n;
+        return true;
+    }
+};
+
+// Edge correction (ALGORITHM.md section 5): the part of a kernel that falls across a straight
+// border is folded back across it, i.e. the kernel's mirror image across the border is added.
+// A splat still deposits exactly its power (the fold keeps mass, and the weights are
+// renormalised anyway), and a uniform field of equal kernels stays uniform right up to the
+// border: at depth d inside, the kernels centred inside reach it with Phi(d / sigma) of their
+// mass and the mirrored ones with the rest. At a right-angled corner the two mirrors commute
+// and the half turn about the corner supplies the mass beyond both, exactly again; other
+// corners are left to the renormalisation. Mirrors are taken in world-scaled coordinates
+// (x hu, y hv), where they are isometries.
+Mirrors find_mirrors(const SurfaceMap& m, int chart, const GridKernel& k) {
+    Mirrors out;
+    if (m.kind == MapKind::Band) {
+        // The band's two ends, straight in the unrolled (flat) metric.
+        double reach = 3 * std::sqrt(k.syy);
+        if (k.cy < reach) out.push({1, 0, 0, -1, 0, 0}, {0, 1});
+        if (m.height - k.cy < reach) out.push({1, 0, 0, -1, 0, 2.0 * m.height}, {0, -1});
+        return out;
+    }
+    if (m.kind != MapKind::Planar) return out;
+    const PlanarChart& c = m.charts[size_t(chart)];
+    const double hu = c.hu, hv = c.hv;
+    // The covariance in world-scaled coordinates, and the kernel's largest reach.
+    double qxx = k.sxx * hu * hu, qxy = k.sxy * hu * hv, qyy = k.syy * hv * hv;
+    double reach_max =
+        3 * std::sqrt(0.5 * (qxx + qyy) + std::sqrt(0.25 * (qxx - qyy) * (qxx - qyy) + qxy * qxy));
+    Vec2 p{k.cx * hu, k.cy * hv};
+    for (const ChartBorder& b : c.borders) {
+        Vec2 a{b.a.x * hu, b.a.y * hv}, e{(b.b.x - b.a.x) * hu, (b.b.y - b.a.y) * hv};
+        double len = std::sqrt(e.x * e.x + e.y * e.y);
+        if (!(len > 0)) continue;
+        Vec2 u = e * (1 / len), n{-u.y, u.x};
+        Vec2 d = p - a;
+        double depth = n.x * d.x + n.y * d.y, along = u.x * d.x + u.y * d.y;
+        double reach = 3 * std::sqrt(n.x * n.x * qxx + 2 * n.x * n.y * qxy + n.y * n.y * qyy);
+        if (depth >= reach || depth <= -reach || along < -reach_max || along > len + reach_max)
+            continue;
+        // X -> X - 2 (n . (X - a)) n in scaled coordinates, conjugated back to texels.
+        double off = 2 * (n.x * a.x + n.y * a.y);
+        Mirror mir{1 - 2 * n.x * n.x, -2 * n.x * n.y * hv / hu, -2 * n.x * n.y * hu / hv,
+                   1 - 2 * n.y * n.y, off * n.x / hu,           off * n.y / hv};
+        if (!out.push(mir, n)) break;
+    }
+    // Right-angled corners: both mirrors in turn.
+    int singles = out.count;
+    for (int i = 0; i < singles; ++i)
+        for (int j = i + 1; j < singles; ++j) {
+            Vec2 ni = out.normal[size_t(i)], nj = out.normal[size_t(j)];
+            if (std::abs(ni.x * nj.x + ni.y * nj.y) < 1e-6)
+                out.push(out.m[size_t(i)].then(out.m[size_t(j)]), {0, 0});
+        }
+    return out;
+}
+
 // Planar charts and bands: the map is affine (an isometry up to the axis scales), so the
 // Gaussian is evaluated directly in texel space, one row at a time. Along a row the exponent
 // is quadratic in the column, so consecutive weights follow a two-multiply recurrence and
 // only the first texel of each row needs an exp().
-void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatKernel kernel,
-                   Scratch& s) {
-    GridRect r = m.chart_rect(c.chart);
+void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKernel kernel,
+                 Scratch& s) {
+    GridRect r = m.chart_rect(chart);
     bool wrap = m.kind == MapKind::Band;
     const float* area = m.kind == MapKind::Planar ? m.area_rel.data() : nullptr;
     size_t stride = size_t(m.width);
@@ -107,27 +205,27 @@ void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatK
         }
     };
     double ey = 3 * std::sqrt(k.syy), ex = 3 * std::sqrt(k.sxx);
-    int j0 = std::max(0, int(std::ceil(c.y - ey - 0.5)));
-    int j1 = std::min(r.h - 1, int(std::floor(c.y + ey - 0.5)));
+    int j0 = std::max(0, int(std::ceil(k.cy - ey - 0.5)));
+    int j1 = std::min(r.h - 1, int(std::floor(k.cy + ey - 0.5)));
     if (kernel == SplatKernel::Circular) {
         // Axis-aligned in texel space: the weight factors into a column and a row profile
         // (one exp per row and per column, none per texel), truncated to the 3-sigma circle.
-        int c0 = int(std::ceil(c.x - ex - 0.5)), c1 = int(std::floor(c.x + ex - 0.5));
-        limit(c0, c1, c.x);
+        int c0 = int(std::ceil(k.cx - ex - 0.5)), c1 = int(std::floor(k.cx + ex - 0.5));
+        limit(c0, c1, k.cx);
         if (c1 < c0 || j1 < j0) return;
         thread_local std::vector<double> gx;
         gx.resize(size_t(c1 - c0 + 1));
         for (int i = c0; i <= c1; ++i) {
-            double dx = i + 0.5 - c.x;
+            double dx = i + 0.5 - k.cx;
             gx[size_t(i - c0)] = std::exp(-0.5 * dx * dx / k.sxx);
         }
         for (int j = j0; j <= j1; ++j) {
-            double dy = j + 0.5 - c.y;
+            double dy = j + 0.5 - k.cy;
             double rest = kTruncation2 - dy * dy / k.syy;
             if (rest <= 0) continue;
             double half = std::sqrt(rest * k.sxx);
-            int i0 = std::max(c0, int(std::ceil(c.x - half - 0.5)));
-            int i1 = std::min(c1, int(std::floor(c.x + half - 0.5)));
+            int i0 = std::max(c0, int(std::ceil(k.cx - half - 0.5)));
+            int i1 = std::min(c1, int(std::floor(k.cx + half - 0.5)));
             double gy = std::exp(-0.5 * dy * dy / k.syy);
             size_t row = size_t(r.y0 + j) * stride;
             for (int i = i0; i <= i1; ++i) {
@@ -142,16 +240,16 @@ void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatK
     Inverse2 p = inverse(k.sxx, k.sxy, k.syy);
     double step = std::exp(-p.xx);
     for (int j = j0; j <= j1; ++j) {
-        double dy = j + 0.5 - c.y;
+        double dy = j + 0.5 - k.cy;
         // Columns where the Mahalanobis distance is within 3: a quadratic in dx.
         double disc = (p.xy * dy) * (p.xy * dy) - p.xx * (p.yy * dy * dy - kTruncation2);
         if (disc < 0) continue;
         double sq = std::sqrt(disc);
         double lo = (-p.xy * dy - sq) / p.xx, hi = (-p.xy * dy + sq) / p.xx;
-        int i0 = int(std::ceil(c.x + lo - 0.5)), i1 = int(std::floor(c.x + hi - 0.5));
-        limit(i0, i1, c.x + 0.5 * (lo + hi));
+        int i0 = int(std::ceil(k.cx + lo - 0.5)), i1 = int(std::floor(k.cx + hi - 0.5));
+        limit(i0, i1, k.cx + 0.5 * (lo + hi));
         if (i1 < i0) continue;
-        double dx = i0 + 0.5 - c.x;
+        double dx = i0 + 0.5 - k.cx;
         double g = std::exp(-0.5 * (p.xx * dx * dx + 2 * p.xy * dx * dy + p.yy * dy * dy));
         double ratio = std::exp(-0.5 * (p.xx * (2 * dx + 1) + 2 * p.xy * dy));
         size_t row = size_t(r.y0 + j) * stride;
@@ -165,6 +263,17 @@ void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& k, SplatK
     }
 }
 
+// The kernel and its mirror images across the borders it reaches. A texel under both gets
+// two entries; commit() adds them as it adds any other.
+void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& ks, SplatKernel kernel,
+                   Scratch& s) {
+    GridKernel k{c.x, c.y, ks.sxx, ks.sxy, ks.syy};
+    grid_kernel(m, c.chart, k, kernel, s);
+    Mirrors mirrors = find_mirrors(m, c.chart, k);
+    for (int q = 0; q < mirrors.count; ++q)
+        grid_kernel(m, c.chart, mirrored(k, mirrors.m[size_t(q)]), kernel, s);
+}
+
 // World-space covariance (2x2 on the tangent axes) from the texel-space one: discs and
 // spheres use an isotropic local texel scale.
 Inverse2 world_inverse(const KernelShape& k, const TangentFrame& f, double* max_sigma) {
@@ -176,20 +285,32 @@ Inverse2 world_inverse(const KernelShape& k, const TangentFrame& f, double* max_
 }
 
 // Discs: the concentric map bends kernels near its diagonals and centre, so weights come from
-// distances in the disc's plane between the splat point and each texel's centroid.
+// distances in the disc's plane between the splat point and each texel's centroid. Near the
+// rim the kernel is folded back across it (the edge correction of grid_gaussian, the rim taken
+// as locally straight): a texel at radius rho also takes the kernel's value at its radial
+// mirror image, radius 2 r - rho.
 void disc_gaussian(const SurfaceMap& m, Vec3 p, const KernelShape& k, const TangentFrame& f,
                    Scratch& s) {
     double max_sigma;
     Inverse2 pw = world_inverse(k, f, &max_sigma);
     Vec3 d = p - m.center;
     Vec2 pl{dot(d, m.frame.s), dot(d, m.frame.t)};
-    // Outline of the 3-sigma ellipse (Cholesky factor of the covariance), clipped radially to
-    // the rim, mapped to the square: its bounding box bounds the kernel's texels.
+    bool fold = length(Vec3(pl.x, pl.y, 0)) > m.radius - 3 * max_sigma;
+    // Outline of the 3-sigma ellipse (Cholesky factor of the covariance) mapped to the square,
+    // points beyond the rim by their mirror images: its bounding box bounds the kernel's
+    // texels.
     double h2 = 1 / (f.texels_per_unit1 * f.texels_per_unit1);
     double l11 = std::sqrt(k.sxx * h2), l21 = k.sxy * h2 / l11;
     double l22 = std::sqrt(std::max(k.syy * h2 - l21 * l21, 0.0));
     double half = 0.5 * m.resolution;
     double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    auto extend = [&](Vec2 w) {
+        Vec2 sq = disc_to_square(w);
+        x0 = std::min(x0, (sq.x + 1) * half);
+        x1 = std::max(x1, (sq.x + 1) * half);
+        y0 = std::min(y0, (sq.y + 1) * half);
+        y1 = std::max(y1, (sq.y + 1) * half);
+    };
     for (int q = 0; q <= kBoundarySamples; ++q) {
         Vec2 o{0, 0};
         if (q < kBoundarySamples) {
@@ -198,26 +319,36 @@ void disc_gaussian(const SurfaceMap& m, Vec3 p, const KernelShape& k, const Tang
             o = {l11 * cx, l21 * cx + l22 * cy};
         }
         Vec2 w = (pl + o) * (1 / m.radius);
-        double r2 = w.x * w.x + w.y * w.y;
-        if (r2 > 1) w = w * (1 / std::sqrt(r2));
-        Vec2 sq = disc_to_square(w);
-        x0 = std::min(x0, (sq.x + 1) * half);
-        x1 = std::max(x1, (sq.x + 1) * half);
-        y0 = std::min(y0, (sq.y + 1) * half);
-        y1 = std::max(y1, (sq.y + 1) * half);
+        double r = std::sqrt(w.x * w.x + w.y * w.y);
+        if (r > 1) {
+            extend(w * (1 / r));
+            if (r < 2) extend(w * ((2 - r) / r));
+        } else {
+            extend(w);
+        }
     }
     int R = m.resolution;
     int i0 = std::max(0, int(std::floor(x0 - 1.5))),
         i1 = std::min(R - 1, int(std::floor(x1 + 1.5)));
     int j0 = std::max(0, int(std::floor(y0 - 1.5))),
         j1 = std::min(R - 1, int(std::floor(y1 + 1.5)));
+    auto weight = [&](double dx, double dy) {
+        double mq = pw.xx * dx * dx + 2 * pw.xy * dx * dy + pw.yy * dy * dy;
+        return mq < kTruncation2 ? std::exp(-0.5 * mq) - kCutValue : 0.0;
+    };
     for (int j = j0; j <= j1; ++j)
         for (int i = i0; i <= i1; ++i) {
             const float* q = &m.disc_xy[2 * (size_t(j) * size_t(R) + size_t(i))];
-            double dx = q[0] * m.radius - pl.x, dy = q[1] * m.radius - pl.y;
-            double mq = pw.xx * dx * dx + 2 * pw.xy * dx * dy + pw.yy * dy * dy;
-            if (mq < kTruncation2)
-                s.push(size_t(j) * size_t(R) + size_t(i), std::exp(-0.5 * mq) - kCutValue);
+            double qx = q[0] * m.radius, qy = q[1] * m.radius;
+            double w = weight(qx - pl.x, qy - pl.y);
+            if (fold) {
+                double rho = std::sqrt(qx * qx + qy * qy);
+                if (rho > 0) {
+                    double mirror = (2 * m.radius - rho) / rho;
+                    w += weight(qx * mirror - pl.x, qy * mirror - pl.y);
+                }
+            }
+            if (w > 0) s.push(size_t(j) * size_t(R) + size_t(i), w);
         }
 }
 
@@ -340,14 +471,28 @@ KernelShape kernel_shape(const TangentFrame& f, Vec3 a, Vec3 b, SplatKernel kern
     return k;
 }
 
-int splat_into(const SurfaceMap& m, TexelPower* texels, double scale, const Splat& sp,
-               SplatKernel kernel) {
-    MapCoord c = to_map(m, sp.p, sp.prim);
-    if (c.chart < 0) return 0;
-    TangentFrame f = tangent_frame(m, sp.p, c);
-    KernelShape k = kernel_shape(f, sp.a, sp.b, kernel);
-    Scratch& s = scratch();
+namespace {
+
+// The bilinear lookup spreads every texel's irradiance with a tent, whose variance is 1/6
+// texel^2 per axis: a field deposited with covariance Sigma reads back with Sigma + I / 6. So
+// kernels are deposited with Sigma - I / 6 (as far as the minor-axis floor allows) and read
+// back with the covariance they were given; it matters on coarse levels, where kernels span
+// 1 to 4 texels (a sigma = 1.5 texel kernel would read ~10% low at its peak).
+KernelShape deblurred(KernelShape k) {
+    if (k.bilinear) return k;
+    double take = std::min(1.0 / 6.0, minor_sigma(k) * minor_sigma(k) - kMinVariance);
+    if (take > 0) {
+        k.sxx -= take;
+        k.syy -= take;
+    }
+    return k;
+}
+
+// The weights of a splat on one level, at the point's coordinates c and tangent frame f there.
+void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame& f,
+            const KernelShape& shape, SplatKernel kernel, Scratch& s) {
     s.clear();
+    KernelShape k = deblurred(shape);
     if (!k.bilinear) {
         switch (m.kind) {
             case MapKind::Planar:
@@ -368,7 +513,93 @@ int splat_into(const SurfaceMap& m, TexelPower* texels, double scale, const Spla
         Taps t = bilinear_taps(m, c);
         for (int q = 0; q < t.count; ++q) s.push(t.index[size_t(q)], t.weight[size_t(q)]);
     }
-    return commit(texels, s, sp.power, scale);
+}
+
+// The splat's weights on `level` of the pyramid, from its coordinates on level 0.
+void gather_on_level(std::span<const SurfaceMap* const> levels, int level, const Splat& sp,
+                     MapCoord c0, SplatKernel kernel, Scratch& s) {
+    const SurfaceMap& m = *levels[size_t(level)];
+    MapCoord c = level == 0 ? c0 : to_level(*levels[0], m, c0);
+    TangentFrame f = tangent_frame(m, sp.p, c);
+    gather(m, sp, c, f, kernel_shape(f, sp.a, sp.b, kernel), kernel, s);
+}
+
+}  // namespace
+
+double minor_sigma(const KernelShape& k) {
+    double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
+    return std::sqrt(std::max(m - std::sqrt(d * d + k.sxy * k.sxy), 0.0));
+}
+
+int splat_into(const SurfaceMap& m, TexelPower* texels, double scale, const Splat& sp,
+               SplatKernel kernel) {
+    const SurfaceMap* levels[1] = {&m};
+    TexelPower* const level_texels[1] = {texels};
+    return splat_into(levels, level_texels, scale, sp, kernel);
+}
+
+int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
+               double scale, const Splat& sp, SplatKernel kernel, int level, unsigned* used) {
+    assert(!levels.empty() && levels.size() == texels.size());
+    const SurfaceMap& fine = *levels[0];
+    MapCoord c = to_map(fine, sp.p, sp.prim);
+    if (c.chart < 0) return 0;
+    int last = int(levels.size()) - 1;
+    // The share of the power that goes one level coarser.
+    double coarser = 0;
+    if (level < 0) {
+        // lambda = log2(sigma / (kLevelSigma / 2)) in level-0 texels: level floor(lambda),
+        // blended into the next by its fraction. The grids halve from level to level up to
+        // rounding their sides up, so sigma is rescaled by the actual resolutions.
+        level = 0;
+        TangentFrame f = tangent_frame(fine, sp.p, c);
+        KernelShape k = kernel_shape(f, sp.a, sp.b, kernel);
+        if (!k.bilinear) {
+            double sigma = minor_sigma(k), r0 = fine.resolution;
+            // Cube texels shrink towards the face corners (to 0.44 of the centre's side);
+            // choosing by the local size would blend a field of equal kernels differently
+            // across a face, so the nominal size 2 r / R decides.
+            if (fine.kind == MapKind::Cube) sigma *= r0 / (2 * fine.radius * f.texels_per_unit1);
+            while (level < last &&
+                   sigma * levels[size_t(level + 1)]->resolution / r0 >= 0.5 * kLevelSigma)
+                ++level;
+            if (level < last) {
+                double s = sigma * levels[size_t(level)]->resolution / r0;
+                coarser = std::clamp(std::log2(s / (0.5 * kLevelSigma)), 0.0, 1.0);
+            }
+        }
+    }
+    level = std::min(level, last);
+    int64_t total[3];
+    for (int q = 0; q < 3; ++q) {
+        double t = sp.power[q] * scale;
+        assert(std::abs(t) < 0x1p62);
+        total[q] = round_to_int(t);
+    }
+    Scratch& a = scratch(0);
+    gather_on_level(levels, level, sp, c, kernel, a);
+    if (coarser > 0) {
+        Scratch& b = scratch(1);
+        gather_on_level(levels, level + 1, sp, c, kernel, b);
+        bool on_a = weight_sum(a) > 0, on_b = weight_sum(b) > 0;
+        if (on_a && on_b) {
+            // Split in quanta, so the two parts add up to the total exactly.
+            int64_t part_b[3], part_a[3];
+            for (int q = 0; q < 3; ++q) {
+                part_b[q] = round_to_int(double(total[q]) * coarser);
+                part_a[q] = total[q] - part_b[q];
+            }
+            if (used) *used = 3u << level;
+            return commit(texels[size_t(level)], a, part_a) +
+                   commit(texels[size_t(level + 1)], b, part_b);
+        }
+        if (on_b) {
+            if (used) *used = 2u << level;
+            return commit(texels[size_t(level + 1)], b, total);
+        }
+    }
+    if (used) *used = 1u << level;
+    return commit(texels[size_t(level)], a, total);
 }
 
 }  // namespace penumbra

@@ -17,9 +17,16 @@
 // texel units along its major axis) deposits with the four bilinear weights of the lookup;
 // wider kernels get at least 0.5 texel of sigma along the minor axis so a needle-thin
 // ellipse still lands on texels rather than slipping between their centres.
+//
+// Borders: renormalising alone would keep the power but push it inward (a uniform field of
+// sigma = 2 texel splats read 0.81 at a quad's edge texel and 1.07 three texels in). So the
+// mass a kernel puts across a straight border is folded back across it, as its mirror image
+// (polygon and chart outlines, the band's ends, the disc's rim taken as locally straight), and
+// a uniform field reads back uniform up to the border; see find_mirrors in splat.cpp.
 #pragma once
 
 #include <cstdint>
+#include <span>
 
 #include "core/math.h"
 #include "maps/parameterisation.h"
@@ -50,10 +57,29 @@ struct KernelShape {
 };
 KernelShape kernel_shape(const TangentFrame& frame, Vec3 a, Vec3 b, SplatKernel kernel);
 
+// The kernel's minor-axis sigma (texels): the square root of the smaller eigenvalue.
+double minor_sigma(const KernelShape& k);
+
 // Deposits `splat` into the map's texels (`texels` points at the map's first texel) with
 // `quanta_per_watt` fixed-point scale. Safe to call from many threads at once. Returns the
-// number of texels written (0 if the point was not on the map and nothing was deposited).
+// number of texel writes (0 if the point was not on the map and nothing was deposited); a
+// texel under a kernel and one of its mirror images counts twice.
 int splat_into(const SurfaceMap& map, TexelPower* texels, double quanta_per_watt,
                const Splat& splat, SplatKernel kernel);
+
+// Splats into a map pyramid (illumination_map.h): levels[0] is the map, levels[k] the same
+// surface on a grid 2^k times coarser, texels[k] its texels. A kernel whose minor-axis sigma
+// is sigma_k texels on level k goes to the level where sigma_k is in [kLevelSigma / 2,
+// kLevelSigma), blended into the next coarser level by log2(sigma_k / (kLevelSigma / 2)) of
+// its power, so that the choice never switches abruptly along a field of slowly changing
+// kernels (a hard switch leaves a seam of ~2%). Its cost is then at most a few hundred texel
+// writes whatever its size. Kernels under kLevelSigma / 2 texels on level 0 stay there, and
+// the coarsest level takes whatever is wider still. The split is made in quanta, so the two
+// parts add up to the splat's power exactly. `level` >= 0 forces one level instead. Bit k of
+// *used is set if level k was written.
+constexpr double kLevelSigma = 4.0;
+int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
+               double quanta_per_watt, const Splat& splat, SplatKernel kernel, int level = -1,
+               unsigned* used = nullptr);
 
 }  // namespace penumbra

@@ -67,7 +67,7 @@ TEST(Splat, EverySplatConservesItsPower) {
 }
 
 // Kernels stop at chart borders: a wide splat on one face of the pyramid leaves its other
-// charts untouched (and still deposits everything on its own face).
+// charts untouched (and still deposits everything on its own face), on every level.
 TEST(Splat, KernelsNeverCrossChartBorders) {
     std::vector<Surface> surfaces{make_mesh()};
     IlluminationMaps maps = build_maps(surfaces, 5);
@@ -81,11 +81,16 @@ TEST(Splat, KernelsNeverCrossChartBorders) {
     maps.splat(sp, SplatKernel::Elliptical);
     int chart = m.prim_chart[2];
     Vec3 on_chart(0.0), elsewhere(0.0);
-    for (int c = 0; c < int(m.charts.size()); ++c) {
-        GridRect r = m.chart_rect(c);
-        for (int j = 0; j < r.h; ++j)
-            for (int i = 0; i < r.w; ++i)
-                (c == chart ? on_chart : elsewhere) += maps.texel_power(0, m.texel_index(c, i, j));
+    ASSERT_GT(maps.levels(0), 1);
+    for (int l = 0; l < maps.levels(0); ++l) {
+        const SurfaceMap& ml = *maps.map(0, l);
+        for (int c = 0; c < int(ml.charts.size()); ++c) {
+            GridRect r = ml.chart_rect(c);
+            for (int j = 0; j < r.h; ++j)
+                for (int i = 0; i < r.w; ++i)
+                    (c == chart ? on_chart : elsewhere) +=
+                        maps.texel_power(0, l, ml.texel_index(c, i, j));
+        }
     }
     EXPECT_NEAR(on_chart.y, 2.0, 1e-12);
     EXPECT_EQ(elsewhere, Vec3(0.0));
@@ -96,17 +101,19 @@ TEST(Splat, KernelsNeverCrossChartBorders) {
 TEST(Splat, KernelsWrapAroundTheBand) {
     std::vector<Surface> surfaces{make_band()};
     IlluminationMaps maps = build_maps(surfaces, 6);
-    const SurfaceMap& m = *maps.map(0);
     const Surface& s = surfaces[0];
     Vec3 p = s.center + s.frame.s * s.radius + s.frame.n * (0.5 * s.height);
     Splat sp = make_splat(maps, 0, {p, 0, 0}, 3, 3, 0, Vec3(1));
     maps.splat(sp, SplatKernel::Elliptical);
     double left = 0, right = 0;
-    for (int j = 0; j < m.height; ++j)
-        for (int i = 0; i < m.width; ++i) {
-            double e = maps.texel_power(0, m.texel_index(0, i, j)).x;
-            (i < m.width / 2 ? right : left) += e;
-        }
+    for (int l = 0; l < maps.levels(0); ++l) {
+        const SurfaceMap& ml = *maps.map(0, l);
+        for (int j = 0; j < ml.height; ++j)
+            for (int i = 0; i < ml.width; ++i) {
+                double e = maps.texel_power(0, l, ml.texel_index(0, i, j)).x;
+                (i < ml.width / 2 ? right : left) += e;
+            }
+    }
     EXPECT_NEAR(left + right, 1.0, 1e-12);
     EXPECT_NEAR(left, 0.5, 1e-9);
 }
@@ -142,7 +149,8 @@ TEST(Splat, KernelsRunAcrossCubeFaces) {
 }
 
 // The deposited kernel has the stated covariance Sigma = a a^T + b b^T (second moments of the
-// texel powers), for the elliptical kernel; the circular one is isotropic with the larger axis.
+// texel powers, over the pyramid levels it is split between), for the elliptical kernel; the
+// circular one is isotropic with the larger axis.
 TEST(Splat, KernelHasTheStatedCovariance) {
     std::vector<Surface> surfaces{make_quad()};
     IlluminationMaps maps = build_maps(surfaces, 8);  // 256 x 128 texels
@@ -158,24 +166,41 @@ TEST(Splat, KernelHasTheStatedCovariance) {
         sp.a = (c.s * 0.8 + c.t * 0.6) * (12 * c.hu);
         sp.b = (c.t * 0.8 - c.s * 0.6) * (5 * c.hu);
         maps.splat(sp, kernel);
-        double mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0;
-        for (int j = 0; j < c.rect.h; ++j)
-            for (int i = 0; i < c.rect.w; ++i) {
-                double w = maps.texel_power(0, m.texel_index(0, i, j)).x;
-                Vec3 q = from_map(m, {0, i + 0.5, j + 0.5}) - p;
-                double x = dot(q, c.s), y = dot(q, c.t);
-                mx += w * x;
-                my += w * y;
-                sxx += w * x * x;
-                sxy += w * x * y;
-                syy += w * y * y;
-            }
+        double mx = 0, my = 0, sxx = 0, sxy = 0, syy = 0, tent_xx = 0;
+        int used = 0;
+        for (int l = 0; l < maps.levels(0); ++l) {
+            const SurfaceMap& ml = *maps.map(0, l);
+            const GridRect r = ml.chart_rect(0);
+            double on_level = 0;
+            // The read-back adds the bilinear tent's variance, 1/6 texel^2 of this level per
+            // axis, which the deposit leaves out (splat.cpp, deblurred()).
+            double tent = ml.charts[0].hu * ml.charts[0].hu / 6;
+            for (int j = 0; j < r.h; ++j)
+                for (int i = 0; i < r.w; ++i) {
+                    double w = maps.texel_power(0, l, ml.texel_index(0, i, j)).x;
+                    Vec3 q = from_map(ml, {0, i + 0.5, j + 0.5}) - p;
+                    double x = dot(q, c.s), y = dot(q, c.t);
+                    on_level += w;
+                    mx += w * x;
+                    my += w * y;
+                    sxx += w * x * x;
+                    sxy += w * x * y;
+                    syy += w * y * y;
+                }
+            used += on_level != 0;
+            tent_xx += on_level * tent;
+        }
+        // Minor axis 5 (elliptical) or 12 texels: coarser levels, blended.
+        EXPECT_EQ(used, 2);
+        EXPECT_NEAR(maps.surface_power(0).x, 1, 1e-12);
         double h2 = c.hu * c.hu;
         EXPECT_NEAR(mx / c.hu, 0, 0.02);
         EXPECT_NEAR(my / c.hu, 0, 0.02);
         // The kernel is exp(-d^2/2) - exp(-4.5) inside Mahalanobis distance 3: per axis that
         // keeps (2 - 11 c - 81 c / 4) / (2 (1 - 5.5 c)) = 88.0% of the variance, c = exp(-4.5).
         const double trunc = 0.8802;
+        sxx += trunc * tent_xx;
+        syy += trunc * tent_xx;
         if (kernel == SplatKernel::Elliptical) {
             EXPECT_NEAR(sxx / h2 / trunc, 144 * 0.64 + 25 * 0.36, 1.5);
             EXPECT_NEAR(sxy / h2 / trunc, (144 - 25) * 0.48, 1.5);
@@ -216,9 +241,11 @@ TEST(Splat, AccumulationIsIndependentOfThreadsAndOrder) {
     IlluminationMaps b = a.empty_copy();
     std::vector<Splat> splats;
     Rng rng(3);
+    int k = 0;
     for (int si = 0; si < int(surfaces.size()); ++si)
         for (const auto& at : random_points(surfaces[size_t(si)], 500, uint64_t(si)))
-            splats.push_back(make_splat(a, si, at, 0.1 + 8 * rng.uniform(), 2 * rng.uniform(),
+            splats.push_back(make_splat(a, si, at, 0.1 + 8 * rng.uniform(),
+                                        (0.1 + 8 * rng.uniform()) * (k++ % 2 ? 2 : 0.2),
                                         rng.uniform() * 6, random_power(rng)));
     for (const Splat& s : splats) a.splat(s, SplatKernel::Elliptical);
     // Reverse order, two threads.
@@ -226,8 +253,94 @@ TEST(Splat, AccumulationIsIndependentOfThreadsAndOrder) {
         b.splat(splats[splats.size() - 1 - k], SplatKernel::Elliptical);
     });
     for (int si = 0; si < int(surfaces.size()); ++si)
-        for (size_t t = 0; t < a.map(si)->texel_count(); ++t)
-            ASSERT_EQ(a.texel_power(si, t), b.texel_power(si, t)) << si << " " << t;
+        for (int l = 0; l < a.levels(si); ++l)
+            for (size_t t = 0; t < a.map(si, l)->texel_count(); ++t)
+                ASSERT_EQ(a.texel_power(si, l, t), b.texel_power(si, l, t))
+                    << si << " " << l << " " << t;
+}
+
+Surface unit_square() {
+    Surface s;
+    s.kind = SurfaceKind::Polygon;
+    s.name = "square";
+    Vec3 o(0.1, 0.2, -0.3), u = normalize(Vec3(1, 0.2, 0.1)),
+                            v = normalize(cross(Vec3(0, 0, 1), u));
+    s.polygon = {o, o + u, o + u + v, o + v};
+    s.frame = Frame(normalize(cross(u, v)));
+    s.area = 1;
+    return s;
+}
+
+// A kernel of sigma 100 texels costs (6 sigma)^2 = 360000 texel writes on the map itself; on
+// the pyramid it goes to the levels where it spans 2 to 4 texels, costs a few hundred writes,
+// still deposits exactly its power, and reads back as the kernel it is: the truncated
+// Gaussian (exp(-d^2/2) - exp(-9/2)) / (2 pi sigma^2 (1 - 5.5 exp(-9/2))), at its centre and
+// at 1 and 2 sigma.
+TEST(Splat, WideKernelsAreCheapAndReadBackAsTheirGaussian) {
+    std::vector<Surface> surfaces{unit_square()};
+    IlluminationMaps maps = build_maps(surfaces, 10);  // 1024 x 1024
+    const SurfaceMap& m = *maps.map(0);
+    ASSERT_EQ(maps.levels(0), 9);  // 1024 down to 4 texels
+    const PlanarChart& c = m.charts[0];
+    const double cut = std::exp(-4.5);
+    for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular})
+        for (Vec2 at : {Vec2{512.0, 512.0}, Vec2{431.3, 587.8}}) {
+            maps.clear();
+            const double sigma = 100 * c.hu;
+            Splat sp;
+            sp.surface = 0;
+            sp.p = c.origin + c.s * (at.x * c.hu) + c.t * (at.y * c.hv);
+            sp.power = Vec3(1, -2, 0.5);
+            sp.a = (c.s * 0.6 + c.t * 0.8) * sigma;
+            sp.b = (c.t * 0.6 - c.s * 0.8) * sigma;
+            maps.splat(sp, kernel);
+            expect_conserved(Vec3(0.0), maps.surface_power(0), sp.power, "wide splat");
+            EXPECT_LT(maps.texel_updates(), 1000u);
+            RecordProperty("texel_updates", std::to_string(maps.texel_updates()));
+            double norm = 2 * kPi * sigma * sigma * (1 - 5.5 * cut);
+            for (double d : {0.0, 1.0, 2.0})
+                for (Vec3 dir : {c.s, c.t, -c.s, (c.s + c.t) * std::sqrt(0.5)}) {
+                    double expected = (std::exp(-0.5 * d * d) - cut) / norm;
+                    double e = maps.irradiance(0, sp.p + dir * (d * sigma)).x;
+                    EXPECT_NEAR(e / expected, 1, d == 2 ? 0.05 : 0.035)
+                        << (kernel == SplatKernel::Circular ? "circular" : "elliptical") << " at "
+                        << d << " sigma, from " << at.x << ", " << at.y;
+                }
+        }
+}
+
+// Level choice: kernels under 2 texels stay on level 0; wider ones are split between the two
+// levels where they span 2 to 4 texels, in proportion to log2 of the width, and nothing is lost
+// in the split.
+TEST(Splat, KernelsAreBlendedBetweenTwoLevels) {
+    std::vector<Surface> surfaces{unit_square()};
+    IlluminationMaps maps = build_maps(surfaces, 8);
+    const PlanarChart& c = maps.map(0)->charts[0];
+    Vec3 p = c.origin + c.s * (100.3 * c.hu) + c.t * (120.6 * c.hv);
+    auto level_power = [&](int l) {
+        double sum = 0;
+        for (size_t t = 0; t < maps.map(0, l)->texel_count(); ++t)
+            sum += maps.texel_power(0, l, t).x;
+        return sum;
+    };
+    for (double sigma : {1.5, 2.0, 3.0, 4.0, 6.0, 11.0}) {
+        maps.clear();
+        Splat sp;
+        sp.surface = 0;
+        sp.p = p;
+        sp.power = Vec3(1);
+        sp.a = c.s * (sigma * c.hu);
+        sp.b = c.t * (sigma * c.hu);
+        maps.splat(sp, SplatKernel::Circular);
+        double lambda = std::max(std::log2(sigma / 2), 0.0);
+        int k = int(lambda);
+        double f = lambda - k;
+        for (int l = 0; l < maps.levels(0); ++l) {
+            double expected = l == k ? 1 - f : l == k + 1 ? f : 0;
+            EXPECT_NEAR(level_power(l), expected, 1e-9) << sigma << " level " << l;
+        }
+        EXPECT_NEAR(maps.surface_power(0).x, 1, 1e-15);
+    }
 }
 
 TEST(Splat, MinorAxisIsFlooredAtHalfATexel) {

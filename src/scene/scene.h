@@ -108,7 +108,7 @@ struct RenderSettings {
     double exposure = 0;  // stops, applied to the PNG only
 
     // Two-pass method.
-    int64_t light_rays = 1 << 18;  // pencils per luminaire on the initial grid
+    int64_t light_rays = 1 << 20;  // pencils per luminaire on the initial grid
     SplatShape kernel = SplatShape::Elliptical;
     ShadowForm shadow_form = ShadowForm::Ratio;
     bool confusion = true;       // superquadric of confusion (off: point-source shadows)

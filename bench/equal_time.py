@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Two-pass against the path tracer at equal wall-clock time, against a converged reference.
+
+Usage (paths relative to the repository):
+
+    bench/equal_time.py [--width 512] [--budgets 2,8,30] [--ref-spp 4096] [--window NAME]
+                        [--binary build/penumbra] SCENE [SCENE ...]
+
+SCENE is a suite scene name (scenes/NAME.json with scenes/NAME.windows.json). For each
+budget T (seconds) the path tracer gets `--time-limit T`; the two-pass method gets the light
+pass that fits T: a calibration run at 2^16 pencils gives the light pass's seconds per
+pencil and the fixed cost (scene build, map layout, eye pass), from which the pencil count
+for T follows; the run is repeated with fewer pencils if it overshoots by more than 15%.
+Prints a markdown table of relMSE (whole image, and over the sidecar's windows) and the
+seconds each method actually took. The reference is bench/references.py's (cached in
+references/, two independent halves averaged).
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import evalsuite as ev  # noqa: E402
+import references  # noqa: E402
+
+
+def seconds_of(stats):
+    return stats["seconds"]["total"]
+
+
+def twopass_within(binary, scene, out, budget, extra):
+    calib = ev.render(binary, scene, out, stats=out + ".json", args=["--light-rays", "65536"] + extra)
+    s = calib["seconds"]
+    light = s.get("light pass", 0.0)
+    fixed = seconds_of(calib) - light
+    rays = int(65536 * max(0.05, budget - fixed) / max(light, 1e-3))
+    rays = max(4096, min(rays, 1 << 26))
+    while True:
+        stats = ev.render(binary, scene, out, stats=out + ".json",
+                          args=["--light-rays", str(rays)] + extra)
+        if seconds_of(stats) <= 1.15 * budget or rays <= 4096:
+            return rays, stats
+        rays = int(rays * 0.7)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenes", nargs="+")
+    p.add_argument("--width", type=int, default=512)
+    p.add_argument("--budgets", default="2,8,30")
+    p.add_argument("--ref-spp", type=int, default=4096)
+    p.add_argument("--binary")
+    a = p.parse_args()
+    binary = ev.find_binary(a.binary)
+    budgets = [float(b) for b in a.budgets.split(",")]
+    work = os.path.join(ev.REPO, "bench", "out", "equal_time")
+    os.makedirs(work, exist_ok=True)
+    for name in ev.suite_scenes(a.scenes):
+        meta = references.ensure_reference(binary, name, a.width, a.ref_spp)
+        side = ev.sidecar(name)
+        extra = list(side.get("twopass_args", []))
+        windows = side.get("windows", {})
+        w, h = meta["width"], meta["height"]
+        cols = ["whole"] + list(windows)
+        print("\n### %s (%dx%d; reference %d spp per half, relMSE between halves %.2g)\n"
+              % (name, w, h, meta["spp_per_half"], meta["relmse_halves"]))
+        print("| budget | method | seconds | settings | " + " | ".join("relMSE " + c for c in cols) + " |")
+        print("|---|---|---|---|" + "---|" * len(cols))
+        for t in budgets:
+            rows = []
+            tp = os.path.join(work, "%s-twopass-%g.exr" % (name, t))
+            rays, st = twopass_within(binary, meta["scene"], tp, t, extra)
+            rows.append(("two-pass", tp, seconds_of(st), "%d pencils" % rays))
+            pt = os.path.join(work, "%s-path-%g.exr" % (name, t))
+            st = ev.render(binary, meta["scene"], pt, stats=pt + ".json",
+                           args=["--method", "path", "--spp", str(1 << 24), "--time-limit", str(t)])
+            rows.append(("path", pt, seconds_of(st), "%d spp" % st["samples_per_pixel"]))
+            for method, img, sec, settings in rows:
+                errs = [ev.compare(binary, img, meta["path"])["relmse"]]
+                for c in cols[1:]:
+                    errs.append(ev.compare(binary, img, meta["path"],
+                                           window=ev.pixel_window(windows[c], w, h))["relmse"])
+                print("| %g s | %s | %.2f | %s | %s |" % (t, method, sec, settings,
+                                                          " | ".join("%.3g" % e for e in errs)))
+        sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
