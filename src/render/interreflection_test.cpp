@@ -5,6 +5,7 @@
 #include "core/image_metrics.h"
 #include "geometry/camera.h"
 #include "geometry/traceable_scene.h"
+#include "io/image_io.h"
 #include "io/scene_parser.h"
 #include "render/render.h"
 #include "tests/test_scenes.h"
@@ -77,6 +78,45 @@ TEST(FullTransport, ClosedRoomInterreflectionMatchesThePathTracer) {
     EXPECT_LT(e.rel_mse, 5e-3);
     EXPECT_NEAR(e.mean_a, e.mean_b, 0.03 * e.mean_b);
     EXPECT_GT(direct.rel_mse, 5 * e.rel_mse);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// The demo scene at 96 x 72 by the two-pass method with its defaults, against a path-traced
+// reference of 32768 samples per pixel committed beside the tests (its own noise: relMSE
+// about 1.3e-3 in the caustic windows, from 2048 spp measuring 2.2e-2 against it). If the
+// demo scene changes, render it again:
+//   penumbra render demo-96x72.json -o demo-96x72-path-32768spp.exr --method path \
+//     --spp 32768 --seed 77
+// with demo-96x72.json the demo with camera width 96 and height 72.
+TEST(FullTransport, DemoCausticsMatchThePathTracedReference) {
+    const std::string root = PENUMBRA_SOURCE_DIR;
+    Scene s = load_scene(root + "/scenes/demo.json");
+    s.camera.width = 96;
+    s.camera.height = 72;
+    Image reference = read_exr(root + "/tests/data/reference-images/demo-96x72-path-32768spp.exr");
+    RenderSettings rs = s.render;
+    RenderResult tp = render(s, rs);
+    const PixelWindow glass{38, 45, 58, 60}, band{62, 40, 90, 58};
+    ImageError whole = compare_images(tp.image, reference);
+    ImageError eg = compare_images(tp.image, reference, glass);
+    ImageError eb = compare_images(tp.image, reference, band);
+    rs.caustics = false;
+    Image without = render(s, rs).image;
+    ImageError ng = compare_images(without, reference, glass);
+    ImageError nb = compare_images(without, reference, band);
+    std::printf("demo: relMSE whole %.3g, glass-ball caustic %.3g (without caustics %.3g), ring "
+                "caustic %.3g (without %.3g)\n",
+                whole.rel_mse, eg.rel_mse, ng.rel_mse, eb.rel_mse, nb.rel_mse);
+    EXPECT_LT(whole.rel_mse, 5e-3);
+    EXPECT_LT(eg.rel_mse, 8e-3);
+    EXPECT_LT(eb.rel_mse, 1.6e-2);
+    EXPECT_GT(ng.rel_mse, 2 * eg.rel_mse);
+    EXPECT_GT(nb.rel_mse, 2 * eb.rel_mse);
 }
 
 }  // namespace
