@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "app/average_command.h"
 #include "app/progress_bar.h"
 #include "core/image_metrics.h"
 #include "io/image_io.h"
@@ -261,10 +262,12 @@ int main(int argc, char** argv) {
                             "Difference shown as full red (default: the largest)");
     compare_cmd->add_flag("--json", ca.json, "Print the figures as JSON");
 
+    AverageCommand average(app);
     CLI11_PARSE(app, argc, argv);
     try {
         if (render_cmd->parsed()) return run_render(ra, *render_cmd);
         if (compare_cmd->parsed()) return run_compare(ca);
+        if (average.parsed()) return average.run();
     } catch (const std::exception& e) {
         std::fprintf(stderr, "penumbra: %s\n", e.what());
         return 1;
