@@ -177,8 +177,9 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
         Feeler feeler(scene, lights[li], grid, settings.feeler_block, settings.feeler);
         out.rays.feeler += uint64_t(feeler.rays);
         // The feeler's view also sizes the interreflection kernels.
-        double diffuse_rays = double(grid.cells()) * feeler.diffuse_fraction();
-        PencilTracer tracer(scene, sides, targets, settings, li, diffuse_rays);
+        double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();
+        double shoot = diffuse_hits > 0 ? std::min(1.0, double(settings.diffuse_rays) / diffuse_hits) : 1.0;
+        PencilTracer tracer(scene, sides, targets, settings, li, diffuse_hits * shoot, shoot);
         AdaptiveSampler sampler(tracer, settings, grid, li);
 
         std::vector<Tally> rows(size_t(grid.nu));

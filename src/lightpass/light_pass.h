@@ -44,6 +44,11 @@ struct LightPassSettings {
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;
+    // About this many interreflection rays are shot per luminaire and bounce: cells shoot
+    // with the probability that gives it (carrying power / probability). The noise of the
+    // interreflection is set by `diffuse_overlap`, not by the ray count; fewer rays mean
+    // wider kernels on coarser map levels, and each splat costs a few hundred texel writes.
+    int64_t diffuse_rays = 1 << 19;
     bool caustics = true;
     // Adaptive sampling on illumination events (ALGORITHM.md 4): a cell whose paraxial rays
     // meet other surfaces, or whose caustic wavefront converges (cross-section shrinking below

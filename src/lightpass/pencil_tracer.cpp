@@ -49,13 +49,14 @@ struct PencilTracer::Beam {
 
 PencilTracer::PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
                            const LightPassTargets& targets, const LightPassSettings& settings,
-                           size_t light_index, double diffuse_rays)
+                           size_t light_index, double diffuse_rays, double shoot_probability)
     : scene_(scene),
       sides_(sides),
       settings_(settings),
       light_(scene.luminaires()[light_index]),
       light_index_(light_index),
-      diffuse_rays_(std::max(1.0, diffuse_rays)) {
+      diffuse_rays_(std::max(1.0, diffuse_rays)),
+      shoot_probability_(shoot_probability) {
     bool ratio = settings.form == ShadowForm::Ratio;
     occluded_ = targets.occluded[ratio ? light_index : 0];
     unoccluded_ = ratio ? targets.unoccluded[light_index] : nullptr;
@@ -97,14 +98,15 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int 
     const Material& m = scene_.material_of(hit.surface);
     if (m.type == MaterialType::Diffuse) {
         // The direct light here is the eye pass's analytic term; what it reflects is not.
-        if (settings_.bounces > 0) {
+        if (settings_.bounces > 0 && rng.uniform() < shoot_probability_) {
             Side side = arrival_side(pencil.axis, hit.ng);
             Vec3 n = side == kFront ? hit.ng : -hit.ng;
-            double k = settings_.footprint_sigma;
+            // A shooting cell stands for 1 / p cells' worth of surface.
+            double k = settings_.footprint_sigma / std::sqrt(shoot_probability_);
             FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
                                  footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
-            shoot_diffuse(hit, n, origin, cell_power, m.reflectance, 1, i, j, rng, out, list,
-                          tally);
+            shoot_diffuse(hit, n, origin, cell_power / shoot_probability_, m.reflectance, 1, i, j,
+                          rng, out, list, tally);
         }
     } else if (settings_.caustics) {
         Beam beam;
@@ -372,9 +374,20 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
             out.caustic = true;
         }
     }
-    if (beam.bounce < settings_.bounces)
-        shoot_diffuse(hit, nn, fp, beam.power, m.reflectance, beam.bounce + 1, -1, -1, rng, out,
-                      list, tally);
+    if (beam.bounce < settings_.bounces) {
+        Rgb power = beam.power;
+        if (!beam.from_diffuse) {
+            // A glass object splits a pencil into many weak branches; let those under a
+            // quarter of the cell's power go on diffusely only by Russian roulette, so a
+            // crystal does not multiply the interreflection rays.
+            double q = std::min(1.0, 4 * max_component(beam.power) /
+                                         std::max(1e-300, max_component(beam.cell_power)));
+            if (rng.uniform() >= q) return;
+            power = power / q;
+        }
+        shoot_diffuse(hit, nn, fp, power, m.reflectance, beam.bounce + 1, -1, -1, rng, out, list,
+                      tally);
+    }
 }
 
 // Interreflection: a cosine-distributed ray carrying the reflected power. Its kernel

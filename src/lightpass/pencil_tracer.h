@@ -51,7 +51,7 @@ class PencilTracer {
 public:
     PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
                  const LightPassTargets& targets, const LightPassSettings& settings,
-                 size_t light_index, double diffuse_rays);
+                 size_t light_index, double diffuse_rays, double shoot_probability);
 
     // Exact rays at the cell's centre and two opposite corners, followed through every
     // crossing and along the strongest branch of any specular chain: an edge event when their
@@ -91,6 +91,7 @@ private:
     const SphereLuminaire& light_;
     size_t light_index_;
     double diffuse_rays_;
+    double shoot_probability_;  // of a first diffuse hit shooting an interreflection ray
     std::vector<double> texel_size_;  // per map
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;

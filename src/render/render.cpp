@@ -185,7 +185,7 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.add_figure("convergence_events", double(lp.convergence_events));
     uint64_t dropped = 0;
     for (const IlluminationMaps* m : occluded) dropped += m->dropped_splats();
-    out.stats.add_figure("splats", double(splats));
+    out.stats.add_figure("splats", double(lp.shadow_splats + lp.caustic_splats + lp.diffuse_splats));
     out.stats.add_figure("dropped_splats", double(dropped));
     out.stats.add_figure("texel_updates", double(texel_updates));
     out.stats.add_figure("maps", double(sides.maps().info().size()));
