@@ -11,7 +11,8 @@
 namespace {
 
 void BM_DemoCameraAndShadowRays(benchmark::State& state) {
-    penumbra::Scene scene = penumbra::load_scene(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/demo.json");
+    penumbra::Scene scene =
+        penumbra::load_scene(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/demo.json");
     penumbra::RenderSettings s;
     s.method = penumbra::Method::Path;
     s.spp = 2;
@@ -24,7 +25,8 @@ void BM_DemoCameraAndShadowRays(benchmark::State& state) {
         benchmark::DoNotOptimize(r.image.pixels.data());
     }
     state.SetItemsProcessed(int64_t(rays));
-    state.counters["rays_per_second"] = benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
+    state.counters["rays_per_second"] =
+        benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_DemoCameraAndShadowRays)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 

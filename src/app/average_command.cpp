@@ -28,8 +28,7 @@ int AverageCommand::run() const {
         } else if (im.width != sum.width || im.height != sum.height) {
             throw std::runtime_error("'" + path + "' is " + std::to_string(im.width) + "x" +
                                      std::to_string(im.height) + ", the first image " +
-                                     std::to_string(sum.width) + "x" +
-                                     std::to_string(sum.height));
+                                     std::to_string(sum.width) + "x" + std::to_string(sum.height));
         }
         for (size_t i = 0; i < sum.pixels.size(); ++i) sum.pixels[i] += im.pixels[i];
     }

@@ -58,7 +58,8 @@ void check_output_path(const std::string& path, const char* what) {
 // A surface name made safe as a file name.
 std::string file_name_for(const std::string& name) {
     std::string out;
-    for (char c : name) out += std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' ? c : '_';
+    for (char c : name)
+        out += std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' ? c : '_';
     return out;
 }
 
@@ -136,11 +137,14 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
 
     write_exr(a.out, r.image);
     if (!a.png.empty()) write_png(a.png, r.image, s.exposure);
-    if (!a.stats.empty()) write_text_file(a.stats, stats_to_json(r.stats, seconds, peak_rss_bytes()));
+    if (!a.stats.empty())
+        write_text_file(a.stats, stats_to_json(r.stats, seconds, peak_rss_bytes()));
     for (size_t i = 0; i < r.spot_diagrams.size(); ++i) {
         // The first luminaire's diagram under the given name, any others numbered beside it.
         std::string path = a.spot_diagram;
-        if (i > 0) path = (fs::path(path).replace_extension("").string() + "-" + std::to_string(i) + ".png");
+        if (i > 0)
+            path =
+                (fs::path(path).replace_extension("").string() + "-" + std::to_string(i) + ".png");
         write_png(path, r.spot_diagrams[i].image, 0, true);
     }
     for (const NamedImage& m : r.maps) {
@@ -170,8 +174,9 @@ int run_compare(const CompareArgs& c) {
         w = PixelWindow{c.window[0], c.window[1], c.window[2], c.window[3]};
         if (w->x0 < 0 || w->y0 < 0 || w->x1 > a.width || w->y1 > a.height || w->x0 >= w->x1 ||
             w->y0 >= w->y1)
-            throw std::runtime_error("--window must be x0,y0,x1,y1 with 0 <= x0 < x1 <= width and "
-                                     "0 <= y0 < y1 <= height");
+            throw std::runtime_error(
+                "--window must be x0,y0,x1,y1 with 0 <= x0 < x1 <= width and "
+                "0 <= y0 < y1 <= height");
     }
     if (!c.diff.empty()) check_output_path(c.diff, "--diff");
     ImageError e = compare_images(a, b, w);
@@ -181,9 +186,10 @@ int run_compare(const CompareArgs& c) {
             "\"mean_a\": %.9g, \"mean_b\": %.9g, \"pixels\": %ld}\n",
             e.rmse, e.rel_mse, e.psnr, e.max_error, e.mean_a, e.mean_b, e.pixels);
     else
-        std::printf("RMSE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; mean "
-                    "%.6g vs %.6g)\n",
-                    e.rmse, e.rel_mse, e.psnr, e.max_error, e.pixels, e.mean_a, e.mean_b);
+        std::printf(
+            "RMSE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; mean "
+            "%.6g vs %.6g)\n",
+            e.rmse, e.rel_mse, e.psnr, e.max_error, e.pixels, e.mean_a, e.mean_b);
     if (!c.diff.empty()) write_png(c.diff, difference_image(a, b, c.diff_scale), 0, true);
     return 0;
 }
@@ -191,8 +197,9 @@ int run_compare(const CompareArgs& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    CLI::App app{"penumbra: soft shadows and caustics from area luminaires, by light-pass "
-                 "illumination maps and an eye pass without shadow rays"};
+    CLI::App app{
+        "penumbra: soft shadows and caustics from area luminaires, by light-pass "
+        "illumination maps and an eye pass without shadow rays"};
     app.require_subcommand(1);
 
     RenderArgs ra;
@@ -205,9 +212,10 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--method", ra.method, "Integrator: twopass or path (reference)")
         ->check(CLI::IsMember({"path", "twopass"}));
     render_cmd->add_option("--spp", ra.spp, "Samples per pixel")->check(CLI::PositiveNumber);
-    render_cmd->add_option("--time-limit", ra.time_limit,
-                           "Stop after this many seconds (whole passes); with --spp, whichever "
-                           "comes first")
+    render_cmd
+        ->add_option("--time-limit", ra.time_limit,
+                     "Stop after this many seconds (whole passes); with --spp, whichever "
+                     "comes first")
         ->check(CLI::NonNegativeNumber);
     render_cmd->add_option("--threads", ra.threads, "Threads (0 = all cores)")
         ->check(CLI::NonNegativeNumber);
@@ -221,30 +229,35 @@ int main(int argc, char** argv) {
         ->check(CLI::PositiveNumber);
     render_cmd->add_option("--kernel", ra.kernel, "Two-pass splat kernel: elliptical or circular")
         ->check(CLI::IsMember({"elliptical", "circular"}));
-    render_cmd->add_option("--shadow-form", ra.shadow_form,
-                           "Two-pass shadows: negative (the paper) or ratio (E (1 - O/U))")
+    render_cmd
+        ->add_option("--shadow-form", ra.shadow_form,
+                     "Two-pass shadows: negative (the paper) or ratio (E (1 - O/U))")
         ->check(CLI::IsMember({"negative", "ratio"}));
     render_cmd->add_flag("--no-confusion", ra.no_confusion,
                          "Two-pass: point-source shadows (no superquadric of confusion)");
     render_cmd->add_flag("--no-caustics", ra.no_caustics,
                          "Two-pass: no light through mirrors and glass in the light pass");
-    render_cmd->add_option("--bounces", ra.bounces,
-                           "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
+    render_cmd
+        ->add_option("--bounces", ra.bounces,
+                     "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
         ->check(CLI::NonNegativeNumber);
     render_cmd->add_flag("--no-adaptive", ra.no_adaptive,
                          "Two-pass: no refinement of light-pass cells on illumination events");
-    render_cmd->add_option("--max-refine", ra.max_refine,
-                           "Two-pass: levels of refinement on events (default 3)")
+    render_cmd
+        ->add_option("--max-refine", ra.max_refine,
+                     "Two-pass: levels of refinement on events (default 3)")
         ->check(CLI::NonNegativeNumber);
     render_cmd->add_flag("--no-feeler", ra.no_feeler,
                          "Two-pass: sample every direction, without the feeler pass");
     render_cmd->add_option("--spot-diagram", ra.spot_diagram,
                            "Two-pass: draw the light-pass samples in direction space to a PNG");
-    render_cmd->add_option("--map-density", ra.map_density,
-                           "Illumination map texels per unit length (default: from the view)")
+    render_cmd
+        ->add_option("--map-density", ra.map_density,
+                     "Illumination map texels per unit length (default: from the view)")
         ->check(CLI::NonNegativeNumber);
-    render_cmd->add_option("--map-memory", ra.map_memory,
-                           "Cap on all illumination maps, MiB (default 2048)")
+    render_cmd
+        ->add_option("--map-memory", ra.map_memory,
+                     "Cap on all illumination maps, MiB (default 2048)")
         ->check(CLI::PositiveNumber);
     render_cmd->add_option("--maps-out", ra.maps_out,
                            "Write every illumination map as EXR (irradiance) and PNG to DIR");

@@ -8,13 +8,13 @@
 namespace penumbra {
 
 class ProgressBar {
-public:
+  public:
     explicit ProgressBar(bool enabled);
     ~ProgressBar();
     void update(const char* phase, double fraction);
     void finish();
 
-private:
+  private:
     bool enabled_;
     bool drawn_ = false;
     std::string phase_;

@@ -32,8 +32,8 @@ ImageError compare_images(const Image& a, const Image& b, std::optional<PixelWin
     double mse = se / n;
     e.rmse = std::sqrt(mse);
     e.rel_mse = rel / n;
-    e.psnr = mse > 0 ? 10 * std::log10(std::max(peak, 1e-300) * std::max(peak, 1e-300) / mse)
-                     : INFINITY;
+    e.psnr =
+        mse > 0 ? 10 * std::log10(std::max(peak, 1e-300) * std::max(peak, 1e-300) / mse) : INFINITY;
     e.mean_a /= double(e.pixels);
     e.mean_b /= double(e.pixels);
     return e;

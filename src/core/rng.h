@@ -17,7 +17,7 @@ inline uint64_t mix64(uint64_t z) {
 
 // SplitMix64 stream keyed by a seed and up to three integers (pixel, pass, luminaire, ...).
 class Rng {
-public:
+  public:
     explicit Rng(uint64_t seed, uint64_t a = 0, uint64_t b = 0, uint64_t c = 0) {
         state_ = mix64(seed ^ 0x9e3779b97f4a7c15ULL);
         state_ = mix64(state_ ^ (a + 0x632be59bd9b4e019ULL));
@@ -35,7 +35,7 @@ public:
         return {a, uniform()};
     }
 
-private:
+  private:
     uint64_t state_;
 };
 

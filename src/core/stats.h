@@ -53,7 +53,9 @@ struct RenderStats {
     void add_phase(std::string name, double seconds) {
         phase_seconds.emplace_back(std::move(name), seconds);
     }
-    void add_figure(std::string name, double value) { figures.emplace_back(std::move(name), value); }
+    void add_figure(std::string name, double value) {
+        figures.emplace_back(std::move(name), value);
+    }
 };
 
 }  // namespace penumbra

@@ -68,9 +68,8 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
             Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
             Rgb w = weight * m.reflectance;
             if (max_component(w) < settings_.min_weight) return Rgb(0.0);
-            return m.reflectance *
-                   trace(scene_.spawn_ray(hit, reflect(ray.direction, n)), depth + 1, w, counts,
-                         first);
+            return m.reflectance * trace(scene_.spawn_ray(hit, reflect(ray.direction, n)),
+                                         depth + 1, w, counts, first);
         }
         case MaterialType::Dielectric: {
             DielectricSplit split = split_dielectric(m, ray.direction, hit.ng);

@@ -22,7 +22,7 @@ struct EyePassSettings {
 };
 
 class EyePass {
-public:
+  public:
     // The maps run_light_pass filled (LightPassTargets): in the ratio form one occluded and
     // one unoccluded set per luminaire plus the indirect set; in the paper's form one set.
     EyePass(const TraceableScene& scene, const SidedMaps& sides,
@@ -36,7 +36,7 @@ public:
     // Irradiance on the diffuse side of a hit that a ray arriving along `direction` sees.
     Rgb irradiance(const Hit& hit, Vec3 direction) const;
 
-private:
+  private:
     Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int* first) const;
 
     const TraceableScene& scene_;

@@ -7,8 +7,9 @@
 namespace penumbra {
 
 class PinholeCamera {
-public:
-    explicit PinholeCamera(const Camera& c) : origin_(c.position), width_(c.width), height_(c.height) {
+  public:
+    explicit PinholeCamera(const Camera& c)
+        : origin_(c.position), width_(c.width), height_(c.height) {
         forward_ = normalize(c.look_at - c.position);
         right_ = normalize(cross(forward_, c.up));
         up_ = cross(right_, forward_);
@@ -39,7 +40,7 @@ public:
     int width() const { return width_; }
     int height() const { return height_; }
 
-private:
+  private:
     Vec3 origin_, forward_, right_, up_;
     double tan_half_, aspect_;
     int width_, height_;

@@ -93,8 +93,8 @@ std::vector<Surface> build_surfaces(const Scene& scene) {
                     s.mesh_vertices = g.vertices;
                     s.mesh_triangles = g.triangles;
                     for (const auto& t : g.triangles)
-                        s.area += triangle_area(g.vertices[t[0]], g.vertices[t[1]],
-                                                g.vertices[t[2]]);
+                        s.area +=
+                            triangle_area(g.vertices[t[0]], g.vertices[t[1]], g.vertices[t[2]]);
                     s.closed = mesh_is_closed(g.triangles);
                     made.push_back(std::move(s));
                 }

@@ -156,9 +156,8 @@ TraceableScene::TraceableScene(const Scene& scene)
             vb[3 * i + 1] = float(verts[i].y);
             vb[3 * i + 2] = float(verts[i].z);
         }
-        auto* ib = static_cast<unsigned*>(
-            rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                    3 * sizeof(unsigned), tris.size()));
+        auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+            geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), tris.size()));
         for (size_t i = 0; i < tris.size(); ++i)
             for (int k = 0; k < 3; ++k) ib[3 * i + size_t(k)] = unsigned(tris[i][size_t(k)]);
         rtcCommitGeometry(geom);
@@ -173,7 +172,8 @@ TraceableScene::TraceableScene(const Scene& scene)
         switch (s.kind) {
             case SurfaceKind::Polygon: {
                 std::vector<std::array<int, 3>> fan;
-                for (int k = 0; k < polygon_triangle_count(s); ++k) fan.push_back({0, k + 1, k + 2});
+                for (int k = 0; k < polygon_triangle_count(s); ++k)
+                    fan.push_back({0, k + 1, k + 2});
                 add_triangles(s.polygon, fan, int(i));
                 for (Vec3 p : s.polygon) grow(p);
                 break;

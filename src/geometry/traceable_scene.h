@@ -17,7 +17,7 @@ struct RayQuery {
 };
 
 class TraceableScene {
-public:
+  public:
     explicit TraceableScene(const Scene& scene);
     ~TraceableScene();
     TraceableScene(const TraceableScene&) = delete;
@@ -47,7 +47,7 @@ public:
     Vec3 bounds_max() const { return bmax_; }
     double extent() const { return length(bmax_ - bmin_); }
 
-private:
+  private:
     struct Accel;
     std::vector<Surface> surfaces_;
     std::vector<Material> materials_;

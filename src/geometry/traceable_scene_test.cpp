@@ -129,12 +129,14 @@ TEST_P(SelfIntersection, SpawnedRaysLeaveCleanly) {
     QuadShape q = testing::floor_quad(10 * k);
     for (auto& c : q.corners) c += off;
     s.shapes.push_back(Shape{q, 0, "floor"});
-    s.shapes.push_back(Shape{CylinderShape{off + Vec3(4 * k, 0, 0), off + Vec3(4 * k, 2 * k, 0), k, false}, 0, "band"});
+    s.shapes.push_back(Shape{
+        CylinderShape{off + Vec3(4 * k, 0, 0), off + Vec3(4 * k, 2 * k, 0), k, false}, 0, "band"});
     TraceableScene ts(s);
     Rng rng(7);
     int bad = 0, total = 0;
     for (int i = 0; i < 4000; ++i) {
-        Vec3 target = off + Vec3((rng.uniform() * 12 - 6) * k, rng.uniform() * 2.5 * k, (rng.uniform() * 4 - 2) * k);
+        Vec3 target = off + Vec3((rng.uniform() * 12 - 6) * k, rng.uniform() * 2.5 * k,
+                                 (rng.uniform() * 4 - 2) * k);
         Vec3 o = off + Vec3(0, 6 * k, 8 * k);
         Hit h = ts.intersect(ray(o, target - o));
         if (!h.hit_surface()) continue;

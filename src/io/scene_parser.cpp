@@ -825,8 +825,8 @@ void method_key(const Context& c, const Field& f, RenderSettings& r) {
 }
 
 void kernel_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.kernel = c.choice<SplatShape>(f, "kernel", {{"elliptical", SplatShape::Elliptical},
-                                                  {"circular", SplatShape::Circular}});
+    r.kernel = c.choice<SplatShape>(
+        f, "kernel", {{"elliptical", SplatShape::Elliptical}, {"circular", SplatShape::Circular}});
 }
 void shadow_form_key(const Context& c, const Field& f, RenderSettings& r) {
     r.shadow_form = c.choice<ShadowForm>(

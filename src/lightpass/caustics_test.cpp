@@ -121,9 +121,9 @@ TEST(Caustics, PencilFocusOfABallLensIsTheClosedForm) {
 // at its centre). With the floor there, the caustic is a point within two texels of the axis;
 // with the floor just below the ball, it is a disc.
 struct CausticSpot {
-    double power = 0;   // total caustic power on the floor
-    double central = 0; // of which within two texels of the axis
-    Vec3 peak;          // centre of the brightest texel
+    double power = 0;    // total caustic power on the floor
+    double central = 0;  // of which within two texels of the axis
+    Vec3 peak;           // centre of the brightest texel
 };
 
 CausticSpot caustic_spot(double floor_y, double density) {
@@ -217,9 +217,10 @@ TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
     for (size_t k = peak; k + 1 < es.size(); ++k)
         if (es[k] - es[k + 1] > es[edge] - es[edge + 1]) edge = k;
     double cusp_found = 0.5 * (xs[edge] + xs[edge + 1]);
-    std::printf("nephroid: brightest at x = %.4f, cusp (steepest fall) at %.4f, expected %.4f "
-                "(R / 2 from the centre: %.4f)\n",
-                xs[peak], cusp_found, cusp_x, -R / 2);
+    std::printf(
+        "nephroid: brightest at x = %.4f, cusp (steepest fall) at %.4f, expected %.4f "
+        "(R / 2 from the centre: %.4f)\n",
+        xs[peak], cusp_found, cusp_x, -R / 2);
     EXPECT_GT(es[peak], 5 * es.back());  // a real caustic, far brighter than the centre
     EXPECT_NEAR(cusp_found, cusp_x, 2 * texel);
     EXPECT_GT(tp.light.convergence_events, 0u);

@@ -24,8 +24,8 @@ Vec3 normal_derivative(const Surface& s, Vec3 dp, double sign) {
     }
 }
 
-RayDifferentials reflect_differentials(const RayDifferentials& r, Vec3 d, Vec3 n,
-                                       const Surface& s, double sign) {
+RayDifferentials reflect_differentials(const RayDifferentials& r, Vec3 d, Vec3 n, const Surface& s,
+                                       double sign) {
     RayDifferentials out = r;
     double ci = -dot(d, n);
     for (size_t k = 0; k < 2; ++k) {

@@ -29,8 +29,8 @@ Vec3 normal_derivative(const Surface& s, Vec3 dp, double sign);
 
 // Mirror reflection of the differentials at a hit with normal n facing the incoming unit
 // direction d (dot(d, n) < 0); `s` and `sign` (n = sign * geometric normal) give dn.
-RayDifferentials reflect_differentials(const RayDifferentials& r, Vec3 d, Vec3 n,
-                                       const Surface& s, double sign);
+RayDifferentials reflect_differentials(const RayDifferentials& r, Vec3 d, Vec3 n, const Surface& s,
+                                       double sign);
 
 // Refraction of the differentials into direction `t_dir` = refract(d, n, eta).
 RayDifferentials refract_differentials(const RayDifferentials& r, Vec3 d, Vec3 n, double eta,

@@ -84,7 +84,7 @@ struct Feeler {
 // tracing means no sample's deposits ever have to be thrown away; the splat list still
 // holds each sample's whole ray tree until the sample is done.
 class AdaptiveSampler {
-public:
+  public:
     AdaptiveSampler(const PencilTracer& tracer, const LightPassSettings& s, Grid g, size_t light)
         : tracer_(tracer), s_(s), grid_(g), light_(light) {}
 
@@ -98,8 +98,7 @@ public:
             // Each child carries a quarter of the power, so the total is unchanged.
             ++tally.refined_cells;
             for (int k = 0; k < 4; ++k)
-                sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, target, added, i, j,
-                       tally);
+                sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, target, added, i, j, tally);
             return;
         }
         double u = (double(iu) + 0.5) * cu, v = (double(iv) + 0.5) * cv;
@@ -118,7 +117,7 @@ public:
         tally.caustic_power += out.caustic_power;
         tally.diffuse_power += out.diffuse_power;
         if (s_.record_spots && out.hit) {
-            SpotKind kind = depth > 0 ? added
+            SpotKind kind = depth > 0     ? added
                             : out.caustic ? SpotKind::Caustic
                             : out.shadow  ? SpotKind::Shadow
                                           : SpotKind::Lit;
@@ -126,7 +125,7 @@ public:
         }
     }
 
-private:
+  private:
     const PencilTracer& tracer_;
     const LightPassSettings& s_;
     Grid grid_;
@@ -178,7 +177,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
         out.rays.feeler += uint64_t(feeler.rays);
         // The feeler's view also sizes the interreflection kernels.
         double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();
-        double shoot = diffuse_hits > 0 ? std::min(1.0, double(settings.diffuse_rays) / diffuse_hits) : 1.0;
+        double shoot =
+            diffuse_hits > 0 ? std::min(1.0, double(settings.diffuse_rays) / diffuse_hits) : 1.0;
         PencilTracer tracer(scene, sides, targets, settings, li, diffuse_hits * shoot, shoot);
         AdaptiveSampler sampler(tracer, settings, grid, li);
 

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "core/stats.h"
-#include "lightpass/spot_diagram.h"
 #include "geometry/traceable_scene.h"
+#include "lightpass/spot_diagram.h"
 #include "maps/illumination_map.h"
 #include "maps/sided_maps.h"
 #include "render/progressive.h"
@@ -37,10 +37,10 @@ struct LightPassSettings {
     // sigma 0.6 spacing sum to a field flat to ~1e-3; jittered, the sum carries ~10% noise
     // at half the sampling frequency, which the negative form shows in full in an umbra.
     bool jitter = false;
-    int max_crossings = 64;       // surfaces one shadow line may cross
-    int max_specular = 12;        // specular events along one caustic path
-    double min_weight = 1e-3;     // caustic branches carrying less of the cell are dropped
-    int bounces = 3;              // diffuse interreflection depth (0 = none)
+    int max_crossings = 64;    // surfaces one shadow line may cross
+    int max_specular = 12;     // specular events along one caustic path
+    double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
+    int bounces = 3;           // diffuse interreflection depth (0 = none)
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;
@@ -84,8 +84,8 @@ struct LightPassResult {
     int64_t skipped_cells = 0;  // left out because the feeler pass saw nothing near them
     int64_t refined_cells = 0;  // split on an event
     int64_t samples = 0;        // accepted samples (cells whose deposits were applied)
-    Rgb caustic_power{0.0};  // deposited by pencils that went through specular surfaces
-    Rgb diffuse_power{0.0};  // deposited by interreflection rays
+    Rgb caustic_power{0.0};     // deposited by pencils that went through specular surfaces
+    Rgb diffuse_power{0.0};     // deposited by interreflection rays
     // Shadow rays (line segments) that reached each scene surface.
     std::vector<uint64_t> shadow_rays_by_surface;
     std::vector<std::vector<SpotSample>> spots;  // per luminaire, if record_spots

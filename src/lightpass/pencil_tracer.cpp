@@ -40,9 +40,9 @@ struct PencilTracer::Beam {
     RayDifferentials pencil;     // light pencils: full cell extent; diffuse rays: 1 sigma
     RayDifferentials confusion;  // 1 sigma of the luminaire's disc, from the first specular hit
     bool has_confusion = false;
-    bool from_diffuse = false;   // shot by interreflection
+    bool from_diffuse = false;  // shot by interreflection
     Rgb power{0.0};
-    Rgb cell_power{0.0};         // what the sample started with (for the weight cut-off)
+    Rgb cell_power{0.0};  // what the sample started with (for the weight cut-off)
     int specular = 0;
     int bounce = 0;
 };
@@ -152,9 +152,8 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
     return p;
 }
 
-void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit,
-                               Rgb power, SampleOutcome& out, SplatList& list,
-                               Tally& tally) const {
+void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
+                               SampleOutcome& out, SplatList& list, Tally& tally) const {
     Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
     // the paper's form, with the larger of the pencil and the confusion footprint. In the
@@ -294,8 +293,8 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
     return sig;
 }
 
-void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng,
-                                    SampleOutcome& out, SplatList& list, Tally& tally) const {
+void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, SampleOutcome& out,
+                                    SplatList& list, Tally& tally) const {
     if (beam.specular >= settings_.max_specular) return;
     const Surface& surf = scene_.surface(hit.surface);
     const Material& m = scene_.material_of(hit.surface);
@@ -395,9 +394,9 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
 // estimation): the patch it leaves (the footprint `origin` of the light that arrived), which
 // bounds kernels near corners and contacts, and the solid angle it stands for,
 // pi / (N cos theta) for N rays of this luminaire's diffuse shooting, which sets them far away.
-void PencilTracer::shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& origin,
-                                 Rgb incoming, Rgb rho, int bounce, int i, int j, Rng& rng,
-                                 SampleOutcome& out, SplatList& list, Tally& tally) const {
+void PencilTracer::shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& origin, Rgb incoming,
+                                 Rgb rho, int bounce, int i, int j, Rng& rng, SampleOutcome& out,
+                                 SplatList& list, Tally& tally) const {
     Rgb power = incoming * rho;
     if (max_component(power) <= 0) return;
     if (bounce > 1) {

@@ -48,7 +48,7 @@ struct Probe {
 };
 
 class PencilTracer {
-public:
+  public:
     PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
                  const LightPassTargets& targets, const LightPassSettings& settings,
                  size_t light_index, double diffuse_rays, double shoot_probability);
@@ -65,7 +65,7 @@ public:
 
     const SphereLuminaire& light() const { return light_; }
 
-private:
+  private:
     struct Beam;
     struct Path;
 
@@ -91,7 +91,7 @@ private:
     const SphereLuminaire& light_;
     size_t light_index_;
     double diffuse_rays_;
-    double shoot_probability_;  // of a first diffuse hit shooting an interreflection ray
+    double shoot_probability_;        // of a first diffuse hit shooting an interreflection ray
     std::vector<double> texel_size_;  // per map
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;

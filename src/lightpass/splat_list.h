@@ -15,7 +15,7 @@ struct Deposit {
 };
 
 class SplatList {
-public:
+  public:
     void add(IlluminationMaps& maps, const Splat& s) { items_.push_back({&maps, s}); }
     void clear() { items_.clear(); }
     bool empty() const { return items_.empty(); }
@@ -24,7 +24,7 @@ public:
         for (const Deposit& d : items_) d.maps->splat(d.splat, kernel);
     }
 
-private:
+  private:
     std::vector<Deposit> items_;
 };
 

@@ -8,11 +8,16 @@ namespace {
 
 Vec3 colour(SpotKind k) {
     switch (k) {
-        case SpotKind::Lit: return {0.55, 0.55, 0.55};
-        case SpotKind::Shadow: return {0.05, 0.1, 0.9};
-        case SpotKind::Caustic: return {1.0, 0.85, 0.2};
-        case SpotKind::EdgeAdded: return {0.95, 0.1, 0.1};
-        case SpotKind::FocusAdded: return {0.1, 0.9, 0.2};
+        case SpotKind::Lit:
+            return {0.55, 0.55, 0.55};
+        case SpotKind::Shadow:
+            return {0.05, 0.1, 0.9};
+        case SpotKind::Caustic:
+            return {1.0, 0.85, 0.2};
+        case SpotKind::EdgeAdded:
+            return {0.95, 0.1, 0.1};
+        case SpotKind::FocusAdded:
+            return {0.1, 0.9, 0.2};
     }
     return Vec3(1.0);
 }

@@ -11,11 +11,11 @@
 namespace penumbra {
 
 enum class SpotKind : uint8_t {
-    Lit,          // met a surface; nothing to deposit beyond the analytic term
-    Shadow,       // its line deposited negative power
-    Caustic,      // its pencil went through mirrors or glass to a diffuse surface
-    EdgeAdded,    // a child cell, added because its parent straddled an edge
-    FocusAdded,   // a child cell, added because its parent's wavefront converged
+    Lit,         // met a surface; nothing to deposit beyond the analytic term
+    Shadow,      // its line deposited negative power
+    Caustic,     // its pencil went through mirrors or glass to a diffuse surface
+    EdgeAdded,   // a child cell, added because its parent straddled an edge
+    FocusAdded,  // a child cell, added because its parent's wavefront converged
 };
 
 struct SpotSample {

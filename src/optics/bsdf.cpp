@@ -44,8 +44,10 @@ DielectricSplit split_dielectric(const Material& m, Vec3 d, Vec3 ng) {
     DielectricSplit out;
     out.reflected = {reflect(d, n), Rgb(f), false};
     if (f < 1) {
-        if (auto t = refract(d, n, eta)) out.transmitted = SpecularBranch{*t, m.tint * (1 - f), true};
-        else out.reflected.weight = Rgb(1.0);
+        if (auto t = refract(d, n, eta))
+            out.transmitted = SpecularBranch{*t, m.tint * (1 - f), true};
+        else
+            out.reflected.weight = Rgb(1.0);
     }
     return out;
 }

@@ -31,7 +31,7 @@ Vec3 sample_uniform_sphere(Vec2 u);
 // The outcome of scattering a direction at a specular interface.
 struct SpecularBranch {
     Vec3 direction;
-    Rgb weight;       // throughput multiplier (reflectance, Fresnel, tint)
+    Rgb weight;  // throughput multiplier (reflectance, Fresnel, tint)
     bool transmitted;
 };
 

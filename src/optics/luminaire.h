@@ -16,10 +16,10 @@ inline Rgb luminaire_radiance(const SphereLuminaire& l) {
 
 // The cone a sphere subtends from a point outside it.
 struct SphereCone {
-    Vec3 axis;               // unit, from the point towards the centre
-    double distance;         // to the centre
-    double cos_max;          // cosine of the half-angle asin(R / distance)
-    double one_minus_cos;    // 1 - cos_max, computed without cancellation
+    Vec3 axis;             // unit, from the point towards the centre
+    double distance;       // to the centre
+    double cos_max;        // cosine of the half-angle asin(R / distance)
+    double one_minus_cos;  // 1 - cos_max, computed without cancellation
     double solid_angle() const { return 2 * kPi * one_minus_cos; }
 };
 // Nothing when the point is inside the sphere.

@@ -114,11 +114,12 @@ TEST(Luminaire, ConfigurationFactorMatchesQuadratureIncludingTheHorizon) {
     for (double H : {1.2, 2.0, 5.0})
         for (double theta_deg : {0.0, 40.0, 70.0, 85.0, 90.0, 100.0, 110.0}) {
             double th = theta_deg * kPi / 180;
-            Vec3 x(-H, 0, 0);                                   // centre is along +x from x
-            Vec3 n(std::cos(th), std::sin(th), 0);              // angle theta to the centre
+            Vec3 x(-H, 0, 0);                       // centre is along +x from x
+            Vec3 n(std::cos(th), std::sin(th), 0);  // angle theta to the centre
             double exact = sphere_configuration_factor(x, n, c, r);
             double quad = quadrature_factor(x, n, c, r);
-            EXPECT_NEAR(exact, quad, 2e-3 * std::max(quad, 0.05)) << "H " << H << " theta " << theta_deg;
+            EXPECT_NEAR(exact, quad, 2e-3 * std::max(quad, 0.05))
+                << "H " << H << " theta " << theta_deg;
         }
     // Wholly above: the point-source value; wholly below: zero.
     EXPECT_NEAR(sphere_configuration_factor({0, -3, 0}, {0, 1, 0}, c, r), 1.0 / 9, 1e-15);

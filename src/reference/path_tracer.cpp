@@ -38,8 +38,8 @@ Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo
 
 }  // namespace
 
-Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng,
-               const PathSettings& s, RayCounts& counts, uint64_t* shadow_by_surface) {
+Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng, const PathSettings& s,
+               RayCounts& counts, uint64_t* shadow_by_surface) {
     Rgb radiance(0.0), beta(1.0);
     Ray ray = camera_ray;
     bool specular = true;  // last event was specular (or the camera): no MIS on emission
@@ -66,7 +66,8 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng,
         switch (m.type) {
             case MaterialType::Diffuse: {
                 Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
-                radiance += beta * direct_light(scene, hit, n, m.reflectance, rng, counts, shadow_by_surface);
+                radiance += beta * direct_light(scene, hit, n, m.reflectance, rng, counts,
+                                                shadow_by_surface);
                 dir = sample_cosine_hemisphere(n, rng.uniform2());
                 bsdf_pdf = std::max(dot(dir, n), 0.0) * kInvPi;
                 if (bsdf_pdf <= 0) return radiance;

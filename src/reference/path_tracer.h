@@ -12,8 +12,8 @@
 namespace penumbra {
 
 struct PathSettings {
-    int max_depth = 8;           // scattering events per path
-    int roulette_depth = 3;      // Russian roulette starts after this many events
+    int max_depth = 8;       // scattering events per path
+    int roulette_depth = 3;  // Russian roulette starts after this many events
 };
 
 // Radiance arriving along `ray`. If `shadow_by_surface` is given, each shadow ray is also

@@ -109,9 +109,10 @@ TEST(FullTransport, DemoCausticsMatchThePathTracedReference) {
     Image without = render(s, rs).image;
     ImageError ng = compare_images(without, reference, glass);
     ImageError nb = compare_images(without, reference, band);
-    std::printf("demo: relMSE whole %.3g, glass-ball caustic %.3g (without caustics %.3g), ring "
-                "caustic %.3g (without %.3g)\n",
-                whole.rel_mse, eg.rel_mse, ng.rel_mse, eb.rel_mse, nb.rel_mse);
+    std::printf(
+        "demo: relMSE whole %.3g, glass-ball caustic %.3g (without caustics %.3g), ring "
+        "caustic %.3g (without %.3g)\n",
+        whole.rel_mse, eg.rel_mse, ng.rel_mse, eb.rel_mse, nb.rel_mse);
     EXPECT_LT(whole.rel_mse, 5e-3);
     EXPECT_LT(eg.rel_mse, 8e-3);
     EXPECT_LT(eb.rel_mse, 1.6e-2);

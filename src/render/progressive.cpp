@@ -42,7 +42,8 @@ PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
         });
         out.passes = pass + 1;
         double fraction = double(out.passes) / s.spp;
-        if (s.time_limit > 0) fraction = std::max(fraction, std::min(1.0, elapsed() / s.time_limit));
+        if (s.time_limit > 0)
+            fraction = std::max(fraction, std::min(1.0, elapsed() / s.time_limit));
         if (progress) progress(s.phase, fraction);
         if (s.time_limit > 0 && elapsed() >= s.time_limit) break;
     }

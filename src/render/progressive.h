@@ -34,8 +34,7 @@ struct SampleCounts {
 };
 
 // Radiance of one sample of pixel (x, y) in pass `pass`; `rng` is private to this sample.
-using PixelSampler =
-    std::function<Vec3(int x, int y, int pass, Rng& rng, SampleCounts& counts)>;
+using PixelSampler = std::function<Vec3(int x, int y, int pass, Rng& rng, SampleCounts& counts)>;
 
 struct PassResult {
     Image image;  // mean over passes

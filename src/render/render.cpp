@@ -132,9 +132,9 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     lps.record_spots = settings.keep_spots;
     lps.threads = settings.threads;
     lps.seed = settings.seed;
-    LightPassResult lp =
-        run_light_pass(traceable, sides, LightPassTargets{occluded, unoccluded, ratio ? indirect : nullptr},
-                       lps, progress);
+    LightPassResult lp = run_light_pass(
+        traceable, sides, LightPassTargets{occluded, unoccluded, ratio ? indirect : nullptr}, lps,
+        progress);
     out.stats.add_phase("light pass", lp.seconds);
 
     EyePassSettings es;
@@ -144,8 +144,8 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     std::vector<const IlluminationMaps*> unocc_c(unoccluded.begin(), unoccluded.end());
     EyePass eye(traceable, sides, occ_c, unocc_c, ratio ? indirect : nullptr, es);
     PinholeCamera camera(scene.camera);
-    PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
-                                      traceable.surfaces().size());
+    PassSettings pass =
+        pass_settings(scene, settings, 0x657965ULL, "eye pass", traceable.surfaces().size());
     Coverage coverage(scene.camera);
     auto t1 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
@@ -172,8 +172,10 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     for (const IlluminationMaps* m : occluded) map_bytes += m->memory_bytes();
     for (const IlluminationMaps* m : unoccluded) map_bytes += m->memory_bytes();
     uint64_t splats = 0, texel_updates = 0;
-    for (const IlluminationMaps* m : occluded) splats += m->splats(), texel_updates += m->texel_updates();
-    for (const IlluminationMaps* m : unoccluded) splats += m->splats(), texel_updates += m->texel_updates();
+    for (const IlluminationMaps* m : occluded)
+        splats += m->splats(), texel_updates += m->texel_updates();
+    for (const IlluminationMaps* m : unoccluded)
+        splats += m->splats(), texel_updates += m->texel_updates();
     out.stats.add_figure("light_pass_cells", double(lp.cells));
     out.stats.add_figure("shadow_splats", double(lp.shadow_splats));
     out.stats.add_figure("caustic_splats", double(lp.caustic_splats));
@@ -185,7 +187,8 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.add_figure("convergence_events", double(lp.convergence_events));
     uint64_t dropped = 0;
     for (const IlluminationMaps* m : occluded) dropped += m->dropped_splats();
-    out.stats.add_figure("splats", double(lp.shadow_splats + lp.caustic_splats + lp.diffuse_splats));
+    out.stats.add_figure("splats",
+                         double(lp.shadow_splats + lp.caustic_splats + lp.diffuse_splats));
     out.stats.add_figure("dropped_splats", double(dropped));
     out.stats.add_figure("texel_updates", double(texel_updates));
     out.stats.add_figure("maps", double(sides.maps().info().size()));
@@ -202,7 +205,8 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
         out.spot_diagrams.push_back(
             {"luminaire" + std::to_string(i), draw_spot_diagram(lp.spots[i], 1024)});
     if (settings.keep_maps)
-        for (MapImage& m : sides.maps().images()) out.maps.push_back({m.name, std::move(m.irradiance)});
+        for (MapImage& m : sides.maps().images())
+            out.maps.push_back({m.name, std::move(m.irradiance)});
     return out;
 }
 

@@ -19,7 +19,7 @@ struct NamedImage {
 struct RenderResult {
     Image image;
     RenderStats stats;
-    std::vector<NamedImage> maps;  // illumination maps, when asked for (two-pass only)
+    std::vector<NamedImage> maps;           // illumination maps, when asked for (two-pass only)
     std::vector<NamedImage> spot_diagrams;  // one per luminaire, when asked for
 };
 

@@ -100,7 +100,7 @@ enum class SplatShape { Elliptical, Circular };
 // command line overrides it.
 struct RenderSettings {
     Method method = Method::TwoPass;
-    int spp = 0;  // 0 = the method's default (path: 64, twopass: 4)
+    int spp = 0;            // 0 = the method's default (path: 64, twopass: 4)
     double time_limit = 0;  // seconds; 0 = none
     int threads = 0;        // 0 = all
     uint64_t seed = 1;
@@ -111,16 +111,16 @@ struct RenderSettings {
     int64_t light_rays = 1 << 20;  // pencils per luminaire on the initial grid
     SplatShape kernel = SplatShape::Elliptical;
     ShadowForm shadow_form = ShadowForm::Ratio;
-    bool confusion = true;       // superquadric of confusion (off: point-source shadows)
-    bool caustics = true;        // pencils through mirrors and glass
-    int bounces = 3;             // diffuse interreflection depth in the light pass (0 = none)
-    bool adaptive = true;        // refine light-pass cells on illumination events
-    int max_refine = 3;          // levels of refinement
-    bool feeler = true;          // skip directions a coarse feeler pass found empty
-    bool keep_spots = false;     // return the spot diagram (for --spot-diagram)
-    double map_density = 0;      // texels per unit length; 0 = from the view
-    double map_memory_mb = 2048; // cap on all illumination maps together
-    bool keep_maps = false;      // return the maps' images (for --maps-out)
+    bool confusion = true;        // superquadric of confusion (off: point-source shadows)
+    bool caustics = true;         // pencils through mirrors and glass
+    int bounces = 3;              // diffuse interreflection depth in the light pass (0 = none)
+    bool adaptive = true;         // refine light-pass cells on illumination events
+    int max_refine = 3;           // levels of refinement
+    bool feeler = true;           // skip directions a coarse feeler pass found empty
+    bool keep_spots = false;      // return the spot diagram (for --spot-diagram)
+    double map_density = 0;       // texels per unit length; 0 = from the view
+    double map_memory_mb = 2048;  // cap on all illumination maps together
+    bool keep_maps = false;       // return the maps' images (for --maps-out)
 
     int effective_spp() const { return spp > 0 ? spp : (method == Method::Path ? 64 : 4); }
 };
