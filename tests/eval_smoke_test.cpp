@@ -33,12 +33,12 @@ constexpr int kFullDepth = 8;
 constexpr int kThumbWidth = 64;
 
 struct SmokeScene {
-    const char* file;       // under scenes/
-    double direct_bound;    // relMSE bound, direct light only (kFullTransport = false)
-    double full_bound;      // relMSE bound, full transport (kFullTransport = true)
-    int reference_spp;      // path tracer samples per pixel at thumbnail size
-    int full_reference_spp; // the same, full transport (caustics need many more)
-    int64_t light_rays;     // two-pass pencils per luminaire (0 = the default)
+    const char* file;        // under scenes/
+    double direct_bound;     // relMSE bound, direct light only (kFullTransport = false)
+    double full_bound;       // relMSE bound, full transport (kFullTransport = true)
+    int reference_spp;       // path tracer samples per pixel at thumbnail size
+    int full_reference_spp;  // the same, full transport (caustics need many more)
+    int64_t light_rays;      // two-pass pencils per luminaire (0 = the default)
 };
 
 // Direct-light bounds are 2-3x the relMSE measured when they were set (printed by the
@@ -86,8 +86,7 @@ Image reference(const Scene& s, const SmokeScene& sc) {
     return render(s, rs).image;
 }
 
-Image twopass(const Scene& s, const SmokeScene& sc, bool confusion = true,
-              int64_t light_rays = 0) {
+Image twopass(const Scene& s, const SmokeScene& sc, bool confusion = true, int64_t light_rays = 0) {
     RenderSettings rs = base_settings(sc);
     rs.method = Method::TwoPass;
     rs.spp = 16;
@@ -134,9 +133,10 @@ TEST(EvalSmokeBounds, BoundsWouldCatchABrokenTwoPass) {
         double e_black = compare_images(black, ref).rel_mse;
         double e_few = compare_images(twopass(s, *sc, true, 64), ref).rel_mse;
         double e_hard = compare_images(twopass(s, *sc, false), ref).rel_mse;
-        std::printf("eval smoke %-20s broken: black %.3g, 64 pencils %.3g, hard shadows %.3g "
-                    "(bound %.3g)\n",
-                    c.file, e_black, e_few, e_hard, bound(*sc));
+        std::printf(
+            "eval smoke %-20s broken: black %.3g, 64 pencils %.3g, hard shadows %.3g "
+            "(bound %.3g)\n",
+            c.file, e_black, e_few, e_hard, bound(*sc));
         EXPECT_GT(e_black, bound(*sc)) << c.file;
         EXPECT_GT(e_few, bound(*sc)) << c.file;
         if (c.wide_penumbra) EXPECT_GT(e_hard, bound(*sc)) << c.file;

@@ -15,8 +15,20 @@ inline Material diffuse(const char* name, double rho) {
 
 inline QuadShape floor_quad(double half, double y = 0) {
     // Counter-clockwise seen from above, so the winding normal is +y.
-    return QuadShape{{Vec3(-half, y, -half), Vec3(-half, y, half), Vec3(half, y, half),
-                      Vec3(half, y, -half)}};
+    return QuadShape{
+        {Vec3(-half, y, -half), Vec3(-half, y, half), Vec3(half, y, half), Vec3(half, y, -half)}};
+}
+
+// A closed sphere room of reflectance 0.5 around the origin; the camera only sizes the maps.
+inline Scene sphere_room(double radius) {
+    Scene s;
+    s.camera.width = s.camera.height = 16;
+    s.camera.position = {0, -5, 0.5};
+    s.camera.look_at = {0, 0, 0};
+    s.camera.up = {0, 0, 1};
+    s.materials.push_back(diffuse("room", 0.5));
+    s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, radius}, 0, "room"});
+    return s;
 }
 
 // A floor of reflectance rho under a spherical luminaire, camera looking straight down.

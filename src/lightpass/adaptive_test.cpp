@@ -86,15 +86,9 @@ TEST(Adaptive, RefinementConcentratesSamplesAtTheShadowEdge) {
 // Phi (1 + Omega / 4 pi) with Omega the tile's solid angle; refinement at the tile's edges
 // must bring it closer.
 TEST(Adaptive, PowerIsConservedThroughRefinement) {
-    Scene s;
-    s.camera.width = s.camera.height = 16;
-    s.camera.position = {0, -5, 0.5};
-    s.camera.look_at = {0, 0, 0};
-    s.camera.up = {0, 0, 1};
-    s.materials.push_back(testing::diffuse("room", 0.5));
+    Scene s = testing::sphere_room(1.6);
     const double h = 1.3, a = 0.6, phi = 100;
     s.luminaires.push_back(SphereLuminaire{{0, 1, 0}, 0.01, Rgb(phi, phi / 2, phi / 4)});
-    s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, 1.6}, 0, "room"});
     s.shapes.push_back(Shape{testing::floor_quad(a, 1 - h), 0, "tile"});
     double omega = 4 * std::asin(a * a / (a * a + h * h));
     double exact = phi * (1 + omega / (4 * kPi));

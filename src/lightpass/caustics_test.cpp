@@ -233,15 +233,9 @@ TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
 // ball, with the exact entry angle of each.
 TEST(Caustics, PowerThroughGlassIsConservedWithFresnelAndTint) {
     const double r = 0.5, d = 3, ior = 1.5, tint = 0.8;
-    Scene s;
-    s.camera.width = s.camera.height = 16;
-    s.camera.position = {0, -5, 0.5};
-    s.camera.look_at = {0, 0, 0};
-    s.camera.up = {0, 0, 1};
-    s.materials.push_back(testing::diffuse("room", 0.5));
+    Scene s = testing::sphere_room(12);
     s.materials.push_back(glass(ior, Rgb(tint)));
     s.luminaires.push_back(SphereLuminaire{{0, d, 0}, 1e-3, Rgb(100.0)});
-    s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, 12}, 0, "room"});
     s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, r}, 1, "ball"});
     LightPassSettings lps;
     lps.light_rays = 1 << 20;
