@@ -27,7 +27,6 @@ struct Tally {
 };
 
 struct SampleOutcome {
-    bool edge = false;         // paraxial rays met other surfaces (or nothing)
     bool convergence = false;  // a caustic wavefront converged onto a diffuse surface
     bool hit = false;          // the axial ray met a surface
     bool shadow = false;       // it deposited negative power (or occluded line power)

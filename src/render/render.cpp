@@ -193,7 +193,8 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.add_figure("texel_updates", double(texel_updates));
     out.stats.add_figure("maps", double(sides.maps().info().size()));
     out.stats.add_figure("map_memory_bytes", double(map_bytes));
-    out.stats.add_figure("eye_pass_shadow_rays", 0);
+    // Counted, not assumed: whatever the eye pass's samples tallied as shadow rays.
+    out.stats.add_figure("eye_pass_shadow_rays", double(r.rays.shadow));
     out.stats.add_figure("shadow_rays_per_pixel",
                          double(lp.rays.shadow) / (double(pass.width) * pass.height));
     coverage.count_into(out.stats, traceable, lp.shadow_rays_by_surface);

@@ -190,9 +190,19 @@ TEST(TwoPass, ShadowSceneMatchesThePathTracer) {
                 e.mean_b);
     EXPECT_LT(e.rel_mse, 2e-3);
     EXPECT_NEAR(e.mean_a, e.mean_b, 0.01 * e.mean_b);
-    // The eye pass casts no shadow rays; all of them belong to the light pass.
+    // The eye pass casts no shadow rays: every shadow ray counted is a light-pass line
+    // segment, and the eye pass's own tally is zero.
+    bool found = false;
     for (const auto& [name, v] : tp.stats.figures)
-        if (name == "eye_pass_shadow_rays") EXPECT_EQ(v, 0);
+        if (name == "eye_pass_shadow_rays") {
+            found = true;
+            EXPECT_EQ(v, 0);
+        }
+    EXPECT_TRUE(found);
+    uint64_t lines = 0;
+    for (const auto& row : tp.stats.surfaces) lines += row.shadow_rays;
+    EXPECT_GT(lines, 0u);
+    EXPECT_GE(tp.stats.rays.shadow, lines);  // segments that met a surface, and those that did not
 }
 
 }  // namespace
