@@ -22,7 +22,7 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/illumination_map.h"
 #include "maps/sided_maps.h"
-#include "render/progressive.h"
+#include "core/progress.h"
 #include "scene/scene.h"
 
 namespace penumbra {

@@ -8,12 +8,11 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/progress.h"
 #include "core/rng.h"
 #include "core/stats.h"
 
 namespace penumbra {
-
-using ProgressFn = std::function<void(const char* phase, double fraction)>;
 
 struct PassSettings {
     int width = 0, height = 0;
