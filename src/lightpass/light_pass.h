@@ -17,12 +17,12 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/progress.h"
 #include "core/stats.h"
 #include "geometry/traceable_scene.h"
 #include "lightpass/spot_diagram.h"
 #include "maps/illumination_map.h"
 #include "maps/sided_maps.h"
-#include "core/progress.h"
 #include "scene/scene.h"
 
 namespace penumbra {
