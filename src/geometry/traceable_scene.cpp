@@ -93,9 +93,12 @@ void user_occluded_cb(const RTCOccludedFunctionNArguments* args) {
         ray->tfar = -INFINITY;
 }
 
-void embree_error(void*, RTCError code, const char* message) {
-    throw std::runtime_error("Embree error " + std::to_string(int(code)) + ": " +
-                             (message ? message : ""));
+// Embree calls this from inside its own code (and its build threads), where an exception
+// must not pass: keep the first message, and the constructor reports it.
+void embree_error(void* user, RTCError code, const char* message) {
+    auto* first = static_cast<std::string*>(user);
+    if (first->empty())
+        *first = "Embree error " + std::to_string(int(code)) + ": " + (message ? message : "");
 }
 
 }  // namespace
@@ -106,6 +109,7 @@ struct TraceableScene::Accel {
     // geomID -> surface index (or -1 - luminaire index).
     std::vector<int> geometry_owner;
     std::vector<UserGeometry> user;  // stable storage for user pointers
+    std::string error;               // the first error Embree reported
     ~Accel() {
         if (scene) rtcReleaseScene(scene);
         if (device) rtcReleaseDevice(device);
@@ -119,7 +123,7 @@ TraceableScene::TraceableScene(const Scene& scene)
     Accel& a = *accel_;
     a.device = rtcNewDevice(nullptr);
     if (!a.device) throw std::runtime_error("could not create an Embree device");
-    rtcSetDeviceErrorFunction(a.device, embree_error, nullptr);
+    rtcSetDeviceErrorFunction(a.device, embree_error, &a.error);
     a.scene = rtcNewScene(a.device);
     rtcSetSceneBuildQuality(a.scene, RTC_BUILD_QUALITY_HIGH);
     rtcSetSceneFlags(a.scene, RTC_SCENE_FLAG_ROBUST);
@@ -202,6 +206,7 @@ TraceableScene::TraceableScene(const Scene& scene)
     }
     if (!(bmin_.x <= bmax_.x)) bmin_ = bmax_ = Vec3(0.0);
     rtcCommitScene(a.scene);
+    if (!a.error.empty()) throw std::runtime_error(a.error);
 }
 
 TraceableScene::~TraceableScene() = default;

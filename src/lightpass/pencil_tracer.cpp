@@ -68,7 +68,7 @@ PencilTracer::PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
 }
 
 void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-                       const FootprintPair& fp, SampleOutcome& out, SplatList& list) const {
+                       const FootprintPair& fp, SplatList& list) const {
     Splat s;
     s.surface = map;
     s.prim = hit.prim;
@@ -77,9 +77,6 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
     s.a = fp.a;
     s.b = fp.b;
     list.add(maps, s);
-    double texel = texel_size_[size_t(map)];
-    if (texel > 0 && std::isfinite(texel))
-        out.min_kernel_texels = std::min(out.min_kernel_texels, minor_sigma(fp) / texel);
 }
 
 SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int i, int j,
@@ -181,11 +178,11 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                 if (conf.area() > fp.area()) fp = conf;
             }
             bool negate = settings_.form == ShadowForm::Negative;
-            add(*occluded_, map, h, negate ? -power : power, fp, out, list);
+            add(*occluded_, map, h, negate ? -power : power, fp, list);
             ++out.shadow_splats;
         }
         if (unoccluded_) {
-            add(*unoccluded_, map, h, power, pencil_fp, out, list);
+            add(*unoccluded_, map, h, power, pencil_fp, list);
             ++out.shadow_splats;
         }
         return true;
@@ -363,7 +360,7 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
         }
     }
     if (map >= 0) {
-        add(*indirect_, map, hit, beam.power, fp, out, list);
+        add(*indirect_, map, hit, beam.power, fp, list);
         if (beam.from_diffuse) {
             ++out.diffuse_splats;
             out.diffuse_power += beam.power;

@@ -31,8 +31,6 @@ struct SampleOutcome {
     bool hit = false;          // the axial ray met a surface
     bool shadow = false;       // it deposited negative power (or occluded line power)
     bool caustic = false;      // it deposited light through mirrors or glass
-    // The narrowest kernel deposited, in texels of its map (refinement stops near one).
-    double min_kernel_texels = INFINITY;
     // Counts of what `list` holds, added to the tally only if the sample is accepted.
     uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
     Rgb caustic_power{0.0}, diffuse_power{0.0};
@@ -77,7 +75,7 @@ class PencilTracer {
                        Rgb rho, int bounce, int i, int j, Rng& rng, SampleOutcome& out,
                        SplatList& list, Tally& tally) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-             const struct FootprintPair& fp, SampleOutcome& out, SplatList& list) const;
+             const struct FootprintPair& fp, SplatList& list) const;
     // The surfaces an exact ray from the centre meets: its shadow line, then the strongest
     // branch of its specular chain. Edges show as differences between neighbours.
     // With `kernel_texels`, also the widest footprint of `pencil` along the line.
