@@ -63,3 +63,8 @@ if(PENUMBRA_BENCH_SOURCES)
   target_include_directories(penumbra_bench PRIVATE ${CMAKE_SOURCE_DIR})
   target_compile_definitions(penumbra_bench PRIVATE PENUMBRA_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# Error against light-pass rays, adaptive against uniform sampling (prints tables).
+add_executable(penumbra_adaptive_study bench/adaptive/adaptive_study.cpp)
+target_link_libraries(penumbra_adaptive_study PRIVATE penumbra_io CLI11::CLI11)
+target_include_directories(penumbra_adaptive_study PRIVATE ${CMAKE_SOURCE_DIR})

@@ -2,50 +2,19 @@
 // it conserves power, and that it beats uniform sampling at the same number of rays.
 #include <gtest/gtest.h>
 
-#include "lightpass/pencil.h"
-#include "optics/luminaire.h"
-#include "tests/test_scenes.h"
-#include "tests/twopass_fixture.h"
+#include "tests/adaptive_scenes.h"
 
 namespace penumbra {
 namespace {
 
-// A square occluder over the floor under a small luminaire: a sharp square shadow.
-Scene square_shadow(double light_radius) {
-    Scene s = testing::lit_floor(0.5, {0, 3, 0}, light_radius, Rgb(400.0), 64);
-    s.shapes[0].geometry = testing::floor_quad(1.2);
-    s.shapes.push_back(Shape{testing::floor_quad(0.5, 1.0), 0, "roof"});
-    return s;
-}
-
-// Where a light-pass direction meets the floor (y = 0).
-Vec3 floor_point(const SphereLuminaire& l, double u, double v) {
-    Vec3 d = sphere_direction(u, v);
-    return l.center + d * (-l.center.y / d.y);
-}
-
-// Exact direct irradiance at a floor point by quadrature over the luminaire's cone, with
-// visibility from the scene itself.
-double exact_irradiance(const TraceableScene& ts, const SphereLuminaire& l, Vec3 x) {
-    auto cone = sphere_cone(l, x);
-    Frame f(cone->axis);
-    const int n = 64;
-    double sum = 0;
-    Hit at;
-    at.p = x;
-    at.ng = {0, 1, 0};
-    for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-            double omc = (i + 0.5) / n * cone->one_minus_cos;
-            double ct = 1 - omc, st = std::sqrt(omc * (2 - omc)), phi = 2 * kPi * (j + 0.5) / n;
-            Vec3 d = f.to_world({st * std::cos(phi), st * std::sin(phi), ct});
-            if (d.y <= 0) continue;
-            Ray r = ts.spawn_ray(at, d);
-            r.tmax = cone->distance - l.radius;
-            if (!ts.occluded(r, RayQuery{true})) sum += d.y;
-        }
-    return luminaire_radiance(l).x * sum * cone->solid_angle() / (n * n);
-}
+using testing::caustic_error;
+using testing::exact_caustic;
+using testing::floor_point;
+using testing::FloorBins;
+using testing::light_pass_rays;
+using testing::mirror_ring;
+using testing::shadow_error;
+using testing::square_shadow;
 
 TEST(Adaptive, RefinementConcentratesSamplesAtTheShadowEdge) {
     Scene s = square_shadow(0.002);
@@ -54,7 +23,7 @@ TEST(Adaptive, RefinementConcentratesSamplesAtTheShadowEdge) {
     lps.bounces = 0;
     lps.adaptive = true;
     lps.record_spots = true;
-    // Texels of 2.5 mm: refinement stops once kernels are about a texel, which these allow
+    // Texels of 2.5 mm: refinement stops once kernels are about half a texel, which these allow
     // only after all three levels.
     MapSettings ms;
     ms.map_density = 400;
@@ -116,24 +85,6 @@ TEST(Adaptive, PowerIsConservedThroughRefinement) {
     EXPECT_LT(error[1], 0.5 * error[0]);
 }
 
-// L1 error of the floor's direct irradiance over a window across the shadow's edge, relative
-// to the mean exact value there.
-double shadow_error(const testing::TwoPass& tp, const SphereLuminaire& l) {
-    double err = 0, ref = 0;
-    for (int i = 0; i < 40; ++i)
-        for (int k = 0; k < 8; ++k) {
-            Vec3 x(0.55 + 0.4 * (i + 0.5) / 40, 0, -0.3 + 0.6 * (k + 0.5) / 8);
-            double exact = exact_irradiance(*tp.scene, l, x);
-            err += std::abs(tp.floor_irradiance(x.x, x.z) - exact);
-            ref += exact;
-        }
-    return err / ref;
-}
-
-uint64_t light_pass_rays(const LightPassResult& r) {
-    return r.rays.light + r.rays.shadow + r.rays.feeler + r.rays.caustic;
-}
-
 TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnAShadow) {
     Scene s = square_shadow(0.01);
     const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
@@ -154,7 +105,40 @@ TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnAShadow) {
     std::printf("shadow: uniform %llu rays L1 %.4f, adaptive %llu rays L1 %.4f\n",
                 (unsigned long long)ru, eu, (unsigned long long)ra, ea);
     EXPECT_LE(ra, ru);
-    EXPECT_LT(ea, 0.75 * eu);
+    EXPECT_LT(ea, 0.6 * eu);
+}
+
+// The mirror ring's nephroid, against exact rays binned: at no more light-pass rays than
+// uniform sampling, adaptive sampling's caustic is closer. Its refinement comes from the
+// edges of the ring's silhouette and from the folds, where neighbouring pencils arrive by the
+// same path with opposite orientations; kernels widen back gradually around both.
+TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnACaustic) {
+    Scene s = mirror_ring();
+    MapSettings ms;
+    ms.map_density = 128;
+    TraceableScene ts(s);
+    FloorBins ref = exact_caustic(ts, std::get<SphereLuminaire>(s.luminaires[0]), 4096);
+    LightPassSettings uniform;
+    uniform.bounces = 0;
+    uniform.adaptive = false;
+    uniform.light_rays = 660000;
+    testing::TwoPass u(s, uniform, ms);
+    LightPassSettings adaptive = uniform;
+    adaptive.adaptive = true;
+    adaptive.light_rays = 1 << 15;
+    adaptive.record_spots = true;
+    testing::TwoPass a(s, adaptive, ms);
+    double eu = caustic_error(u, ref), ea = caustic_error(a, ref);
+    uint64_t ru = light_pass_rays(u.light), ra = light_pass_rays(a.light);
+    int at_folds = 0;
+    for (const SpotSample& sp : a.light.spots[0]) at_folds += sp.kind == SpotKind::FocusAdded;
+    std::printf(
+        "caustic: uniform %llu rays L1 %.4f, adaptive %llu rays L1 %.4f (%d samples "
+        "added at folds)\n",
+        (unsigned long long)ru, eu, (unsigned long long)ra, ea, at_folds);
+    EXPECT_GT(at_folds, 0);
+    EXPECT_LE(ra, ru);
+    EXPECT_LT(ea, 0.8 * eu);
 }
 
 }  // namespace

@@ -74,41 +74,164 @@ struct Feeler {
     double diffuse_fraction() const { return rays ? double(diffuse_hits) / rays : 0; }
 };
 
-// Adaptive sampling on illumination events (ALGORITHM.md 4). A cheap probe of every initial
-// cell finds the events (edges, and caustic wavefronts converging); the cells around each
-// event are refined in a graded band,
-// max_refine levels at the event and one level less per cell away, so neighbouring kernels
-// never differ by more than a factor of two in width (an abrupt change would leave ripples
-// where wide and narrow Gaussians overlap unevenly). Refinement also stops where kernels
-// reach about one texel of their map: finer detail cannot be shown. Deciding before
-// tracing means no sample's deposits ever have to be thrown away; the splat list still
-// holds each sample's whole ray tree until the sample is done.
+// The refinement field (ALGORITHM.md 4): how narrow kernels should be around the events the
+// probes found. At an event cell kernels are f = 2^-L of the initial grid's (L levels, capped
+// where they would shrink below about half a texel); away from it they widen back to f = 1 over
+// `grading` cells, as f^2 = f_e^2 + (1 - f_e^2) S(d / grading) with S(t) = 1 - (1 - t^2)^2
+// and d the distance to the event's cell, in initial cells. Where events are near each
+// other the smallest f wins.
+//
+// Why so gradual: kernels of different widths do not sum to a flat field where they meet.
+// Halving the width from one cell to the next leaves ripples of about +-16% of the local
+// light; the ratio form's O / U cancels them in shadows, but nothing normalises a caustic.
+// A width that changes smoothly over g cells leaves instead a bias of about (0.6 / g)^2
+// (the variable-bandwidth term (sigma^2)'' / 2 of kernel density estimation).
+class RefinementField {
+  public:
+    struct Event {
+        double u, v;  // the event cell's centre, in initial cells, v unwrapped
+        double f2;    // its f^2
+        double grading;
+        SpotKind kind;
+    };
+
+    // `long_grading` and `short_grading`: cells over which kernels widen back, for events
+    // that need it gradual and for those that do not.
+    RefinementField(Grid g, double long_grading, double short_grading, int max_level)
+        : grid_(g),
+          long_(std::max(1e-9, long_grading)),
+          short_(std::max(1e-9, short_grading)),
+          max_level_(max_level) {}
+
+    // `level`, `kind` and `gradual` per initial cell: L (0 = no event), what it was, and
+    // whether it takes the long grading.
+    void build(const std::vector<uint8_t>& level, const std::vector<SpotKind>& kind,
+               const std::vector<uint8_t>& gradual, int threads) {
+        level_ = level;
+        kind_ = kind;
+        gradual_ = gradual;
+        // Cells within reach of an event: a separable dilation (v wraps around).
+        int reach = int(std::ceil(std::max(long_, short_))) + 1;
+        std::vector<uint8_t> rows(level.size(), 0);
+        near_.assign(level.size(), 0);
+        parallel_for(size_t(grid_.nu), threads, [&](size_t i) {
+            for (int j = 0; j < grid_.nv; ++j)
+                for (int di = -reach; di <= reach; ++di) {
+                    int ii = int(i) + di;
+                    if (ii >= 0 && ii < grid_.nu && level[index(ii, j)]) {
+                        rows[index(int(i), j)] = 1;
+                        break;
+                    }
+                }
+        });
+        parallel_for(size_t(grid_.nu), threads, [&](size_t i) {
+            for (int j = 0; j < grid_.nv; ++j)
+                for (int dj = -reach; dj <= reach; ++dj)
+                    if (rows[index(int(i), wrap(j + dj))]) {
+                        near_[index(int(i), j)] = 1;
+                        break;
+                    }
+        });
+    }
+
+    bool near(int i, int j) const { return near_[index(i, j)] != 0; }
+
+    // The events that can matter inside initial cell (i, j).
+    std::vector<Event> events_near(int i, int j) const {
+        std::vector<Event> out;
+        int reach = int(std::ceil(std::max(long_, short_))) + 1;
+        for (int di = -reach; di <= reach; ++di) {
+            int ii = i + di;
+            if (ii < 0 || ii >= grid_.nu) continue;
+            for (int dj = -reach; dj <= reach; ++dj) {
+                size_t k = index(ii, wrap(j + dj));
+                if (!level_[k]) continue;
+                double f = std::ldexp(1.0, -int(level_[k]));
+                out.push_back(
+                    {ii + 0.5, j + dj + 0.5, f * f, gradual_[k] ? long_ : short_, kind_[k]});
+            }
+        }
+        return out;
+    }
+
+    // The smallest f over the rectangle centred at (u, v) with half extents (hu, hv), in
+    // initial cells; `kind` gets the event that sets it.
+    double f_min(const std::vector<Event>& events, double u, double v, double hu, double hv,
+                 SpotKind* kind = nullptr) const {
+        double best = 1;
+        for (const Event& e : events) {
+            double gu = std::max(0.0, std::abs(u - e.u) - hu - 0.5);
+            double gv = std::max(0.0, std::abs(v - e.v) - hv - 0.5);
+            double t = std::min(1.0, std::sqrt(gu * gu + gv * gv) / e.grading);
+            double s = 1 - (1 - t * t) * (1 - t * t);
+            double f2 = e.f2 + (1 - e.f2) * s;
+            if (f2 < best) {
+                best = f2;
+                if (kind) *kind = e.kind;
+            }
+        }
+        return std::sqrt(best);
+    }
+
+    int max_level() const { return max_level_; }
+
+  private:
+    size_t index(int i, int j) const { return size_t(i) * size_t(grid_.nv) + size_t(j); }
+    int wrap(int j) const { return ((j % grid_.nv) + grid_.nv) % grid_.nv; }
+
+    Grid grid_;
+    double long_, short_;
+    int max_level_;
+    std::vector<uint8_t> level_, near_, gradual_;
+    std::vector<SpotKind> kind_;
+};
+
+// Samples a cell of the initial grid (ALGORITHM.md 4). Far from events it is one pencil.
+// Near them it is split as a quadtree wherever its spacing is wider than the field's f, each
+// child carrying a quarter of its parent's power, so the total is unchanged; every sample's
+// kernels are f at its centre, in its own spacing (between 1 and about 2.8 times the usual
+// footprint). Deciding before tracing means no sample's deposits ever have to be thrown away;
+// the splat list still holds each sample's whole ray tree until the sample is done.
 class AdaptiveSampler {
   public:
-    AdaptiveSampler(const PencilTracer& tracer, const LightPassSettings& s, Grid g, size_t light)
-        : tracer_(tracer), s_(s), grid_(g), light_(light) {}
+    AdaptiveSampler(const PencilTracer& tracer, const LightPassSettings& s, Grid g, size_t light,
+                    const RefinementField* field)
+        : tracer_(tracer), s_(s), grid_(g), light_(light), field_(field) {}
 
-    // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid),
-    // to be split down to `target` levels before it is traced.
-    void sample(int64_t iu, int64_t iv, int depth, int target, SpotKind added, int i, int j,
-                Tally& tally) const {
+    void sample_cell(int i, int j, Tally& tally) const {
+        std::vector<RefinementField::Event> events;
+        if (field_ && field_->near(i, j)) events = field_->events_near(i, j);
+        sample(i, j, 0, events, i, j, tally);
+    }
+
+  private:
+    // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid).
+    void sample(int64_t iu, int64_t iv, int depth, const std::vector<RefinementField::Event>& ev,
+                int i, int j, Tally& tally) const {
         double scale = std::ldexp(1.0, -depth);
-        double cu = scale / grid_.nu, cv = scale / grid_.nv;
-        if (depth < target) {
-            // Each child carries a quarter of the power, so the total is unchanged.
-            ++tally.refined_cells;
-            for (int k = 0; k < 4; ++k)
-                sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, target, added, i, j, tally);
-            return;
+        // Centre and half extent in initial cells.
+        double pu = (double(iu) + 0.5) * scale, pv = (double(iv) + 0.5) * scale;
+        double kernel = 1;
+        SpotKind added = SpotKind::EdgeAdded;
+        if (!ev.empty()) {
+            if (depth < field_->max_level() &&
+                scale > field_->f_min(ev, pu, pv, 0.5 * scale, 0.5 * scale) * (1 + 1e-9)) {
+                ++tally.refined_cells;
+                for (int k = 0; k < 4; ++k)
+                    sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally);
+                return;
+            }
+            kernel = field_->f_min(ev, pu, pv, 0, 0, &added) / scale;
         }
-        double u = (double(iu) + 0.5) * cu, v = (double(iv) + 0.5) * cv;
+        double cu = scale / grid_.nu, cv = scale / grid_.nv;
+        double u = pu / grid_.nu, v = pv / grid_.nv;
         // One stream per cell at every depth.
         Rng rng(s_.seed, 0x6c69676874ULL + light_,
                 mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv));
         SplatList list;
         bool events = s_.adaptive && depth < s_.max_refine;
-        SampleOutcome out = tracer_.trace(u, v, cu, cv, depth == 0 ? i : -1, depth == 0 ? j : -1,
-                                          events, rng, list, tally);
+        SampleOutcome out = tracer_.trace(u, v, cu, cv, kernel, depth == 0 ? i : -1,
+                                          depth == 0 ? j : -1, events, rng, list, tally);
         list.apply(s_.kernel);
         ++tally.accepted_cells;
         tally.shadow_splats += out.shadow_splats;
@@ -125,38 +248,12 @@ class AdaptiveSampler {
         }
     }
 
-  private:
     const PencilTracer& tracer_;
     const LightPassSettings& s_;
     Grid grid_;
     size_t light_;
+    const RefinementField* field_;
 };
-
-// Refinement targets of the initial cells: max_refine levels at an edge event, one level less
-// per cell of (Chebyshev) distance from it, capped where kernels would shrink below a texel.
-std::vector<uint8_t> refinement_band(const std::vector<uint8_t>& edge,
-                                     const std::vector<uint8_t>& cap, Grid g, int levels,
-                                     std::vector<uint8_t>& kind) {
-    std::vector<uint8_t> target(edge.size(), 0);
-    kind.assign(edge.size(), 0);
-    int reach = levels - 1;
-    for (int i = 0; i < g.nu; ++i)
-        for (int j = 0; j < g.nv; ++j) {
-            if (!edge[size_t(i) * size_t(g.nv) + size_t(j)]) continue;
-            for (int di = -reach; di <= reach; ++di)
-                for (int dj = -reach; dj <= reach; ++dj) {
-                    int ii = i + di, jj = ((j + dj) % g.nv + g.nv) % g.nv;  // v wraps around
-                    if (ii < 0 || ii >= g.nu) continue;
-                    size_t k = size_t(ii) * size_t(g.nv) + size_t(jj);
-                    int want = std::min<int>(levels - std::max(std::abs(di), std::abs(dj)), cap[k]);
-                    if (want > target[k]) {
-                        target[k] = uint8_t(want);
-                        kind[k] = edge[size_t(i) * size_t(g.nv) + size_t(j)];
-                    }
-                }
-        }
-    return target;
-}
 
 }  // namespace
 
@@ -180,30 +277,63 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
         double shoot =
             diffuse_hits > 0 ? std::min(1.0, double(settings.diffuse_rays) / diffuse_hits) : 1.0;
         PencilTracer tracer(scene, sides, targets, settings, li, diffuse_hits * shoot, shoot);
-        AdaptiveSampler sampler(tracer, settings, grid, li);
-
         std::vector<Tally> rows(size_t(grid.nu));
         for (Tally& t : rows) t.by_surface.assign(scene.surfaces().size(), 0);
         std::vector<int64_t> skipped(size_t(grid.nu), 0);
-        std::vector<uint8_t> target(size_t(grid.cells()), 0), kind(target.size(), 0);
-        if (settings.adaptive && settings.max_refine > 0) {
-            std::vector<uint8_t> edge(target.size(), 0), cap(target.size(), 0);
+        RefinementField field(grid, settings.refine_grading, settings.shadow_grading,
+                              settings.max_refine);
+        bool refine = settings.adaptive && settings.max_refine > 0;
+        if (refine) {
+            std::vector<uint8_t> level(size_t(grid.cells()), 0);
+            std::vector<SpotKind> kind(level.size(), SpotKind::EdgeAdded);
             double cu = 1.0 / grid.nu, cv = 1.0 / grid.nv;
+            std::vector<uint8_t> cap(level.size(), 0), edge(level.size(), 0),
+                gradual(level.size(), 0);
+            std::vector<int8_t> orientation(level.size(), 0);
+            std::vector<uint64_t> path(level.size(), 0);
             parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
                 for (int j = 0; j < grid.nv; ++j) {
                     if (!feeler.sampled(int(i), j)) continue;
                     Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
                     size_t k = i * size_t(grid.nv) + size_t(j);
-                    edge[k] = p.edge ? 1 : (p.focus && settings.refine_focus ? 2 : 0);
-                    // Halving the cell halves the kernel: levels until it is about a texel.
+                    // Halving the cell halves the kernel: levels until it is about half a
+                    // texel (narrower kernels still sharpen what the texels show: the two
+                    // blurs add, and refining to one texel measured twice the error).
                     double levels = std::isfinite(p.kernel_texels)
-                                        ? std::floor(std::log2(std::max(1.0, p.kernel_texels)))
+                                        ? std::floor(std::log2(std::max(1.0, 2 * p.kernel_texels)))
                                         : settings.max_refine;
                     cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
+                    edge[k] = p.edge;
+                    // Without a U to divide by, a caustic (or a shadow in the paper's
+                    // negative form) shows any unevenness of mixed kernel widths.
+                    gradual[k] = p.specular || settings.form == ShadowForm::Negative;
+                    orientation[k] = int8_t(p.orientation);
+                    path[k] = p.path;
                 }
             });
-            target = refinement_band(edge, cap, grid, settings.max_refine, kind);
+            // Folds: neighbours on the same specular path whose footprints have opposite
+            // orientations (the caustic surface crosses the receiver between them).
+            auto fold = [&](size_t k, int ii, int jj) {
+                if (ii < 0 || ii >= grid.nu) return false;
+                size_t o = size_t(ii) * size_t(grid.nv) + size_t((jj + grid.nv) % grid.nv);
+                return orientation[k] != 0 && path[o] == path[k] &&
+                       orientation[o] == -orientation[k];
+            };
+            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+                for (int j = 0; j < grid.nv; ++j) {
+                    size_t k = i * size_t(grid.nv) + size_t(j);
+                    bool focus = settings.refine_focus &&
+                                 (fold(k, int(i) - 1, j) || fold(k, int(i) + 1, j) ||
+                                  fold(k, int(i), j - 1) || fold(k, int(i), j + 1));
+                    if (!edge[k] && !focus) continue;
+                    level[k] = cap[k];
+                    if (focus) gradual[k] = 1;
+                    kind[k] = edge[k] ? SpotKind::EdgeAdded : SpotKind::FocusAdded;
+                }
+            });
+            field.build(level, kind, gradual, settings.threads);
         }
+        AdaptiveSampler sampler(tracer, settings, grid, li, refine ? &field : nullptr);
         parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
             Tally& t = rows[i];
             for (int j = 0; j < grid.nv; ++j) {
@@ -211,10 +341,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
                     ++skipped[i];
                     continue;
                 }
-                size_t k = i * size_t(grid.nv) + size_t(j);
-                sampler.sample(int64_t(i), j, 0, target[k],
-                               kind[k] == 2 ? SpotKind::FocusAdded : SpotKind::EdgeAdded, int(i), j,
-                               t);
+                sampler.sample_cell(int(i), j, t);
             }
             int64_t done = ++rows_done;
             if (progress && (done % 16 == 0 || done == rows_total)) {

@@ -53,15 +53,17 @@ struct LightPassSettings {
     // Adaptive sampling on illumination events (ALGORITHM.md 4): a cell whose paraxial rays
     // meet other surfaces, or whose caustic wavefront converges (cross-section shrinking below
     // `convergence_ratio` over its last segment), is split into four, down to `max_refine`
-    // levels or until its kernels are about one texel.
+    // levels or until its kernels are about half a texel. Kernels widen back to the initial
+    // grid's over `refine_grading` cells around it, or over `shadow_grading` cells around a
+    // shadow edge in the ratio form, whose O / U cancels the unevenness of mixed widths.
     bool adaptive = true;
     int max_refine = 3;
     double convergence_ratio = 0.5;
-    // Refine at caustic foci too. Off by default: caustic kernels of different widths that
-    // meet where refined and unrefined cells border overlap unevenly, and without the ratio
-    // form's normalisation that ripple measured worse than no refinement (see the notes of
-    // the adaptive-sampling issue). Focus events are still found, counted and drawn.
-    bool refine_focus = false;
+    double refine_grading = 8;
+    double shadow_grading = 3;
+    // Refine at the folds of caustics too: where neighbouring cells' pencils reach the same
+    // receiver by the same path with opposite orientations, the caustic surface crosses it.
+    bool refine_focus = true;
     // The feeler pass: one ray per `feeler_block` x `feeler_block` cells; only blocks where
     // it or a neighbour met geometry are sampled in full.
     bool feeler = true;

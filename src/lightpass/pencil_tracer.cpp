@@ -1,5 +1,7 @@
 #include "lightpass/pencil_tracer.h"
 
+#include <algorithm>
+
 #include "lightpass/differentials.h"
 #include "lightpass/pencil.h"
 #include "optics/bsdf.h"
@@ -43,6 +45,7 @@ struct PencilTracer::Beam {
     bool from_diffuse = false;  // shot by interreflection
     Rgb power{0.0};
     Rgb cell_power{0.0};  // what the sample started with (for the weight cut-off)
+    double kernel = 0.6;  // kernel sigma in units of the pencil's extent
     int specular = 0;
     int bounce = 0;
 };
@@ -79,8 +82,9 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
     list.add(maps, s);
 }
 
-SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int i, int j,
-                                  bool events, Rng& rng, SplatList& list, Tally& tally) const {
+SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, double kernel_scale,
+                                  int i, int j, bool events, Rng& rng, SplatList& list,
+                                  Tally& tally) const {
     SampleOutcome out;
     Pencil pencil = make_pencil(u, v, cu, cv);
     Rgb cell_power = light_.power * (cu * cv);
@@ -90,7 +94,9 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int 
     ++tally.rays.light;
     if (!hit.hit_surface()) return out;
     out.hit = true;
-    shadow_line(pencil.axis, pencil.du, pencil.dv, hit, cell_power, out, list, tally);
+    const double kernel = settings_.footprint_sigma * kernel_scale;
+    shadow_line(pencil.axis, pencil.du * kernel, pencil.dv * kernel, hit, cell_power, out, list,
+                tally);
 
     const Material& m = scene_.material_of(hit.surface);
     if (m.type == MaterialType::Diffuse) {
@@ -99,7 +105,7 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int 
             Side side = arrival_side(pencil.axis, hit.ng);
             Vec3 n = side == kFront ? hit.ng : -hit.ng;
             // A shooting cell stands for 1 / p cells' worth of surface.
-            double k = settings_.footprint_sigma / std::sqrt(shoot_probability_);
+            double k = kernel / std::sqrt(shoot_probability_);
             FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
                                  footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
             shoot_diffuse(hit, n, origin, cell_power / shoot_probability_, m.reflectance, 1, i, j,
@@ -109,6 +115,7 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, int 
         Beam beam;
         beam.ray = ray;
         beam.power = beam.cell_power = cell_power;
+        beam.kernel = kernel;
         beam.pencil.dd = {pencil.du, pencil.dv};
         beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
         if (settings_.confusion) {
@@ -133,12 +140,28 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
     Probe p;
     Pencil pencil = make_pencil(u, v, cu, cv);
     std::vector<int> centre =
-        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus);
+        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus, &p.orientation);
+    auto through_specular = [](const std::vector<int>& sig) {
+        return std::find(sig.begin(), sig.end(), -2) != sig.end();
+    };
+    p.specular = through_specular(centre);
+    if (p.orientation != 0) {
+        uint64_t h = 0x9e3779b97f4a7c15ULL;
+        for (int surface : centre) h = mix64(h ^ uint64_t(int64_t(surface)));
+        p.path = h;
+    }
+    // Refinement halves kernels down to about half a texel; under one texel no level can be
+    // gained, so the corners are not traced.
+    if (!(p.kernel_texels >= 1)) {
+        if (p.focus) ++tally.convergence_events;
+        return p;
+    }
     // An edge matters only where some line crosses more than one surface or goes through a
     // specular one (a shadow or caustic boundary), not between two plainly lit surfaces.
     bool layered = centre.size() > 1;
     for (Vec3 corner : {pencil.du * 0.5 + pencil.dv * 0.5, -(pencil.du * 0.5 + pencil.dv * 0.5)}) {
         std::vector<int> other = path_signature(normalize(pencil.axis + corner), tally);
+        p.specular = p.specular || through_specular(other);
         if (other != centre) {
             layered = layered || other.size() > 1;
             p.edge = p.edge || layered;
@@ -151,6 +174,7 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
 
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
                                SampleOutcome& out, SplatList& list, Tally& tally) const {
+    // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
     Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
     // the paper's form, with the larger of the pencil and the confusion footprint. In the
@@ -166,9 +190,8 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (map < 0) return false;
         Vec3 n = side == kFront ? h.ng : -h.ng;
         double t = length(h.p - light_.center);
-        double k = settings_.footprint_sigma;
-        const FootprintPair pencil_fp{footprint_on_plane(axis, du * k, t, n),
-                                      footprint_on_plane(axis, dv * k, t, n)};
+        const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
+                                      footprint_on_plane(axis, dv, t, n)};
         if (occluded_line) {
             FootprintPair fp = pencil_fp;
             if (settings_.confusion) {
@@ -200,7 +223,8 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
 }
 
 std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* kernel_texels,
-                                              const Pencil& pencil, bool* converging) const {
+                                              const Pencil& pencil, bool* converging,
+                                              int* orientation) const {
     std::vector<int> sig;
     Ray ray{light_.center, dir, INFINITY};
     Hit hit = scene_.intersect(ray, kLightQuery);
@@ -275,6 +299,11 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
         if (scene_.material_of(hit.surface).type == MaterialType::Diffuse) {
             if (converging && after < settings_.convergence_ratio * before) *converging = true;
             Side side = arrival_side(d, hit.ng);
+            if (orientation) {
+                Vec3 nn = side == kFront ? hit.ng : -hit.ng;
+                double signed_area = dot(cross(diff.dp[0], diff.dp[1]), nn);
+                *orientation = signed_area > 0 ? 1 : signed_area < 0 ? -1 : 0;
+            }
             int map = sides_.map_index(hit.surface, side);
             if (kernel_texels && map >= 0) {
                 double k = settings_.footprint_sigma;
@@ -352,7 +381,7 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
         fp = combine_footprints({beam.pencil.dp[0], beam.pencil.dp[1]},
                                 {beam.confusion.dp[0], beam.confusion.dp[1]}, nn);
     } else {
-        double k = settings_.footprint_sigma;
+        double k = beam.kernel;
         fp = {beam.pencil.dp[0] * k, beam.pencil.dp[1] * k};
         if (beam.has_confusion) {
             FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};

@@ -38,10 +38,17 @@ struct SampleOutcome {
 
 // What the cheap look before sampling found about a cell (ALGORITHM.md 4).
 struct Probe {
-    bool edge = false;   // the centre's and the corners' rays visit different surfaces
-    bool focus = false;  // its caustic wavefront converges onto a diffuse surface
+    bool edge = false;      // the centre's and the corners' rays visit different surfaces
+    bool focus = false;     // its caustic wavefront converges onto a diffuse surface
+    bool specular = false;  // one of its rays went on through mirrors or glass
     // The widest kernel the cell's pencil would deposit along its line, in texels.
     double kernel_texels = INFINITY;
+    // Where the centre's strongest specular branch ends on a diffuse surface: the path it
+    // took (a hash of its surfaces) and the orientation of its pencil's footprint there
+    // (+1 or -1; 0 for no such path). Neighbours on the same path with opposite orientations
+    // straddle a fold of the caustic (the wavefront's focus lies on the receiver).
+    uint64_t path = 0;
+    int orientation = 0;
 };
 
 class PencilTracer {
@@ -55,10 +62,11 @@ class PencilTracer {
     // sequences of surfaces differ.
     Probe probe(double u, double v, double cu, double cv, Tally& tally) const;
 
-    // Traces the cell centred at (u, v) of extent (cu, cv); `events` asks for convergence
-    // events to be reported. Deposits go to `list`.
-    SampleOutcome trace(double u, double v, double cu, double cv, int i, int j, bool events,
-                        Rng& rng, SplatList& list, Tally& tally) const;
+    // Traces the cell centred at (u, v) of extent (cu, cv); its kernels are `kernel_scale`
+    // times the usual footprint (ALGORITHM.md 4: wider where refinement grades off).
+    // `events` asks for convergence events to be reported. Deposits go to `list`.
+    SampleOutcome trace(double u, double v, double cu, double cv, double kernel_scale, int i, int j,
+                        bool events, Rng& rng, SplatList& list, Tally& tally) const;
 
     const SphereLuminaire& light() const { return light_; }
 
@@ -80,7 +88,8 @@ class PencilTracer {
     // branch of its specular chain. Edges show as differences between neighbours.
     // With `kernel_texels`, also the widest footprint of `pencil` along the line.
     std::vector<int> path_signature(Vec3 dir, Tally& tally, double* kernel_texels = nullptr,
-                                    const Pencil& pencil = {}, bool* converging = nullptr) const;
+                                    const Pencil& pencil = {}, bool* converging = nullptr,
+                                    int* orientation = nullptr) const;
 
     const TraceableScene& scene_;
     const SidedMaps& sides_;
