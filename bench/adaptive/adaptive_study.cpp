@@ -5,7 +5,7 @@
 // binned), and the time the feeler pass saves where most directions see nothing.
 //
 //   penumbra_adaptive_study [--scene shadow|caustic|feeler|all] [--grading G] [--shadow-grading G]
-//                           [--threads N] [--images DIR]
+//                           [--refine-texels T] [--threads N] [--images DIR]
 //
 // With --images, each caustic run's map over the ring's left half (and the exact bins) is
 // written as a PNG, to look at.
@@ -97,12 +97,14 @@ int main(int argc, char** argv) {
     std::string scene = "all";
     double grading = LightPassSettings{}.refine_grading;
     double shadow_grading = LightPassSettings{}.shadow_grading;
+    double refine_texels = LightPassSettings{}.refine_texels;
     int threads = 0;
     std::string images;
     app.add_option("--scene", scene, "shadow, caustic, feeler or all")
         ->check(CLI::IsMember({"shadow", "caustic", "feeler", "all"}));
     app.add_option("--grading", grading, "cells over which refined kernels widen back");
     app.add_option("--shadow-grading", shadow_grading, "the same around ratio-form shadow edges");
+    app.add_option("--refine-texels", refine_texels, "refine until kernels are this many texels");
     app.add_option("--threads", threads, "worker threads (0: all)");
     app.add_option("--images", images, "write the caustic maps to this directory as PNG");
     CLI11_PARSE(app, argc, argv);
@@ -111,6 +113,7 @@ int main(int argc, char** argv) {
     base.bounces = 0;
     base.refine_grading = grading;
     base.shadow_grading = shadow_grading;
+    base.refine_texels = refine_texels;
     base.threads = threads;
 
     if (scene == "shadow" || scene == "all") {

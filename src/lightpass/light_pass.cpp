@@ -76,8 +76,8 @@ struct Feeler {
 
 // The refinement field (ALGORITHM.md 4): how narrow kernels should be around the events the
 // probes found. At an event cell kernels are f = 2^-L of the initial grid's (L levels, capped
-// where they would shrink below about half a texel); away from it they widen back to f = 1 over
-// `grading` cells, as f^2 = f_e^2 + (1 - f_e^2) S(d / grading) with S(t) = 1 - (1 - t^2)^2
+// where they would shrink below about `refine_texels` texels); away from it they widen back to f =
+// 1 over `grading` cells, as f^2 = f_e^2 + (1 - f_e^2) S(d / grading) with S(t) = 1 - (1 - t^2)^2
 // and d the distance to the event's cell, in initial cells. Where events are near each
 // other the smallest f wins.
 //
@@ -230,7 +230,7 @@ class AdaptiveSampler {
                 mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv));
         SplatList list;
         bool events = s_.adaptive && depth < s_.max_refine;
-        SampleOutcome out = tracer_.trace(u, v, cu, cv, kernel, depth == 0 ? i : -1,
+        SampleOutcome out = tracer_.trace(u, v, cu, cv, kernel, depth, depth == 0 ? i : -1,
                                           depth == 0 ? j : -1, events, rng, list, tally);
         list.apply(s_.kernel);
         ++tally.accepted_cells;
@@ -296,11 +296,11 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
                     if (!feeler.sampled(int(i), j)) continue;
                     Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
                     size_t k = i * size_t(grid.nv) + size_t(j);
-                    // Halving the cell halves the kernel: levels until it is about half a
-                    // texel (narrower kernels still sharpen what the texels show: the two
-                    // blurs add, and refining to one texel measured twice the error).
+                    // Halving the cell halves the kernel: levels until it is about
+                    // `refine_texels` texels.
                     double levels = std::isfinite(p.kernel_texels)
-                                        ? std::floor(std::log2(std::max(1.0, 2 * p.kernel_texels)))
+                                        ? std::floor(std::log2(std::max(
+                                              1.0, p.kernel_texels / settings.refine_texels)))
                                         : settings.max_refine;
                     cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
                     edge[k] = p.edge;

@@ -53,14 +53,19 @@ struct LightPassSettings {
     // Adaptive sampling on illumination events (ALGORITHM.md 4): a cell whose paraxial rays
     // meet other surfaces, or whose caustic wavefront converges (cross-section shrinking below
     // `convergence_ratio` over its last segment), is split into four, down to `max_refine`
-    // levels or until its kernels are about half a texel. Kernels widen back to the initial
-    // grid's over `refine_grading` cells around it, or over `shadow_grading` cells around a
+    // levels or until its kernels are about `refine_texels` texels. Kernels widen back to the
+    // initial grid's over `refine_grading` cells around it, or over `shadow_grading` cells around a
     // shadow edge in the ratio form, whose O / U cancels the unevenness of mixed widths.
     bool adaptive = true;
     int max_refine = 3;
     double convergence_ratio = 0.5;
     double refine_grading = 8;
     double shadow_grading = 3;
+    // One texel is about half a pixel at the default map resolution. Kernels narrower than
+    // a texel still sharpen what the texels show (the two blurs add): at 0.5 the square
+    // shadow's error fell from 0.016 to 0.004 and the ring caustic's from 0.031 to 0.026,
+    // for 1.3-2x the light pass's time on the demo scenes.
+    double refine_texels = 1;
     // Refine at the folds of caustics too: where neighbouring cells' pencils reach the same
     // receiver by the same path with opposite orientations, the caustic surface crosses it.
     bool refine_focus = true;

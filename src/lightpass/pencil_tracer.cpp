@@ -33,6 +33,18 @@ double minor_sigma(const FootprintPair& fp) {
     return std::sqrt(std::max(0.0, mean - r));
 }
 
+// The confusion of caustics (ALGORITHM.md 3.6): seen from a first specular hit at p the
+// luminaire spans asin(R / distance), so rays from all of it meet there and leave in a cone,
+// carried as direction differentials of one sigma of its disc.
+RayDifferentials confusion_cone(const SphereLuminaire& l, Vec3 p, Vec3 d) {
+    double sin_b = std::min(1.0, l.radius / length(p - l.center));
+    double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
+    auto e = across(d);
+    RayDifferentials r;
+    r.dd = {e[0] * sigma, e[1] * sigma};
+    return r;
+}
+
 }  // namespace
 
 // A pencil in flight after its first hit: the axial ray, its paraxial differentials, and
@@ -46,6 +58,7 @@ struct PencilTracer::Beam {
     Rgb power{0.0};
     Rgb cell_power{0.0};  // what the sample started with (for the weight cut-off)
     double kernel = 0.6;  // kernel sigma in units of the pencil's extent
+    int depth = 0;        // refinements of the sample it came from
     int specular = 0;
     int bounce = 0;
 };
@@ -83,7 +96,7 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
 }
 
 SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, double kernel_scale,
-                                  int i, int j, bool events, Rng& rng, SplatList& list,
+                                  int depth, int i, int j, bool events, Rng& rng, SplatList& list,
                                   Tally& tally) const {
     SampleOutcome out;
     Pencil pencil = make_pencil(u, v, cu, cv);
@@ -101,31 +114,30 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, doub
     const Material& m = scene_.material_of(hit.surface);
     if (m.type == MaterialType::Diffuse) {
         // The direct light here is the eye pass's analytic term; what it reflects is not.
-        if (settings_.bounces > 0 && rng.uniform() < shoot_probability_) {
+        // Refinement sharpens the direct light's shadows, not the interreflection: a cell
+        // refined `depth` times shoots with 4^-depth of the probability, so the rays per
+        // initial cell (and their kernels) do not change.
+        double p = std::ldexp(shoot_probability_, -2 * depth);
+        if (settings_.bounces > 0 && rng.uniform() < p) {
             Side side = arrival_side(pencil.axis, hit.ng);
             Vec3 n = side == kFront ? hit.ng : -hit.ng;
             // A shooting cell stands for 1 / p cells' worth of surface.
-            double k = kernel / std::sqrt(shoot_probability_);
+            double k = settings_.footprint_sigma / std::sqrt(p);
             FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
                                  footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
-            shoot_diffuse(hit, n, origin, cell_power / shoot_probability_, m.reflectance, 1, i, j,
-                          rng, out, list, tally);
+            shoot_diffuse(hit, n, origin, cell_power / p, m.reflectance, 1, i, j, rng, out, list,
+                          tally);
         }
     } else if (settings_.caustics) {
         Beam beam;
         beam.ray = ray;
         beam.power = beam.cell_power = cell_power;
         beam.kernel = kernel;
+        beam.depth = depth;
         beam.pencil.dd = {pencil.du, pencil.dv};
         beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
         if (settings_.confusion) {
-            // Seen from the first specular hit the luminaire spans asin(R / distance): rays
-            // from all of it meet here and leave in a cone (ALGORITHM.md 3.6).
-            double d = length(hit.p - light_.center);
-            double sin_b = std::min(1.0, light_.radius / d);
-            double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
-            auto e = across(ray.direction);
-            beam.confusion.dd = {e[0] * sigma, e[1] * sigma};
+            beam.confusion = confusion_cone(light_, hit.p, ray.direction);
             beam.has_confusion = true;
         }
         scatter_specular(beam, hit, rng, out, list, tally);
@@ -150,9 +162,9 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
         for (int surface : centre) h = mix64(h ^ uint64_t(int64_t(surface)));
         p.path = h;
     }
-    // Refinement halves kernels down to about half a texel; under one texel no level can be
+    // Refinement halves kernels down to `refine_texels`; under twice that no level can be
     // gained, so the corners are not traced.
-    if (!(p.kernel_texels >= 1)) {
+    if (!(p.kernel_texels >= 2 * settings_.refine_texels)) {
         if (p.focus) ++tally.convergence_events;
         return p;
     }
@@ -271,6 +283,8 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
     RayDifferentials diff;
     diff.dd = {pencil.du, pencil.dv};
     diff = transfer(diff, d, first.t, first.ng);
+    RayDifferentials conf;
+    if (settings_.confusion) conf = confusion_cone(light_, first.p, dir);
     for (int k = 0; k < 8 && hit.hit_surface(); ++k) {
         const Material& m = scene_.material_of(hit.surface);
         const Surface& surf = scene_.surface(hit.surface);
@@ -280,14 +294,17 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
         if (m.type == MaterialType::Mirror) {
             d = reflect(d, n);
             diff = reflect_differentials(diff, in, n, surf, sign);
+            conf = reflect_differentials(conf, in, n, surf, sign);
         } else {
             DielectricSplit split = split_dielectric(m, d, hit.ng);
             bool refracts = split.transmitted &&
                             max_component(split.transmitted->weight) >= split.reflected.weight.x;
             d = refracts ? split.transmitted->direction : split.reflected.direction;
-            diff = refracts ? refract_differentials(diff, in, n, sign > 0 ? 1.0 / m.ior : m.ior, d,
-                                                    surf, sign)
+            double eta = sign > 0 ? 1.0 / m.ior : m.ior;
+            diff = refracts ? refract_differentials(diff, in, n, eta, d, surf, sign)
                             : reflect_differentials(diff, in, n, surf, sign);
+            conf = refracts ? refract_differentials(conf, in, n, eta, d, surf, sign)
+                            : reflect_differentials(conf, in, n, surf, sign);
             sig.push_back(refracts ? -3 : -4);
         }
         hit = scene_.intersect(scene_.spawn_ray(hit, d), kLightQuery);
@@ -296,6 +313,7 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
         if (!hit.hit_surface()) break;
         double before = cross_section(diff, d, 0), after = cross_section(diff, d, hit.t);
         diff = transfer(diff, d, hit.t, hit.ng);
+        conf = transfer(conf, d, hit.t, hit.ng);
         if (scene_.material_of(hit.surface).type == MaterialType::Diffuse) {
             if (converging && after < settings_.convergence_ratio * before) *converging = true;
             Side side = arrival_side(d, hit.ng);
@@ -309,6 +327,10 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
                 double k = settings_.footprint_sigma;
                 double texel = texel_size_[size_t(map)];
                 double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
+                // Where the confusion is wider than `refine_texels`, refining past it gains
+                // nothing: the deposit is the wider of the two.
+                double floor = minor_sigma({conf.dp[0], conf.dp[1]}) / texel;
+                sigma *= std::min(1.0, settings_.refine_texels / std::max(1e-300, floor));
                 if (texel > 0 && std::isfinite(texel))
                     *kernel_texels =
                         std::max(*kernel_texels == INFINITY ? 0.0 : *kernel_texels, sigma);
@@ -405,8 +427,11 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
             // A glass object splits a pencil into many weak branches; let those under a
             // quarter of the cell's power go on diffusely only by Russian roulette, so a
             // crystal does not multiply the interreflection rays.
-            double q = std::min(1.0, 4 * max_component(beam.power) /
-                                         std::max(1e-300, max_component(beam.cell_power)));
+            // A refined sample's share is 4^-depth of its initial cell's, as in trace().
+            double q =
+                std::ldexp(std::min(1.0, 4 * max_component(beam.power) /
+                                             std::max(1e-300, max_component(beam.cell_power))),
+                           -2 * beam.depth);
             if (rng.uniform() >= q) return;
             power = power / q;
         }

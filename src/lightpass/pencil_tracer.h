@@ -41,7 +41,9 @@ struct Probe {
     bool edge = false;      // the centre's and the corners' rays visit different surfaces
     bool focus = false;     // its caustic wavefront converges onto a diffuse surface
     bool specular = false;  // one of its rays went on through mirrors or glass
-    // The widest kernel the cell's pencil would deposit along its line, in texels.
+    // The widest kernel the cell's pencil would deposit along its line, in texels (for a
+    // caustic, shrunk by how much wider than `refine_texels` its confusion is: refinement
+    // cannot narrow that).
     double kernel_texels = INFINITY;
     // Where the centre's strongest specular branch ends on a diffuse surface: the path it
     // took (a hash of its surfaces) and the orientation of its pencil's footprint there
@@ -65,8 +67,9 @@ class PencilTracer {
     // Traces the cell centred at (u, v) of extent (cu, cv); its kernels are `kernel_scale`
     // times the usual footprint (ALGORITHM.md 4: wider where refinement grades off).
     // `events` asks for convergence events to be reported. Deposits go to `list`.
-    SampleOutcome trace(double u, double v, double cu, double cv, double kernel_scale, int i, int j,
-                        bool events, Rng& rng, SplatList& list, Tally& tally) const;
+    // `depth` is how many times the cell was refined.
+    SampleOutcome trace(double u, double v, double cu, double cv, double kernel_scale, int depth,
+                        int i, int j, bool events, Rng& rng, SplatList& list, Tally& tally) const;
 
     const SphereLuminaire& light() const { return light_; }
 
