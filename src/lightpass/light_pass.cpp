@@ -291,6 +291,10 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
                 gradual(level.size(), 0);
             std::vector<int8_t> orientation(level.size(), 0);
             std::vector<uint64_t> path(level.size(), 0);
+            std::vector<PathSummary> centre(level.size());
+            // Refinement halves kernels down to `refine_texels`: a cell whose kernel is under
+            // twice that gains no level, and its corners need not be traced.
+            std::vector<uint8_t> worth(level.size(), 0);
             parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
                 for (int j = 0; j < grid.nv; ++j) {
                     if (!feeler.sampled(int(i), j)) continue;
@@ -303,12 +307,50 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
                                               1.0, p.kernel_texels / settings.refine_texels)))
                                         : settings.max_refine;
                     cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
-                    edge[k] = p.edge;
+                    worth[k] = cap[k] > 0;
+                    centre[k] = p.centre;
+                    orientation[k] = int8_t(p.orientation);
+                    path[k] = p.orientation ? p.centre.hash : 0;
+                }
+            });
+            // The grid's corners, (nu + 1) rows of nv (v wraps around), each traced once for
+            // the four cells that share it, where one of them is worth refining.
+            auto corner_index = [&](int ci, int cj) {
+                return size_t(ci) * size_t(grid.nv) + size_t(cj % grid.nv);
+            };
+            std::vector<uint8_t> need(size_t(grid.nu + 1) * size_t(grid.nv), 0);
+            for (int i = 0; i < grid.nu; ++i)
+                for (int j = 0; j < grid.nv; ++j)
+                    if (worth[size_t(i) * size_t(grid.nv) + size_t(j)])
+                        for (int c = 0; c < 4; ++c)
+                            need[corner_index(i + (c & 1), j + (c >> 1))] = 1;
+            std::vector<PathSummary> corner(need.size());
+            std::vector<Tally> corner_rows(size_t(grid.nu + 1));
+            for (Tally& t : corner_rows) t.by_surface.assign(scene.surfaces().size(), 0);
+            parallel_for(size_t(grid.nu + 1), settings.threads, [&](size_t ci) {
+                Tally& t = corner_rows[ci];
+                for (int cj = 0; cj < grid.nv; ++cj) {
+                    size_t c = corner_index(int(ci), cj);
+                    if (need[c])
+                        corner[c] = tracer.probe_corner(sphere_direction(ci * cu, cj * cv), t);
+                }
+            });
+            for (const Tally& t : corner_rows) out.rays += t.rays;
+            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+                for (int j = 0; j < grid.nv; ++j) {
+                    size_t k = i * size_t(grid.nv) + size_t(j);
+                    if (!worth[k]) continue;
+                    bool specular = centre[k].specular;
+                    for (int c = 0; c < 4; ++c) {
+                        const PathSummary& o = corner[corner_index(int(i) + (c & 1), j + (c >> 1))];
+                        specular = specular || o.specular;
+                        if (o.hash != centre[k].hash && (o.layered || centre[k].layered))
+                            edge[k] = 1;
+                    }
+                    if (edge[k]) ++rows[i].edge_events;
                     // Without a U to divide by, a caustic (or a shadow in the paper's
                     // negative form) shows any unevenness of mixed kernel widths.
-                    gradual[k] = p.specular || settings.form == ShadowForm::Negative;
-                    orientation[k] = int8_t(p.orientation);
-                    path[k] = p.path;
+                    gradual[k] = specular || settings.form == ShadowForm::Negative;
                 }
             });
             // Folds: neighbours on the same specular path whose footprints have opposite

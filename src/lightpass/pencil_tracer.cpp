@@ -148,40 +148,32 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, doub
     return out;
 }
 
+namespace {
+
+// The surfaces a path met, summed up for comparing neighbours.
+PathSummary summarise(const std::vector<int>& sig) {
+    PathSummary s;
+    uint64_t h = 0x9e3779b97f4a7c15ULL;
+    for (int surface : sig) h = mix64(h ^ uint64_t(int64_t(surface)));
+    s.hash = h;
+    s.layered = sig.size() > 1;
+    s.specular = std::find(sig.begin(), sig.end(), -2) != sig.end();
+    return s;
+}
+
+}  // namespace
+
 Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally) const {
     Probe p;
     Pencil pencil = make_pencil(u, v, cu, cv);
-    std::vector<int> centre =
-        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus, &p.orientation);
-    auto through_specular = [](const std::vector<int>& sig) {
-        return std::find(sig.begin(), sig.end(), -2) != sig.end();
-    };
-    p.specular = through_specular(centre);
-    if (p.orientation != 0) {
-        uint64_t h = 0x9e3779b97f4a7c15ULL;
-        for (int surface : centre) h = mix64(h ^ uint64_t(int64_t(surface)));
-        p.path = h;
-    }
-    // Refinement halves kernels down to `refine_texels`; under twice that no level can be
-    // gained, so the corners are not traced.
-    if (!(p.kernel_texels >= 2 * settings_.refine_texels)) {
-        if (p.focus) ++tally.convergence_events;
-        return p;
-    }
-    // An edge matters only where some line crosses more than one surface or goes through a
-    // specular one (a shadow or caustic boundary), not between two plainly lit surfaces.
-    bool layered = centre.size() > 1;
-    for (Vec3 corner : {pencil.du * 0.5 + pencil.dv * 0.5, -(pencil.du * 0.5 + pencil.dv * 0.5)}) {
-        std::vector<int> other = path_signature(normalize(pencil.axis + corner), tally);
-        p.specular = p.specular || through_specular(other);
-        if (other != centre) {
-            layered = layered || other.size() > 1;
-            p.edge = p.edge || layered;
-        }
-    }
-    if (p.edge) ++tally.edge_events;
+    p.centre = summarise(
+        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus, &p.orientation));
     if (p.focus) ++tally.convergence_events;
     return p;
+}
+
+PathSummary PencilTracer::probe_corner(Vec3 dir, Tally& tally) const {
+    return summarise(path_signature(dir, tally));
 }
 
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
@@ -210,7 +202,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                 double to_apex = length(apex - light_.center);
                 double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
                 FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
-                if (conf.area() > fp.area()) fp = conf;
+                fp = combine_footprints(fp, conf, n);
             }
             bool negate = settings_.form == ShadowForm::Negative;
             add(*occluded_, map, h, negate ? -power : power, fp, list);
@@ -407,7 +399,7 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
         fp = {beam.pencil.dp[0] * k, beam.pencil.dp[1] * k};
         if (beam.has_confusion) {
             FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
-            if (conf.area() > fp.area()) fp = conf;
+            fp = combine_footprints(fp, conf, nn);
         }
     }
     if (map >= 0) {

@@ -36,20 +36,28 @@ struct SampleOutcome {
     Rgb caustic_power{0.0}, diffuse_power{0.0};
 };
 
-// What the cheap look before sampling found about a cell (ALGORITHM.md 4).
+// The sequence of surfaces an exact ray from the luminaire's centre meets (its shadow line,
+// then the strongest branch of any specular chain), summed up for comparing neighbours:
+// an edge event (ALGORITHM.md 4) is two rays of one cell with different sequences.
+struct PathSummary {
+    uint64_t hash = 0;
+    // Crosses more than one surface or goes on through mirrors or glass: only then is a
+    // difference a shadow or caustic boundary, not one between two plainly lit surfaces.
+    bool layered = false;
+    bool specular = false;  // goes on through mirrors or glass
+};
+
+// What the cheap look before sampling found at a cell's centre.
 struct Probe {
-    bool edge = false;      // the centre's and the corners' rays visit different surfaces
-    bool focus = false;     // its caustic wavefront converges onto a diffuse surface
-    bool specular = false;  // one of its rays went on through mirrors or glass
+    PathSummary centre;
+    bool focus = false;  // its caustic wavefront converges onto a diffuse surface
     // The widest kernel the cell's pencil would deposit along its line, in texels (for a
     // caustic, shrunk by how much wider than `refine_texels` its confusion is: refinement
     // cannot narrow that).
     double kernel_texels = INFINITY;
-    // Where the centre's strongest specular branch ends on a diffuse surface: the path it
-    // took (a hash of its surfaces) and the orientation of its pencil's footprint there
-    // (+1 or -1; 0 for no such path). Neighbours on the same path with opposite orientations
-    // straddle a fold of the caustic (the wavefront's focus lies on the receiver).
-    uint64_t path = 0;
+    // The orientation of the pencil's footprint where the centre's specular branch ends on a
+    // diffuse surface (+1 or -1; 0 for no such path). Neighbours on the same path with
+    // opposite orientations straddle a fold of the caustic (its focus lies on the receiver).
     int orientation = 0;
 };
 
@@ -59,10 +67,12 @@ class PencilTracer {
                  const LightPassTargets& targets, const LightPassSettings& settings,
                  size_t light_index, double diffuse_rays, double shoot_probability);
 
-    // Exact rays at the cell's centre and two opposite corners, followed through every
-    // crossing and along the strongest branch of any specular chain: an edge event when their
-    // sequences of surfaces differ.
+    // The exact ray at the centre of the cell centred at (u, v) of extent (cu, cv), followed
+    // through every crossing and along the strongest branch of any specular chain, with its
+    // pencil's differentials.
     Probe probe(double u, double v, double cu, double cv, Tally& tally) const;
+    // The same for a corner of the grid (shared by four cells), without differentials.
+    PathSummary probe_corner(Vec3 dir, Tally& tally) const;
 
     // Traces the cell centred at (u, v) of extent (cu, cv); its kernels are `kernel_scale`
     // times the usual footprint (ALGORITHM.md 4: wider where refinement grades off).
