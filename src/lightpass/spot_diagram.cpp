@@ -1,6 +1,7 @@
 #include "lightpass/spot_diagram.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace penumbra {
 
@@ -26,10 +27,15 @@ Vec3 colour(SpotKind k) {
 
 Image draw_spot_diagram(const std::vector<SpotSample>& samples, int width, bool crop) {
     double u0 = 0, u1 = 1, v0 = 0, v1 = 1;
+    // The view: the samples where something happens (shadows, caustics, refinement), or all
+    // that met geometry if nothing does, with a margin.
+    bool eventful = std::any_of(samples.begin(), samples.end(),
+                                [](const SpotSample& s) { return s.kind != SpotKind::Lit; });
     if (crop && !samples.empty()) {
         u0 = v0 = 1;
         u1 = v1 = 0;
         for (const SpotSample& s : samples) {
+            if (eventful && s.kind == SpotKind::Lit) continue;
             u0 = std::min(u0, double(s.u - s.cu));
             u1 = std::max(u1, double(s.u + s.cu));
             v0 = std::min(v0, double(s.v - s.cv));
@@ -50,11 +56,24 @@ Image draw_spot_diagram(const std::vector<SpotSample>& samples, int width, bool 
     for (const SpotSample& s : samples) order.push_back(&s);
     std::stable_sort(order.begin(), order.end(),
                      [](const SpotSample* a, const SpotSample* b) { return a->depth < b->depth; });
+    // Each sample fills its cell; cells three or more pixels across get a darker outline, so
+    // the quadtree shows as in the paper's figure.
     for (const SpotSample* s : order) {
-        double x = (s->v - v0) / (v1 - v0) * width, y = (s->u - u0) / (u1 - u0) * height;
-        int xi = int(x), yi = int(y);
-        if (xi < 0 || yi < 0 || xi >= width || yi >= height) continue;
-        img.at(xi, yi) = colour(s->kind);
+        double x0 = (s->v - 0.5 * s->cv - v0) / (v1 - v0) * width;
+        double x1 = (s->v + 0.5 * s->cv - v0) / (v1 - v0) * width;
+        double y0 = (s->u - 0.5 * s->cu - u0) / (u1 - u0) * height;
+        double y1 = (s->u + 0.5 * s->cu - u0) / (u1 - u0) * height;
+        int xa = std::max(0, int(std::floor(x0))), xb = std::min(width - 1, int(std::ceil(x1)) - 1);
+        int ya = std::max(0, int(std::floor(y0))),
+            yb = std::min(height - 1, int(std::ceil(y1)) - 1);
+        if (xb < xa || yb < ya) continue;
+        bool outline = x1 - x0 >= 3 && y1 - y0 >= 3;
+        Vec3 c = colour(s->kind);
+        for (int y = ya; y <= yb; ++y)
+            for (int x = xa; x <= xb; ++x) {
+                bool edge = outline && (x == xa || x == xb || y == ya || y == yb);
+                img.at(x, y) = edge ? c * 0.45 : c;
+            }
     }
     return img;
 }

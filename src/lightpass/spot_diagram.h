@@ -26,7 +26,8 @@ struct SpotSample {
 };
 
 // Draws the samples of one luminaire: background dark grey, skipped (feeler) regions black.
-// The view is cropped to the samples that met geometry, with a margin, when `crop` is set.
+// With `crop` the view is cropped, with a margin, to the samples that deposited shadows or
+// caustics or were added by refinement (or, if there are none, to all that met geometry).
 Image draw_spot_diagram(const std::vector<SpotSample>& samples, int width, bool crop = true);
 
 }  // namespace penumbra
