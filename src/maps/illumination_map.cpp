@@ -212,7 +212,7 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         layout->info.push_back(std::move(info));
     }
     layout_ = std::move(layout);
-    power_.assign(layout_->texels, TexelPower{});
+    power_.assign_zero(layout_->texels);
     touched_.assign(layout_->levels, 0);
     counters_->reset();
 }
@@ -220,13 +220,13 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
 IlluminationMaps IlluminationMaps::empty_copy() const {
     IlluminationMaps copy;
     copy.layout_ = layout_;
-    copy.power_.assign(layout_->texels, TexelPower{});
+    copy.power_.assign_zero(layout_->texels);
     copy.touched_.assign(layout_->levels, 0);
     return copy;
 }
 
 void IlluminationMaps::clear() {
-    std::fill(power_.begin(), power_.end(), TexelPower{});
+    power_.clear();
     std::fill(touched_.begin(), touched_.end(), 0);
     counters_->reset();
 }

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/zeroed_array.h"
 #include "geometry/surface.h"
 #include "maps/parameterisation.h"
 #include "maps/resolution.h"
@@ -123,7 +124,7 @@ class IlluminationMaps {
     struct Pyramid;
     struct Counters;
     std::shared_ptr<const Layout> layout_;
-    std::vector<TexelPower> power_;
+    ZeroedArray<TexelPower> power_;  // zero until written: untouched levels cost nothing
     // Per level of every pyramid: whether anything was deposited there (lookups skip the
     // levels that are still empty). Set with relaxed atomic stores; only ever 0 -> 1.
     std::vector<uint8_t> touched_;
