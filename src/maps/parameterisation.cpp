@@ -68,6 +68,25 @@ double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1,
     return std::abs(area2) * 0.5;
 }
 
+// Where the horizontal line at height y crosses a convex polygon: [lo, hi], empty (lo > hi)
+// if it misses.
+void row_span(const Vec2* pts, int count, double y, double& lo, double& hi) {
+    lo = INFINITY;
+    hi = -INFINITY;
+    for (int i = 0; i < count; ++i) {
+        Vec2 a = pts[i], b = pts[(i + 1) % count];
+        if ((a.y - y) * (b.y - y) > 0) continue;
+        if (a.y == b.y) {
+            lo = std::min({lo, a.x, b.x});
+            hi = std::max({hi, a.x, b.x});
+            continue;
+        }
+        double x = a.x + (y - a.y) / (b.y - a.y) * (b.x - a.x);
+        lo = std::min(lo, x);
+        hi = std::max(hi, x);
+    }
+}
+
 // --- Planar charts ---------------------------------------------------------------------------
 
 // Builds a chart for convex pieces (world corners, flattened with `starts`) in the plane with
@@ -305,9 +324,19 @@ void build_planar_chart(SurfaceMap& m, int ci) {
         int n = c.piece_start[size_t(k + 1)] - c.piece_start[size_t(k)];
         int i0, j0, i1, j1;
         piece_bbox(k, &i0, &j0, &i1, &j1);
-        for (int j = j0; j <= j1; ++j)
+        for (int j = j0; j <= j1; ++j) {
+            // A convex piece's left edge is convex and its right edge concave in y, so over
+            // the row its narrowest span is at the row's top or bottom: texels within that
+            // span are wholly inside and need no clipping.
+            double lo0, hi0, lo1, hi1;
+            row_span(pts, n, j, lo0, hi0);
+            row_span(pts, n, j + 1, lo1, hi1);
+            double lo = std::max(lo0, lo1) + 1e-9, hi = std::min(hi0, hi1) - 1e-9;
             for (int i = i0; i <= i1; ++i)
-                cov[local(i, j)] += clip_to_rect(pts, n, i, j, i + 1, j + 1, nullptr);
+                cov[local(i, j)] += i >= lo && i + 1 <= hi
+                                        ? 1.0
+                                        : clip_to_rect(pts, n, i, j, i + 1, j + 1, nullptr);
+        }
     }
     // Validity first (bilinear_taps reads it while the areas are integrated).
     for (int j = 0; j < r.h; ++j)
