@@ -166,3 +166,30 @@ inline double caustic_error(const TwoPass& tp, const FloorBins& ref) {
 }
 
 }  // namespace penumbra::testing
+
+namespace penumbra::testing {
+
+// A vertical mirror (x = -1, facing +x, z in [-0.5, 0.5], y in [0.2, 1]) beside a small
+// luminaire at (1, 1.5, 0): on the floor it throws the light of the luminaire's mirror image
+// at (-3, 1.5, 0) through the mirror's aperture, a smooth field with sharp edges. Inside,
+// the irradiance is exactly that of the image: Phi h / (4 pi d^3).
+inline Scene mirror_patch() {
+    Scene s = lit_floor(0.5, {1, 1.5, 0}, 0.002, Rgb(1000.0), 16);
+    Material chrome;
+    chrome.name = "chrome";
+    chrome.type = MaterialType::Mirror;
+    chrome.reflectance = Rgb(1.0);
+    s.materials.push_back(chrome);
+    s.shapes.push_back(Shape{QuadShape{{Vec3(-1, 0.2, 0.5), Vec3(-1, 0.2, -0.5),
+                                        Vec3(-1, 1.0, -0.5), Vec3(-1, 1.0, 0.5)}},
+                             1, "mirror"});
+    return s;
+}
+
+inline double mirror_patch_exact(Vec3 p) {
+    Vec3 image(-3, 1.5, 0);
+    double d = length(p - image);
+    return 1000.0 * 1.5 / (4 * kPi * d * d * d);
+}
+
+}  // namespace penumbra::testing

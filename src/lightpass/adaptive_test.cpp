@@ -143,3 +143,51 @@ TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnACaustic) {
 
 }  // namespace
 }  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// The largest relative deviation of the reflected light from the exact field over the
+// mirror's patch on the floor from 7 cm inside its near edge (at x = -0.69) to where
+// refinement around that edge has faded (x from -0.62 to 0.2, |z| < 0.3).
+double patch_deviation(bool adaptive, double grading) {
+    Scene s = testing::mirror_patch();
+    LightPassSettings lps;
+    lps.bounces = 0;
+    lps.light_rays = 1 << 16;
+    lps.adaptive = adaptive;
+    lps.refine_grading = grading;
+    MapSettings ms;
+    ms.map_density = 256;
+    testing::TwoPass tp(s, lps, ms);
+    if (adaptive) EXPECT_GT(tp.light.refined_cells, 0);
+    double worst = 0;
+    for (double x = -0.62; x <= 0.2; x += 0.005)
+        for (double z = -0.3; z <= 0.3; z += 0.05) {
+            Vec3 p(x, 0, z);
+            double e = tp.indirect->irradiance(0, p).x;
+            worst = std::max(worst, std::abs(e / testing::mirror_patch_exact(p) - 1));
+        }
+    return worst;
+}
+
+// Where refined and unrefined cells meet, kernels of different widths must still sum to the
+// smooth field. Widening back over `refine_grading` cells keeps the reflected light close to
+// exact up to the patch's sharp edge; widening back within one cell leaves ripples where the
+// widths change, and uniform sampling blurs the edge.
+TEST(Adaptive, RefinedKernelsMeetWithoutRipples) {
+    const double grading = LightPassSettings{}.refine_grading;
+    double smooth = patch_deviation(true, grading);
+    double abrupt = patch_deviation(true, 1);
+    double uniform = patch_deviation(false, grading);
+    std::printf(
+        "mirror patch, largest deviation from exact: graded over %.0f cells %.3f, over "
+        "1 cell %.3f, uniform %.3f\n",
+        grading, smooth, abrupt, uniform);
+    EXPECT_LT(smooth, 0.05);
+    EXPECT_GT(abrupt, 2 * smooth);
+    EXPECT_GT(uniform, 2 * smooth);
+}
+
+}  // namespace
+}  // namespace penumbra

@@ -76,16 +76,19 @@ struct Feeler {
 
 // The refinement field (ALGORITHM.md 4): how narrow kernels should be around the events the
 // probes found. At an event cell kernels are f = 2^-L of the initial grid's (L levels, capped
-// where they would shrink below about `refine_texels` texels); away from it they widen back to f =
-// 1 over `grading` cells, as f^2 = f_e^2 + (1 - f_e^2) S(d / grading) with S(t) = 1 - (1 - t^2)^2
-// and d the distance to the event's cell, in initial cells. Where events are near each
-// other the smallest f wins.
+// where they would shrink below about `refine_texels` texels); away from it they widen back
+// to f = 1 over `grading` cells, as f^2 = f_e^2 + (1 - f_e^2) S(d / grading), with d the
+// distance to the event's cell in initial cells and S the smoothstep of least curvature,
+// 2 t^2 up to t = 1/2 and 1 - 2 (1 - t)^2 after. Where events are near each other the
+// smallest f wins.
 //
 // Why so gradual: kernels of different widths do not sum to a flat field where they meet.
 // Halving the width from one cell to the next leaves ripples of about +-16% of the local
 // light; the ratio form's O / U cancels them in shadows, but nothing normalises a caustic.
-// A width that changes smoothly over g cells leaves instead a bias of about (0.6 / g)^2
-// (the variable-bandwidth term (sigma^2)'' / 2 of kernel density estimation).
+// A width that changes smoothly leaves instead a bias of the order of (sigma^2)'' / 2 (the
+// variable-bandwidth term of kernel density estimation), a few percent here: where the
+// smallest f switches from one event to another, f has a crease and the bias peaks
+// (Adaptive.RefinedKernelsMeetWithoutRipples measures it).
 class RefinementField {
   public:
     struct Event {
@@ -163,7 +166,7 @@ class RefinementField {
             double gu = std::max(0.0, std::abs(u - e.u) - hu - 0.5);
             double gv = std::max(0.0, std::abs(v - e.v) - hv - 0.5);
             double t = std::min(1.0, std::sqrt(gu * gu + gv * gv) / e.grading);
-            double s = 1 - (1 - t * t) * (1 - t * t);
+            double s = t < 0.5 ? 2 * t * t : 1 - 2 * (1 - t) * (1 - t);
             double f2 = e.f2 + (1 - e.f2) * s;
             if (f2 < best) {
                 best = f2;
