@@ -30,6 +30,7 @@ struct RenderArgs {
     std::string kernel, shadow_form, maps_out;
     bool no_confusion = false, no_caustics = false;
     int bounces = 0, max_refine = 0;
+    double refine_texels = 1;
     bool no_adaptive = false, no_feeler = false;
     std::string spot_diagram;
     double map_density = 0, map_memory = 0;
@@ -123,6 +124,7 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     if (given("--bounces")) s.bounces = a.bounces;
     if (a.no_adaptive) s.adaptive = false;
     if (given("--max-refine")) s.max_refine = a.max_refine;
+    if (given("--refine-texels")) s.refine_texels = a.refine_texels;
     if (a.no_feeler) s.feeler = false;
     s.keep_spots = !a.spot_diagram.empty();
     if (given("--map-density")) s.map_density = a.map_density;
@@ -194,9 +196,24 @@ int run_compare(const CompareArgs& c) {
     return 0;
 }
 
+// CLI11's own range checks print the whole range of a double; these say what is wanted.
+CLI::Validator number_check(bool strict) {
+    return CLI::Validator(
+        [strict](std::string& text) -> std::string {
+            char* end = nullptr;
+            double v = std::strtod(text.c_str(), &end);
+            bool number = end != text.c_str() && *end == '\0';
+            if (number && (strict ? v > 0 : v >= 0)) return {};
+            return std::string("expected a number ") + (strict ? "> 0" : ">= 0") + ", found '" +
+                   text + "'";
+        },
+        strict ? "POSITIVE" : "NONNEGATIVE");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+    const CLI::Validator positive = number_check(true), non_negative = number_check(false);
     CLI::App app{
         "penumbra: soft shadows and caustics from area luminaires, by light-pass "
         "illumination maps and an eye pass without shadow rays"};
@@ -211,22 +228,21 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--png", ra.png, "Also write a tone-mapped sRGB PNG");
     render_cmd->add_option("--method", ra.method, "Integrator: twopass or path (reference)")
         ->check(CLI::IsMember({"path", "twopass"}));
-    render_cmd->add_option("--spp", ra.spp, "Samples per pixel")->check(CLI::PositiveNumber);
+    render_cmd->add_option("--spp", ra.spp, "Samples per pixel")->check(positive);
     render_cmd
         ->add_option("--time-limit", ra.time_limit,
                      "Stop after this many seconds (whole passes); with --spp, whichever "
                      "comes first")
-        ->check(CLI::NonNegativeNumber);
-    render_cmd->add_option("--threads", ra.threads, "Threads (0 = all cores)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative);
+    render_cmd->add_option("--threads", ra.threads, "Threads (0 = all cores)")->check(non_negative);
     render_cmd->add_option("--seed", ra.seed, "Random seed");
     render_cmd->add_option("--max-depth", ra.max_depth, "Maximum scattering events per path")
-        ->check(CLI::PositiveNumber);
+        ->check(positive);
     render_cmd->add_option("--exposure", ra.exposure, "PNG exposure in stops");
     render_cmd->add_option("--stats", ra.stats, "Write statistics as JSON");
     render_cmd->add_flag("--quiet", ra.quiet, "No progress bar and no summary");
     render_cmd->add_option("--light-rays", ra.light_rays, "Two-pass: pencils per luminaire")
-        ->check(CLI::PositiveNumber);
+        ->check(positive);
     render_cmd->add_option("--kernel", ra.kernel, "Two-pass splat kernel: elliptical or circular")
         ->check(CLI::IsMember({"elliptical", "circular"}));
     render_cmd
@@ -240,13 +256,17 @@ int main(int argc, char** argv) {
     render_cmd
         ->add_option("--bounces", ra.bounces,
                      "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative);
     render_cmd->add_flag("--no-adaptive", ra.no_adaptive,
                          "Two-pass: no refinement of light-pass cells on illumination events");
     render_cmd
         ->add_option("--max-refine", ra.max_refine,
                      "Two-pass: levels of refinement on events (default 3)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative);
+    render_cmd
+        ->add_option("--refine-texels", ra.refine_texels,
+                     "Two-pass: refine until kernels are about this many map texels (default 1)")
+        ->check(positive);
     render_cmd->add_flag("--no-feeler", ra.no_feeler,
                          "Two-pass: sample every direction, without the feeler pass");
     render_cmd->add_option("--spot-diagram", ra.spot_diagram,
@@ -254,11 +274,11 @@ int main(int argc, char** argv) {
     render_cmd
         ->add_option("--map-density", ra.map_density,
                      "Illumination map texels per unit length (default: from the view)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(non_negative);
     render_cmd
         ->add_option("--map-memory", ra.map_memory,
                      "Cap on all illumination maps, MiB (default 2048)")
-        ->check(CLI::PositiveNumber);
+        ->check(positive);
     render_cmd->add_option("--maps-out", ra.maps_out,
                            "Write every illumination map as EXR (irradiance) and PNG to DIR");
 

@@ -816,6 +816,10 @@ void number_at_least_key(const Context& c, const Field& f, RenderSettings& r) {
     r.*member = c.at_least(f, lo);
 }
 template <auto member>
+void positive_key(const Context& c, const Field& f, RenderSettings& r) {
+    r.*member = c.positive(f);
+}
+template <auto member>
 void unsigned_key(const Context& c, const Field& f, RenderSettings& r) {
     r.*member = c.unsigned_integer(f);
 }
@@ -858,6 +862,7 @@ const RenderKey kRenderKeys[] = {
     {"bounces", int_key<&RenderSettings::bounces, 0>},
     {"adaptive", bool_key<&RenderSettings::adaptive>},
     {"max_refine", int_key<&RenderSettings::max_refine, 0>},
+    {"refine_texels", positive_key<&RenderSettings::refine_texels>},
     {"feeler", bool_key<&RenderSettings::feeler>},
     {"map_density", number_at_least_key<&RenderSettings::map_density, 0>},
     {"map_memory_mb", number_at_least_key<&RenderSettings::map_memory_mb, 1>},

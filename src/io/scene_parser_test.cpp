@@ -505,8 +505,12 @@ TEST(SceneParserErrors, RenderValidation) {
     EXPECT_CONTAINS(e,
                     "scene.json:9:14: error: render.sp: unknown key 'sp'; expected one of: method, "
                     "spp, time_limit, threads, seed, max_depth, exposure");
-    Scene s = parse_scene_string(with_render(R"({"max_depth": 3})"), "scene.json");
+    e = error_of(with_render(R"({"refine_texels": 0})"));
+    EXPECT_CONTAINS(e, "render.refine_texels: expected a positive number, found 0");
+    Scene s =
+        parse_scene_string(with_render(R"({"max_depth": 3, "refine_texels": 0.5})"), "scene.json");
     EXPECT_EQ(s.render.max_depth, 3);
+    EXPECT_DOUBLE_EQ(s.render.refine_texels, 0.5);
 }
 
 // ---------------------------------------------------------------------------------------------

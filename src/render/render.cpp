@@ -128,6 +128,7 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     lps.bounces = settings.bounces;
     lps.adaptive = settings.adaptive;
     lps.max_refine = settings.max_refine;
+    lps.refine_texels = settings.refine_texels;
     lps.feeler = settings.feeler;
     lps.record_spots = settings.keep_spots;
     lps.threads = settings.threads;

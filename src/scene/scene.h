@@ -116,6 +116,7 @@ struct RenderSettings {
     int bounces = 3;              // diffuse interreflection depth in the light pass (0 = none)
     bool adaptive = true;         // refine light-pass cells on illumination events
     int max_refine = 3;           // levels of refinement
+    double refine_texels = 1;     // refine until kernels are about this many texels
     bool feeler = true;           // skip directions a coarse feeler pass found empty
     bool keep_spots = false;      // return the spot diagram (for --spot-diagram)
     double map_density = 0;       // texels per unit length; 0 = from the view

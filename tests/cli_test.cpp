@@ -1,0 +1,91 @@
+// The command line as a user meets it: bad flags and bad scenes give a clear message and a
+// non-zero exit, and leave no output file; a good scene renders.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+    int status = -1;
+    std::string output;  // stdout and stderr together
+};
+
+Outcome run(const std::string& args) {
+    Outcome r;
+    std::string cmd = std::string("'") + PENUMBRA_BINARY + "' " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return r;
+    char buf[4096];
+    size_t n;
+    while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+    r.status = pclose(p);
+    return r;
+}
+
+class Cli : public ::testing::Test {
+  protected:
+    fs::path dir;
+    void SetUp() override {
+        dir = fs::temp_directory_path() /
+              ("penumbra-cli-" +
+               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+        fs::remove_all(dir);
+        fs::create_directories(dir);
+    }
+    void TearDown() override { fs::remove_all(dir); }
+    std::string write(const std::string& name, const std::string& text) {
+        std::ofstream(dir / name) << text;
+        return (dir / name).string();
+    }
+    std::string scene(const std::string& extra_render = "") {
+        return write("scene.json", R"({
+  "camera": {"position": [0, 3, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 40,
+             "width": 8, "height": 8},
+  "materials": [{"name": "white", "type": "diffuse", "reflectance": [0.5, 0.5, 0.5]}],
+  "luminaires": [{"type": "sphere", "center": [0, 2, 0], "radius": 0.1, "power": [100, 100, 100]}],
+  "shapes": [{"type": "sphere", "material": "white", "center": [0, 0, 0], "radius": 0.5}],
+  "render": {"light_rays": 4096, "spp": 1)" +
+                                       extra_render + R"(}
+})");
+    }
+};
+
+TEST_F(Cli, RendersAGoodScene) {
+    std::string out = (dir / "out.exr").string();
+    Outcome r = run("render '" + scene() + "' -o '" + out + "' --quiet");
+    EXPECT_EQ(r.status, 0) << r.output;
+    EXPECT_TRUE(fs::exists(out));
+}
+
+TEST_F(Cli, OutOfRangeFlagSaysWhatIsExpected) {
+    std::string out = (dir / "out.exr").string();
+    Outcome r = run("render '" + scene() + "' -o '" + out + "' --spp -1");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.output.find("--spp: expected a number > 0, found '-1'"), std::string::npos)
+        << r.output;
+    r = run("render '" + scene() + "' -o '" + out + "' --refine-texels 0");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.output.find("--refine-texels: expected a number > 0, found '0'"), std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(Cli, BadSceneNamesFileLineColumnAndKey) {
+    std::string out = (dir / "out.exr").string();
+    std::string path = scene(R"(, "refine_txels": 0.5)");
+    Outcome r = run("render '" + path + "' -o '" + out + "'");
+    EXPECT_NE(r.status, 0);
+    // The render object is on line 7; the misspelled key follows "spp": 1.
+    EXPECT_NE(r.output.find(path + ":7:"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("render.refine_txels: unknown key 'refine_txels'"), std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
