@@ -76,11 +76,7 @@ inline uint64_t light_pass_rays(const LightPassResult& r) {
 // enough to be a point: the coffee-cup caustic, with its fold lines and cusp.
 inline Scene mirror_ring() {
     Scene s = lit_floor(0.5, {5, 3, 0}, 0.002, Rgb(1000.0), 16);
-    Material chrome;
-    chrome.name = "chrome";
-    chrome.type = MaterialType::Mirror;
-    chrome.reflectance = Rgb(1.0);
-    s.materials.push_back(chrome);
+    s.materials.push_back(mirror("chrome"));
     s.shapes.push_back(Shape{CylinderShape{{0, 0, 0}, {0, 0.6, 0}, 1.0, false}, 1, "ring"});
     return s;
 }
@@ -175,11 +171,7 @@ namespace penumbra::testing {
 // the irradiance is exactly that of the image: Phi h / (4 pi d^3).
 inline Scene mirror_patch() {
     Scene s = lit_floor(0.5, {1, 1.5, 0}, 0.002, Rgb(1000.0), 16);
-    Material chrome;
-    chrome.name = "chrome";
-    chrome.type = MaterialType::Mirror;
-    chrome.reflectance = Rgb(1.0);
-    s.materials.push_back(chrome);
+    s.materials.push_back(mirror("chrome"));
     s.shapes.push_back(Shape{QuadShape{{Vec3(-1, 0.2, 0.5), Vec3(-1, 0.2, -0.5),
                                         Vec3(-1, 1.0, -0.5), Vec3(-1, 1.0, 0.5)}},
                              1, "mirror"});

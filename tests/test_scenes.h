@@ -19,6 +19,15 @@ inline QuadShape floor_quad(double half, double y = 0) {
         {Vec3(-half, y, -half), Vec3(-half, y, half), Vec3(half, y, half), Vec3(half, y, -half)}};
 }
 
+// A perfect mirror (reflectance 1).
+inline Material mirror(const char* name) {
+    Material m;
+    m.name = name;
+    m.type = MaterialType::Mirror;
+    m.reflectance = Rgb(1.0);
+    return m;
+}
+
 // A closed sphere room of reflectance 0.5 around the origin; the camera only sizes the maps.
 inline Scene sphere_room(double radius) {
     Scene s;

@@ -18,7 +18,6 @@ class ZeroedArray {
 
   public:
     ZeroedArray() = default;
-    explicit ZeroedArray(size_t n) { assign_zero(n); }
 
     // Replaces the contents with n zero values.
     void assign_zero(size_t n) {

@@ -191,11 +191,7 @@ TEST(Caustics, BallLensFocusInTheMapIsWhereTheClosedFormPutsIt) {
 TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
     const double R = 1, H = 0.6, light_x = 5, light_y = 3;
     Scene s = testing::lit_floor(0.5, {light_x, light_y, 0}, 0.01, Rgb(1000.0), 16);
-    Material chrome;
-    chrome.name = "chrome";
-    chrome.type = MaterialType::Mirror;
-    chrome.reflectance = Rgb(1.0);
-    s.materials.push_back(chrome);
+    s.materials.push_back(testing::mirror("chrome"));
     s.shapes.push_back(Shape{CylinderShape{{0, 0, 0}, {0, H, 0}, R, false}, 1, "ring"});
     LightPassSettings lps;
     lps.light_rays = 1 << 22;

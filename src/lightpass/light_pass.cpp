@@ -258,6 +258,97 @@ class AdaptiveSampler {
     const RefinementField* field_;
 };
 
+// Finds the illumination events of one luminaire's initial grid (ALGORITHM.md 4) and builds
+// the refinement field from them. Edges: the centre ray of a cell and one of its four corner
+// rays meet different sequences of surfaces. Folds: neighbours on the same specular path
+// whose footprints have opposite orientations. Probe rays are counted in `rows` (per row of
+// cells) and `corner_rays`.
+void find_events(const PencilTracer& tracer, const Feeler& feeler, Grid grid,
+                 const LightPassSettings& settings, std::vector<Tally>& rows,
+                 RayCounts& corner_rays, RefinementField& field) {
+    std::vector<uint8_t> level(size_t(grid.cells()), 0);
+    std::vector<SpotKind> kind(level.size(), SpotKind::EdgeAdded);
+    double cu = 1.0 / grid.nu, cv = 1.0 / grid.nv;
+    std::vector<uint8_t> cap(level.size(), 0), edge(level.size(), 0), gradual(level.size(), 0);
+    std::vector<int8_t> orientation(level.size(), 0);
+    std::vector<PathSummary> centre(level.size());
+    parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+        for (int j = 0; j < grid.nv; ++j) {
+            if (!feeler.sampled(int(i), j)) continue;
+            Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
+            size_t k = i * size_t(grid.nv) + size_t(j);
+            // Halving the cell halves the kernel: levels until it is about
+            // `refine_texels` texels.
+            double levels =
+                std::isfinite(p.kernel_texels)
+                    ? std::floor(std::log2(std::max(1.0, p.kernel_texels / settings.refine_texels)))
+                    : settings.max_refine;
+            // A cell that gains no level (cap 0) needs no corners traced.
+            cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
+            centre[k] = p.centre;
+            orientation[k] = int8_t(p.orientation);
+        }
+    });
+    // The grid's corners, (nu + 1) rows of nv (v wraps around), each traced once for
+    // the four cells that share it, where one of them is worth refining.
+    auto corner_index = [&](int ci, int cj) {
+        return size_t(ci) * size_t(grid.nv) + size_t(cj % grid.nv);
+    };
+    std::vector<uint8_t> need(size_t(grid.nu + 1) * size_t(grid.nv), 0);
+    for (int i = 0; i < grid.nu; ++i)
+        for (int j = 0; j < grid.nv; ++j)
+            if (cap[size_t(i) * size_t(grid.nv) + size_t(j)] > 0)
+                for (int c = 0; c < 4; ++c) need[corner_index(i + (c & 1), j + (c >> 1))] = 1;
+    std::vector<PathSummary> corner(need.size());
+    std::vector<Tally> corner_rows(size_t(grid.nu + 1));
+    for (Tally& t : corner_rows) t.by_surface.assign(rows.front().by_surface.size(), 0);
+    parallel_for(size_t(grid.nu + 1), settings.threads, [&](size_t ci) {
+        Tally& t = corner_rows[ci];
+        for (int cj = 0; cj < grid.nv; ++cj) {
+            size_t c = corner_index(int(ci), cj);
+            if (need[c]) corner[c] = tracer.probe_corner(sphere_direction(ci * cu, cj * cv), t);
+        }
+    });
+    for (const Tally& t : corner_rows) corner_rays += t.rays;
+    parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+        for (int j = 0; j < grid.nv; ++j) {
+            size_t k = i * size_t(grid.nv) + size_t(j);
+            if (cap[k] == 0) continue;
+            bool specular = centre[k].specular;
+            for (int c = 0; c < 4; ++c) {
+                const PathSummary& o = corner[corner_index(int(i) + (c & 1), j + (c >> 1))];
+                specular = specular || o.specular;
+                if (o.hash != centre[k].hash && (o.layered || centre[k].layered)) edge[k] = 1;
+            }
+            if (edge[k]) ++rows[i].edge_events;
+            // Without a U to divide by, a caustic (or a shadow in the paper's
+            // negative form) shows any unevenness of mixed kernel widths.
+            gradual[k] = specular || settings.form == ShadowForm::Negative;
+        }
+    });
+    // Folds: neighbours on the same specular path whose footprints have opposite
+    // orientations (the caustic surface crosses the receiver between them).
+    auto fold = [&](size_t k, int ii, int jj) {
+        if (ii < 0 || ii >= grid.nu) return false;
+        size_t o = size_t(ii) * size_t(grid.nv) + size_t((jj + grid.nv) % grid.nv);
+        return orientation[k] != 0 && orientation[o] == -orientation[k] &&
+               centre[o].hash == centre[k].hash;
+    };
+    parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
+        for (int j = 0; j < grid.nv; ++j) {
+            size_t k = i * size_t(grid.nv) + size_t(j);
+            bool focus =
+                settings.refine_focus && (fold(k, int(i) - 1, j) || fold(k, int(i) + 1, j) ||
+                                          fold(k, int(i), j - 1) || fold(k, int(i), j + 1));
+            if (!edge[k] && !focus) continue;
+            level[k] = cap[k];
+            if (focus) gradual[k] = 1;
+            kind[k] = edge[k] ? SpotKind::EdgeAdded : SpotKind::FocusAdded;
+        }
+    });
+    field.build(level, kind, gradual, settings.threads);
+}
+
 }  // namespace
 
 LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sides,
@@ -286,98 +377,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, const SidedMaps& sid
         RefinementField field(grid, settings.refine_grading, settings.shadow_grading,
                               settings.max_refine);
         bool refine = settings.adaptive && settings.max_refine > 0;
-        if (refine) {
-            std::vector<uint8_t> level(size_t(grid.cells()), 0);
-            std::vector<SpotKind> kind(level.size(), SpotKind::EdgeAdded);
-            double cu = 1.0 / grid.nu, cv = 1.0 / grid.nv;
-            std::vector<uint8_t> cap(level.size(), 0), edge(level.size(), 0),
-                gradual(level.size(), 0);
-            std::vector<int8_t> orientation(level.size(), 0);
-            std::vector<uint64_t> path(level.size(), 0);
-            std::vector<PathSummary> centre(level.size());
-            // Refinement halves kernels down to `refine_texels`: a cell whose kernel is under
-            // twice that gains no level, and its corners need not be traced.
-            std::vector<uint8_t> worth(level.size(), 0);
-            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
-                for (int j = 0; j < grid.nv; ++j) {
-                    if (!feeler.sampled(int(i), j)) continue;
-                    Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
-                    size_t k = i * size_t(grid.nv) + size_t(j);
-                    // Halving the cell halves the kernel: levels until it is about
-                    // `refine_texels` texels.
-                    double levels = std::isfinite(p.kernel_texels)
-                                        ? std::floor(std::log2(std::max(
-                                              1.0, p.kernel_texels / settings.refine_texels)))
-                                        : settings.max_refine;
-                    cap[k] = uint8_t(std::clamp<double>(levels, 0, settings.max_refine));
-                    worth[k] = cap[k] > 0;
-                    centre[k] = p.centre;
-                    orientation[k] = int8_t(p.orientation);
-                    path[k] = p.orientation ? p.centre.hash : 0;
-                }
-            });
-            // The grid's corners, (nu + 1) rows of nv (v wraps around), each traced once for
-            // the four cells that share it, where one of them is worth refining.
-            auto corner_index = [&](int ci, int cj) {
-                return size_t(ci) * size_t(grid.nv) + size_t(cj % grid.nv);
-            };
-            std::vector<uint8_t> need(size_t(grid.nu + 1) * size_t(grid.nv), 0);
-            for (int i = 0; i < grid.nu; ++i)
-                for (int j = 0; j < grid.nv; ++j)
-                    if (worth[size_t(i) * size_t(grid.nv) + size_t(j)])
-                        for (int c = 0; c < 4; ++c)
-                            need[corner_index(i + (c & 1), j + (c >> 1))] = 1;
-            std::vector<PathSummary> corner(need.size());
-            std::vector<Tally> corner_rows(size_t(grid.nu + 1));
-            for (Tally& t : corner_rows) t.by_surface.assign(scene.surfaces().size(), 0);
-            parallel_for(size_t(grid.nu + 1), settings.threads, [&](size_t ci) {
-                Tally& t = corner_rows[ci];
-                for (int cj = 0; cj < grid.nv; ++cj) {
-                    size_t c = corner_index(int(ci), cj);
-                    if (need[c])
-                        corner[c] = tracer.probe_corner(sphere_direction(ci * cu, cj * cv), t);
-                }
-            });
-            for (const Tally& t : corner_rows) out.rays += t.rays;
-            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
-                for (int j = 0; j < grid.nv; ++j) {
-                    size_t k = i * size_t(grid.nv) + size_t(j);
-                    if (!worth[k]) continue;
-                    bool specular = centre[k].specular;
-                    for (int c = 0; c < 4; ++c) {
-                        const PathSummary& o = corner[corner_index(int(i) + (c & 1), j + (c >> 1))];
-                        specular = specular || o.specular;
-                        if (o.hash != centre[k].hash && (o.layered || centre[k].layered))
-                            edge[k] = 1;
-                    }
-                    if (edge[k]) ++rows[i].edge_events;
-                    // Without a U to divide by, a caustic (or a shadow in the paper's
-                    // negative form) shows any unevenness of mixed kernel widths.
-                    gradual[k] = specular || settings.form == ShadowForm::Negative;
-                }
-            });
-            // Folds: neighbours on the same specular path whose footprints have opposite
-            // orientations (the caustic surface crosses the receiver between them).
-            auto fold = [&](size_t k, int ii, int jj) {
-                if (ii < 0 || ii >= grid.nu) return false;
-                size_t o = size_t(ii) * size_t(grid.nv) + size_t((jj + grid.nv) % grid.nv);
-                return orientation[k] != 0 && path[o] == path[k] &&
-                       orientation[o] == -orientation[k];
-            };
-            parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
-                for (int j = 0; j < grid.nv; ++j) {
-                    size_t k = i * size_t(grid.nv) + size_t(j);
-                    bool focus = settings.refine_focus &&
-                                 (fold(k, int(i) - 1, j) || fold(k, int(i) + 1, j) ||
-                                  fold(k, int(i), j - 1) || fold(k, int(i), j + 1));
-                    if (!edge[k] && !focus) continue;
-                    level[k] = cap[k];
-                    if (focus) gradual[k] = 1;
-                    kind[k] = edge[k] ? SpotKind::EdgeAdded : SpotKind::FocusAdded;
-                }
-            });
-            field.build(level, kind, gradual, settings.threads);
-        }
+        if (refine) find_events(tracer, feeler, grid, settings, rows, out.rays, field);
         AdaptiveSampler sampler(tracer, settings, grid, li, refine ? &field : nullptr);
         parallel_for(size_t(grid.nu), settings.threads, [&](size_t i) {
             Tally& t = rows[i];

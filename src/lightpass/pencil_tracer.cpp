@@ -320,7 +320,7 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
                 double texel = texel_size_[size_t(map)];
                 double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
                 // Where the confusion is wider than `refine_texels`, refining past it gains
-                // nothing: the deposit is the wider of the two.
+                // nothing: the deposit convolves the two, so it is never narrower.
                 double floor = minor_sigma({conf.dp[0], conf.dp[1]}) / texel;
                 sigma *= std::min(1.0, settings_.refine_texels / std::max(1e-300, floor));
                 if (texel > 0 && std::isfinite(texel))
