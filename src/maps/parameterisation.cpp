@@ -166,40 +166,70 @@ void plan_polygon(SurfaceMap& m, const Surface& s, double h) {
     m.charts.push_back(std::move(c));
 }
 
-// Groups edge-connected coplanar triangles into charts: a quad split along its diagonal, or a
-// floor of many triangles, is one chart, so kernels cross those inner edges freely.
-void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
+// Tolerances of mesh charting, relative to the mesh's extent L (map_extent):
+// - a triangle whose doubled area is under 1e-14 L^2 is degenerate (no chart, no texels): it is
+//   a sliver far below any texel, and its normal would be noise;
+// - two triangles are coplanar when their normals agree to 1 - 1e-6 in cosine (0.08 degrees)
+//   and every vertex of one lies within 1e-6 L of the other's plane: flat meshes written with
+//   float coordinates pass, a tessellated sphere of a thousand facets does not.
+constexpr double kDegenerateArea = 1e-14;
+constexpr double kCoplanarCos = 1 - 1e-6;
+constexpr double kCoplanarDistance = 1e-6;
+
+// An undirected edge between two vertex indices, as one sortable key.
+uint64_t edge_key(int a, int b) {
+    uint64_t x = uint32_t(a), y = uint32_t(b);
+    return std::min(x, y) << 32 | std::max(x, y);
+}
+
+struct MeshNormals {
+    std::vector<Vec3> normal;
+    std::vector<bool> degenerate;
+};
+
+MeshNormals triangle_normals(const Surface& s, double extent) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
-    size_t nt = tris.size();
-    double extent = std::max(map_extent(s), 1e-300);
-    std::vector<Vec3> normal(nt);
-    std::vector<bool> degenerate(nt);
-    for (size_t i = 0; i < nt; ++i) {
+    MeshNormals out{std::vector<Vec3>(tris.size()), std::vector<bool>(tris.size())};
+    for (size_t i = 0; i < tris.size(); ++i) {
         Vec3 c = cross(verts[size_t(tris[i][1])] - verts[size_t(tris[i][0])],
                        verts[size_t(tris[i][2])] - verts[size_t(tris[i][0])]);
         double len = length(c);
-        degenerate[i] = !(len > 1e-14 * extent * extent);
-        normal[i] = degenerate[i] ? Vec3(0, 0, 1) : c / len;
+        out.degenerate[i] = !(len > kDegenerateArea * extent * extent);
+        out.normal[i] = out.degenerate[i] ? Vec3(0, 0, 1) : c / len;
     }
+    return out;
+}
+
+// Edge-connected coplanar triangles, grouped: each group's triangles in index order, the
+// groups numbered by their first triangle (a layout independent of anything else), and the
+// group of every triangle (-1 for degenerate ones).
+struct TriangleGroups {
+    std::vector<std::vector<int>> members;
+    std::vector<int> group_of;
+};
+
+TriangleGroups coplanar_groups(const Surface& s, const MeshNormals& mn, double extent) {
+    const auto& tris = s.mesh_triangles;
+    const auto& verts = s.mesh_vertices;
+    size_t nt = tris.size();
     // Shared edges: sort (edge key, triangle) pairs.
     std::vector<std::pair<uint64_t, int>> edges;
     edges.reserve(nt * 3);
     for (size_t i = 0; i < nt; ++i) {
-        if (degenerate[i]) continue;
-        for (int k = 0; k < 3; ++k) {
-            uint64_t a = uint32_t(tris[i][size_t(k)]), b = uint32_t(tris[i][size_t((k + 1) % 3)]);
-            edges.push_back({std::min(a, b) << 32 | std::max(a, b), int(i)});
-        }
+        if (mn.degenerate[i]) continue;
+        for (int k = 0; k < 3; ++k)
+            edges.push_back({edge_key(tris[i][size_t(k)], tris[i][size_t((k + 1) % 3)]), int(i)});
     }
     std::sort(edges.begin(), edges.end());
     std::vector<int> parent(nt);
     std::iota(parent.begin(), parent.end(), 0);
     auto coplanar = [&](int a, int b) {
-        if (dot(normal[size_t(a)], normal[size_t(b)]) < 1 - 1e-6) return false;
+        const Vec3& na = mn.normal[size_t(a)];
+        if (dot(na, mn.normal[size_t(b)]) < kCoplanarCos) return false;
         for (int k = 0; k < 3; ++k) {
             Vec3 d = verts[size_t(tris[size_t(b)][size_t(k)])] - verts[size_t(tris[size_t(a)][0])];
-            if (std::abs(dot(d, normal[size_t(a)])) > 1e-6 * extent) return false;
+            if (std::abs(dot(d, na)) > kCoplanarDistance * extent) return false;
         }
         return true;
     };
@@ -212,65 +242,64 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
                 parent[size_t(std::max(ra, rb))] = std::min(ra, rb);
         }
     }
-    // Charts numbered by their first triangle, for a layout independent of anything else.
-    std::vector<int> chart_of_root(nt, -1);
-    std::vector<std::vector<int>> members;
-    m.prim_chart.assign(nt, -1);
+    TriangleGroups g;
+    std::vector<int> group_of_root(nt, -1);
+    g.group_of.assign(nt, -1);
     for (size_t i = 0; i < nt; ++i) {
-        if (degenerate[i]) continue;
+        if (mn.degenerate[i]) continue;
         int r = find_root(parent, int(i));
-        if (chart_of_root[size_t(r)] < 0) {
-            chart_of_root[size_t(r)] = int(members.size());
-            members.emplace_back();
+        if (group_of_root[size_t(r)] < 0) {
+            group_of_root[size_t(r)] = int(g.members.size());
+            g.members.emplace_back();
         }
-        m.prim_chart[i] = chart_of_root[size_t(r)];
-        members[size_t(m.prim_chart[i])].push_back(int(i));
+        g.group_of[i] = group_of_root[size_t(r)];
+        g.members[size_t(g.group_of[i])].push_back(int(i));
     }
-    double total = 0;
-    for (const auto& group : members) {
-        std::vector<Vec3> pts;
-        std::vector<int> starts{0};
-        // The longest boundary edge (used by one triangle of the group) as the x axis.
-        std::vector<std::pair<uint64_t, int>> ge;
-        for (int ti : group)
-            for (int k = 0; k < 3; ++k) {
-                uint64_t a = uint32_t(tris[size_t(ti)][size_t(k)]);
-                uint64_t b = uint32_t(tris[size_t(ti)][size_t((k + 1) % 3)]);
-                ge.push_back({std::min(a, b) << 32 | std::max(a, b), int(pts.size())});
-                pts.push_back(verts[size_t(a)]);
-            }
-        for (size_t k = 0; k < group.size(); ++k) starts.push_back(int(3 * (k + 1)));
-        std::sort(ge.begin(), ge.end());
-        Vec3 s_dir;
-        double best = -1;
-        for (size_t k = 0; k < ge.size(); ++k) {
-            bool shared = (k > 0 && ge[k - 1].first == ge[k].first) ||
-                          (k + 1 < ge.size() && ge[k + 1].first == ge[k].first);
-            if (shared) continue;
-            Vec3 e = verts[size_t(ge[k].first & 0xffffffffu)] - verts[size_t(ge[k].first >> 32)];
-            if (length_squared(e) > best) {
-                best = length_squared(e);
-                s_dir = e;
-            }
+    return g;
+}
+
+// The chart of one group of coplanar triangles at texel size h, its x axis along the longest
+// boundary edge; `texels` receives its planned texel count. Edges used by one triangle of
+// the group (by vertex index) become the chart's outline.
+PlanarChart group_chart(const Surface& s, const std::vector<int>& group, Vec3 n, double h,
+                        double* texels) {
+    const auto& tris = s.mesh_triangles;
+    const auto& verts = s.mesh_vertices;
+    std::vector<Vec3> pts;
+    std::vector<int> starts{0};
+    std::vector<std::pair<uint64_t, int>> ge;  // (edge, index of its first point in pts)
+    for (int ti : group)
+        for (int k = 0; k < 3; ++k) {
+            int a = tris[size_t(ti)][size_t(k)], b = tris[size_t(ti)][size_t((k + 1) % 3)];
+            ge.push_back({edge_key(a, b), int(pts.size())});
+            pts.push_back(verts[size_t(a)]);
         }
-        double texels = 0;
-        Vec3 n = normal[size_t(group[0])];
-        if (best <= 0) s_dir = Frame(n).s;
-        m.charts.push_back(make_chart(pts, starts, n, s_dir, h, kGutter, &texels));
-        total += texels;
-        if (m.charts.back().rect.w == 0 || total > kMaxPlannedTexels) {
-            m.planned_texels = std::max(total, kMaxPlannedTexels + 1);
-            return;
-        }
-        // Edges used by one triangle of the group (by vertex index) are the chart's outline.
-        for (size_t k = 0; k < ge.size(); ++k) {
-            bool shared = (k > 0 && ge[k - 1].first == ge[k].first) ||
-                          (k + 1 < ge.size() && ge[k + 1].first == ge[k].first);
-            if (!shared) add_border(m.charts.back(), ge[k].second / 3, ge[k].second);
+    for (size_t k = 0; k < group.size(); ++k) starts.push_back(int(3 * (k + 1)));
+    std::sort(ge.begin(), ge.end());
+    auto boundary = [&](size_t k) {
+        return !(k > 0 && ge[k - 1].first == ge[k].first) &&
+               !(k + 1 < ge.size() && ge[k + 1].first == ge[k].first);
+    };
+    Vec3 s_dir;
+    double best = -1;
+    for (size_t k = 0; k < ge.size(); ++k) {
+        if (!boundary(k)) continue;
+        Vec3 e = verts[size_t(ge[k].first & 0xffffffffu)] - verts[size_t(ge[k].first >> 32)];
+        if (length_squared(e) > best) {
+            best = length_squared(e);
+            s_dir = e;
         }
     }
-    m.planned_texels = total;
-    // Shelf packing, tallest charts first.
+    if (best <= 0) s_dir = Frame(n).s;
+    PlanarChart chart = make_chart(pts, starts, n, s_dir, h, kGutter, texels);
+    if (chart.rect.w == 0) return chart;
+    for (size_t k = 0; k < ge.size(); ++k)
+        if (boundary(k)) add_border(chart, ge[k].second / 3, ge[k].second);
+    return chart;
+}
+
+// Shelf packing of a mesh's charts into one atlas, tallest charts first.
+void pack_charts(SurfaceMap& m, double total_texels) {
     std::vector<int> order(m.charts.size());
     std::iota(order.begin(), order.end(), 0);
     std::sort(order.begin(), order.end(), [&](int a, int b) {
@@ -281,7 +310,8 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
     });
     int max_w = 1;
     for (const auto& c : m.charts) max_w = std::max(max_w, c.rect.w);
-    double atlas_w = std::max(double(max_w), std::ceil(std::sqrt(total * 1.15)));
+    // 15% over the charts' area leaves room for the shelves' ragged ends.
+    double atlas_w = std::max(double(max_w), std::ceil(std::sqrt(total_texels * 1.15)));
     int x = 0, y = 0, shelf = 0;
     for (int ci : order) {
         GridRect& r = m.charts[size_t(ci)].rect;
@@ -298,6 +328,27 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
     m.width = int(atlas_w);
     m.height = std::max(1, y + shelf);
     m.planned_texels = double(m.width) * double(m.height);
+}
+
+// Groups edge-connected coplanar triangles into charts: a quad split along its diagonal, or a
+// floor of many triangles, is one chart, so kernels cross those inner edges freely.
+void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
+    double extent = std::max(map_extent(s), 1e-300);
+    MeshNormals mn = triangle_normals(s, extent);
+    TriangleGroups groups = coplanar_groups(s, mn, extent);
+    m.prim_chart = groups.group_of;
+    double total = 0;
+    for (const auto& group : groups.members) {
+        double texels = 0;
+        m.charts.push_back(group_chart(s, group, mn.normal[size_t(group[0])], h, &texels));
+        total += texels;
+        if (m.charts.back().rect.w == 0 || total > kMaxPlannedTexels) {
+            m.planned_texels = std::max(total, kMaxPlannedTexels + 1);
+            return;
+        }
+    }
+    m.planned_texels = total;
+    pack_charts(m, total);
 }
 
 // Integrates each texel's effective area (see build_tables) over one chart.
