@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/rng.h"
-#include "maps/maps_test_util.h"
+#include "tests/maps_test_util.h"
 
 namespace penumbra {
 namespace {

@@ -5,7 +5,7 @@
 #include "core/parallel.h"
 #include "core/rng.h"
 #include "maps/illumination_map.h"
-#include "maps/maps_test_util.h"
+#include "tests/maps_test_util.h"
 
 namespace penumbra {
 namespace {
