@@ -150,9 +150,9 @@ inline double caustic_error(const TwoPass& tp, const FloorBins& ref) {
             double e = 0;
             for (int a = 0; a < 8; ++a)
                 for (int c = 0; c < 8; ++c)
-                    e += tp.indirect
-                             ->irradiance(0, {x + ref.size * ((a + 0.5) / 8 - 0.5), 0,
-                                              z + ref.size * ((c + 0.5) / 8 - 0.5)})
+                    e += tp.indirect()
+                             .irradiance(0, {x + ref.size * ((a + 0.5) / 8 - 0.5), 0,
+                                             z + ref.size * ((c + 0.5) / 8 - 0.5)})
                              .x;
             double exact = ref.e[size_t(bx) * size_t(ref.count) + size_t(bz)];
             err += std::abs(e / 64 - exact);

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <string>
 
+#include "io/image_io.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -67,11 +69,12 @@ TEST_F(Cli, OutOfRangeFlagSaysWhatIsExpected) {
     std::string out = (dir / "out.exr").string();
     Outcome r = run("render '" + scene() + "' -o '" + out + "' --spp -1");
     EXPECT_NE(r.status, 0);
-    EXPECT_NE(r.output.find("--spp: expected a number > 0, found '-1'"), std::string::npos)
+    EXPECT_NE(r.output.find("--spp: expected an integer >= 1, found '-1'"), std::string::npos)
         << r.output;
     r = run("render '" + scene() + "' -o '" + out + "' --refine-texels 0");
     EXPECT_NE(r.status, 0);
-    EXPECT_NE(r.output.find("--refine-texels: expected a number > 0, found '0'"), std::string::npos)
+    EXPECT_NE(r.output.find("--refine-texels: expected a positive number, found '0'"),
+              std::string::npos)
         << r.output;
     EXPECT_FALSE(fs::exists(out));
 }
@@ -86,6 +89,44 @@ TEST_F(Cli, BadSceneNamesFileLineColumnAndKey) {
     EXPECT_NE(r.output.find("render.refine_txels: unknown key 'refine_txels'"), std::string::npos)
         << r.output;
     EXPECT_FALSE(fs::exists(out));
+}
+
+// --maps-out creates its folder and writes, per surface, what the eye pass reads and its
+// parts; the ball's umbra must show on the floor's maps.
+TEST_F(Cli, MapsOutShowsTheShadowOnTheFloor) {
+    std::string path = write("shadow.json", R"({
+  "camera": {"position": [0, 4, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 50,
+             "width": 24, "height": 24},
+  "materials": [{"name": "white", "type": "diffuse", "reflectance": [0.5, 0.5, 0.5]}],
+  "luminaires": [{"type": "sphere", "center": [0, 2, 0], "radius": 0.1, "power": [100, 100, 100]}],
+  "shapes": [{"type": "quad", "material": "white", "name": "floor",
+              "corners": [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]},
+             {"type": "sphere", "material": "white", "name": "ball", "center": [0, 0.6, 0],
+              "radius": 0.3}],
+  "render": {"light_rays": 16384, "spp": 1, "map_density": 8, "bounces": 1}
+})");
+    fs::path maps = dir / "maps" / "new";
+    std::string out = (dir / "out.exr").string();
+    Outcome r =
+        run("render '" + path + "' -o '" + out + "' --quiet --maps-out '" + maps.string() + "'");
+    ASSERT_EQ(r.status, 0) << r.output;
+    for (const char* part : {"irradiance", "visible", "caustics", "interreflection"}) {
+        EXPECT_TRUE(fs::exists(maps / (std::string("floor.") + part + ".exr"))) << part;
+        EXPECT_TRUE(fs::exists(maps / (std::string("floor.") + part + ".png"))) << part;
+    }
+    penumbra::Image e = penumbra::read_exr((maps / "floor.irradiance.exr").string());
+    penumbra::Image v = penumbra::read_exr((maps / "floor.visible.exr").string());
+    ASSERT_EQ(e.width, 32);  // 4 m at 8 texels per metre
+    // The map spans the floor: its centre lies in the ball's umbra, and texel (4, 4), centred
+    // at x = z = -1.4375, is lit: 100 / (4 pi) 2 / d^3 with d^2 = 2 1.4375^2 + 4, 0.686 W/m^2,
+    // plus a little light from the ball.
+    auto at = [](const penumbra::Image& im, double fx, double fy) {
+        return im.at(int(fx * im.width), int(fy * im.height)).x;
+    };
+    EXPECT_LT(at(v, 0.5, 0.5), 0.02);
+    EXPECT_GT(at(v, 0.125, 0.125), 0.98);
+    EXPECT_LT(at(e, 0.5, 0.5), 0.05 * at(e, 0.125, 0.125));
+    EXPECT_NEAR(at(e, 0.125, 0.125), 0.686, 0.01);
 }
 
 }  // namespace

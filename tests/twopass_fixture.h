@@ -1,4 +1,6 @@
 // Runs the two passes on a scene and answers irradiance queries, for the scene-level tests.
+// The map sets are built as render() builds them, except that the indirect light always has
+// a set of its own, so tests can weigh it alone.
 #pragma once
 
 #include <memory>
@@ -6,38 +8,33 @@
 #include "eyepass/eye_pass.h"
 #include "geometry/traceable_scene.h"
 #include "lightpass/light_pass.h"
-#include "maps/sided_maps.h"
+#include "maps/map_sets.h"
 
 namespace penumbra::testing {
 
 struct TwoPass {
     std::unique_ptr<TraceableScene> scene;
-    std::unique_ptr<SidedMaps> sides;
-    std::vector<IlluminationMaps> extra;
-    std::vector<IlluminationMaps*> occluded, unoccluded;
-    IlluminationMaps* indirect = nullptr;
+    std::unique_ptr<MapSets> maps;
     std::unique_ptr<EyePass> eye;
     LightPassResult light;
 
-    TwoPass(const Scene& s, LightPassSettings lps, MapSettings ms = {}) {
+    TwoPass(const Scene& s, const RenderSettings& options, MapSettings ms = {},
+            const LightPassTuning& tuning = {}) {
         scene = std::make_unique<TraceableScene>(s);
         ms.reference_power = 1000;
-        sides = std::make_unique<SidedMaps>(*scene, s.camera, ms);
-        occluded.push_back(&sides->maps());
-        // The indirect light always gets its own set here, so tests can weigh it alone.
-        extra.reserve(2);
-        if (lps.form == ShadowForm::Ratio)
-            unoccluded.push_back(&extra.emplace_back(sides->empty_copy()));
-        indirect = &extra.emplace_back(sides->empty_copy());
-        light = run_light_pass(*scene, *sides, LightPassTargets{occluded, unoccluded, indirect},
-                               lps, {});
-        EyePassSettings es;
-        es.form = lps.form;
-        eye = std::make_unique<EyePass>(
-            *scene, *sides, std::vector<const IlluminationMaps*>(occluded.begin(), occluded.end()),
-            std::vector<const IlluminationMaps*>(unoccluded.begin(), unoccluded.end()), indirect,
-            es);
+        maps = std::make_unique<MapSets>(*scene, s.camera, ms,
+                                         MapSetOptions{options.shadow_form, true, false});
+        light = run_light_pass(*scene, *maps, options, tuning, {});
+        eye = std::make_unique<EyePass>(*scene, *maps, options.max_depth);
     }
+
+    const IlluminationMaps& occluded(size_t light_index = 0) const {
+        return maps->occluded(light_index);
+    }
+    const IlluminationMaps* unoccluded(size_t light_index = 0) const {
+        return maps->unoccluded(light_index);
+    }
+    const IlluminationMaps& indirect() const { return maps->indirect(); }
 
     // Irradiance the eye pass uses at the floor point below (x, z), seen from above.
     double floor_irradiance(double x, double z, double y = 0) const {

@@ -50,9 +50,10 @@ Image caustic_crop(const TwoPass& tp) {
     Image im(512, 512);
     for (int y = 0; y < im.height; ++y)
         for (int x = 0; x < im.width; ++x)
-            im.at(x, y) = tp.indirect->irradiance(0, {kCropX + kCropSize * (x + 0.5) / im.width, 0,
-                                                      kCropZ + kCropSize * (y + 0.5) / im.height}) *
-                          kExposure;
+            im.at(x, y) =
+                tp.indirect().irradiance(0, {kCropX + kCropSize * (x + 0.5) / im.width, 0,
+                                             kCropZ + kCropSize * (y + 0.5) / im.height}) *
+                kExposure;
     return im;
 }
 
@@ -70,22 +71,23 @@ Image bins_crop(const FloorBins& ref) {
 }
 
 template <class ErrorFn>
-std::vector<Row> sweep(const Scene& s, const MapSettings& ms, LightPassSettings base,
-                       const std::vector<int>& uniform, const std::vector<int>& adaptive,
-                       ErrorFn error, const std::string& images = "") {
+std::vector<Row> sweep(const Scene& s, const MapSettings& ms, RenderSettings base,
+                       const LightPassTuning& tuning, const std::vector<int>& uniform,
+                       const std::vector<int>& adaptive, ErrorFn error,
+                       const std::string& images = "") {
     std::vector<Row> rows;
     for (int pass = 0; pass < 2; ++pass)
         for (int lr : pass == 0 ? uniform : adaptive) {
-            LightPassSettings lps = base;
+            RenderSettings lps = base;
             lps.adaptive = pass == 1;
             lps.light_rays = int64_t(1) << lr;
-            TwoPass tp(s, lps, ms);
+            TwoPass tp(s, lps, ms, tuning);
             if (!images.empty())
                 write_png(images + "/caustic-" + (pass ? "adaptive" : "uniform") + "-2^" +
                               std::to_string(lr) + ".png",
                           caustic_crop(tp));
             rows.push_back({pass ? "adaptive" : "uniform", lr, light_pass_rays(tp.light),
-                            uint64_t(tp.light.samples), error(tp), tp.light.seconds});
+                            uint64_t(tp.light.counts.samples), error(tp), tp.light.seconds});
         }
     return rows;
 }
@@ -95,9 +97,9 @@ std::vector<Row> sweep(const Scene& s, const MapSettings& ms, LightPassSettings 
 int main(int argc, char** argv) {
     CLI::App app{"Adaptive against uniform sampling: error against light-pass rays"};
     std::string scene = "all";
-    double grading = LightPassSettings{}.refine_grading;
-    double shadow_grading = LightPassSettings{}.shadow_grading;
-    double refine_texels = LightPassSettings{}.refine_texels;
+    double grading = LightPassTuning{}.refine_grading;
+    double shadow_grading = LightPassTuning{}.shadow_grading;
+    double refine_texels = RenderSettings{}.refine_texels;
     int threads = 0;
     std::string images;
     app.add_option("--scene", scene, "shadow, caustic, feeler or all")
@@ -109,10 +111,11 @@ int main(int argc, char** argv) {
     app.add_option("--images", images, "write the caustic maps to this directory as PNG");
     CLI11_PARSE(app, argc, argv);
 
-    LightPassSettings base;
+    RenderSettings base;
     base.bounces = 0;
-    base.refine_grading = grading;
-    base.shadow_grading = shadow_grading;
+    LightPassTuning tuning;
+    tuning.refine_grading = grading;
+    tuning.shadow_grading = shadow_grading;
     base.refine_texels = refine_texels;
     base.threads = threads;
 
@@ -122,7 +125,7 @@ int main(int argc, char** argv) {
         MapSettings ms;
         ms.map_density = 500;
         print("Square shadow, luminaire radius 0.01 (L1 of direct irradiance across the edge)",
-              sweep(s, ms, base, {15, 17, 19, 21}, {13, 14, 15, 17},
+              sweep(s, ms, base, tuning, {15, 17, 19, 21}, {13, 14, 15, 17},
                     [&](const TwoPass& tp) { return shadow_error(tp, l); }));
     }
     if (scene == "caustic" || scene == "all") {
@@ -143,10 +146,10 @@ int main(int argc, char** argv) {
         std::printf("\ncaustic reference: 4096^2 exact rays; L1 between two seeds %.4f\n",
                     noise / sum);
         if (!images.empty()) write_png(images + "/caustic-exact-bins.png", bins_crop(ref));
-        LightPassSettings lps = base;
+        RenderSettings lps = base;
         print("Mirror ring's nephroid (L1 of the caustic in 4-texel bins)",
               sweep(
-                  s, ms, lps, {16, 18, 19, 20, 21, 22}, {14, 15, 16, 17, 18},
+                  s, ms, lps, tuning, {16, 18, 19, 20, 21, 22}, {14, 15, 16, 17, 18},
                   [&](const TwoPass& tp) { return caustic_error(tp, ref); }, images));
     }
     if (scene == "feeler" || scene == "all") {
@@ -158,9 +161,9 @@ int main(int argc, char** argv) {
             "\nFeeler pass, disc of radius 1.5 and ball under a luminaire 6 up\n\n"
             "| feeler | light-pass rays | light pass s |\n|---|---|---|\n");
         for (bool feeler : {false, true}) {
-            LightPassSettings lps = base;
+            RenderSettings lps = base;
             lps.feeler = feeler;
-            TwoPass tp(s, lps, MapSettings{});
+            TwoPass tp(s, lps, MapSettings{}, tuning);
             std::printf("| %s | %llu | %.2f |\n", feeler ? "on" : "off",
                         (unsigned long long)light_pass_rays(tp.light), tp.light.seconds);
         }

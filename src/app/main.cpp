@@ -20,21 +20,63 @@ using namespace penumbra;
 
 namespace {
 
+// The render command's own arguments: the files it reads and writes. The render options
+// (scene/options.h) are registered from their table, each flag's text kept in `option_text`.
 struct RenderArgs {
-    std::string scene, out, png, stats, method;
-    int spp = 0, threads = 0, max_depth = 0;
-    double time_limit = 0, exposure = 0;
-    uint64_t seed = 0;
+    std::string scene, out, png, stats, maps_out, spot_diagram;
     bool quiet = false;
-    int64_t light_rays = 0;
-    std::string kernel, shadow_form, maps_out;
-    bool no_confusion = false, no_caustics = false;
-    int bounces = 0, max_refine = 0;
-    double refine_texels = 1;
-    bool no_adaptive = false, no_feeler = false;
-    std::string spot_diagram;
-    double map_density = 0, map_memory = 0;
+    std::vector<std::string> option_text;
+    std::vector<CLI::Option*> option_flags;
 };
+
+// One flag per render option, with the option's own check: a bool that defaults to true is a
+// "--no-" switch, every other option takes a value.
+void add_option_flags(CLI::App& cmd, RenderArgs& args) {
+    const auto& options = render_options();
+    args.option_text.resize(options.size());
+    RenderSettings defaults;
+    for (size_t i = 0; i < options.size(); ++i) {
+        const OptionInfo& o = options[i];
+        std::string flag(o.flag), help(o.help);
+        if (o.type == OptionType::Boolean) {
+            bool on = std::get<bool>(o.get(defaults));
+            args.option_flags.push_back(cmd.add_flag(flag)->description(
+                help + (on ? " (on by default; the flag turns it off)" : " (off by default)")));
+            continue;
+        }
+        OptionValue d = o.get(defaults);
+        if (check_option(o, d).empty()) help += " (default " + option_text(d) + ")";
+        CLI::Validator check(
+            [&o](std::string& text) -> std::string {
+                OptionValue value;
+                std::string error;
+                return parse_option_text(o, text, value, error) ? std::string() : error;
+            },
+            std::string(o.type == OptionType::Choice ? "NAME" : "VALUE"));
+        args.option_flags.push_back(cmd.add_option(flag, args.option_text[i], help)->check(check));
+    }
+}
+
+// The scene's render block, then every option given on the command line.
+RenderSettings settings_from(const Scene& scene, const RenderArgs& args) {
+    RenderSettings s = scene.render;
+    const auto& options = render_options();
+    for (size_t i = 0; i < options.size(); ++i) {
+        const OptionInfo& o = options[i];
+        if (args.option_flags[i]->count() == 0) continue;
+        OptionValue value;
+        std::string error;
+        if (o.type == OptionType::Boolean) {
+            value = !std::get<bool>(o.get(RenderSettings{}));
+        } else if (!parse_option_text(o, args.option_text[i], value, error)) {
+            throw std::runtime_error(std::string(o.flag) + ": " + error);
+        }
+        o.set(s, value);
+    }
+    s.keep_spots = !args.spot_diagram.empty();
+    s.keep_maps = !args.maps_out.empty();
+    return s;
+}
 
 long peak_rss_bytes() {
     rusage u{};
@@ -64,14 +106,15 @@ std::string file_name_for(const std::string& name) {
     return out;
 }
 
-// Irradiance map preview: signed values about mid-grey (shadow deposits are negative), scaled
-// by the largest magnitude.
-Image normalised_preview(const Image& map) {
+// A map part's PNG preview: the visible fraction as it is (black = umbra, white = lit);
+// irradiance, caustics and interreflection scaled so the brightest texel is white.
+Image map_preview(const NamedImage& m) {
     double peak = 0;
-    for (const Vec3& p : map.pixels) peak = std::max(peak, max_abs_component(p));
-    Image out(map.width, map.height);
-    for (size_t i = 0; i < map.pixels.size(); ++i)
-        out.pixels[i] = peak > 0 ? Vec3(0.5) + map.pixels[i] * (0.5 / peak) : Vec3(0.5);
+    if (m.part != "visible")
+        for (const Vec3& p : m.image.pixels) peak = std::max(peak, max_component(p));
+    double scale = m.part == "visible" ? 1.0 : peak > 0 ? 1 / peak : 0.0;
+    Image out(m.image.width, m.image.height);
+    for (size_t i = 0; i < m.image.pixels.size(); ++i) out.pixels[i] = m.image.pixels[i] * scale;
     return out;
 }
 
@@ -90,7 +133,7 @@ void print_summary(const RenderStats& s, double seconds, const std::string& out)
     for (const auto& [name, v] : s.figures) std::fprintf(stderr, "  %s: %g\n", name.c_str(), v);
 }
 
-int run_render(const RenderArgs& a, const CLI::App& cmd) {
+int run_render(const RenderArgs& a) {
     if (!has_extension(a.out, ".exr"))
         throw std::runtime_error("-o '" + a.out + "': the output must be an .exr file");
     if (!a.png.empty() && !has_extension(a.png, ".png"))
@@ -101,35 +144,16 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
     check_output_path(a.spot_diagram, "--spot-diagram");
     if (!a.spot_diagram.empty() && !has_extension(a.spot_diagram, ".png"))
         throw std::runtime_error("--spot-diagram '" + a.spot_diagram + "': expected a .png file");
-    if (!a.maps_out.empty() && !fs::is_directory(a.maps_out))
-        throw std::runtime_error("--maps-out '" + a.maps_out + "': no such folder");
+    if (!a.maps_out.empty()) {
+        std::error_code ec;
+        fs::create_directories(a.maps_out, ec);
+        if (ec || !fs::is_directory(a.maps_out))
+            throw std::runtime_error("--maps-out '" + a.maps_out + "': cannot create the folder (" +
+                                     ec.message() + ")");
+    }
 
     Scene scene = load_scene(a.scene);
-    RenderSettings s = scene.render;
-    auto given = [&](const char* name) { return cmd.get_option(name)->count() > 0; };
-    if (given("--method")) s.method = a.method == "path" ? Method::Path : Method::TwoPass;
-    if (given("--spp")) s.spp = a.spp;
-    if (given("--time-limit")) s.time_limit = a.time_limit;
-    if (given("--threads")) s.threads = a.threads;
-    if (given("--seed")) s.seed = a.seed;
-    if (given("--max-depth")) s.max_depth = a.max_depth;
-    if (given("--exposure")) s.exposure = a.exposure;
-    if (given("--light-rays")) s.light_rays = a.light_rays;
-    if (given("--kernel"))
-        s.kernel = a.kernel == "circular" ? SplatShape::Circular : SplatShape::Elliptical;
-    if (given("--shadow-form"))
-        s.shadow_form = a.shadow_form == "ratio" ? ShadowForm::Ratio : ShadowForm::Negative;
-    if (a.no_confusion) s.confusion = false;
-    if (a.no_caustics) s.caustics = false;
-    if (given("--bounces")) s.bounces = a.bounces;
-    if (a.no_adaptive) s.adaptive = false;
-    if (given("--max-refine")) s.max_refine = a.max_refine;
-    if (given("--refine-texels")) s.refine_texels = a.refine_texels;
-    if (a.no_feeler) s.feeler = false;
-    s.keep_spots = !a.spot_diagram.empty();
-    if (given("--map-density")) s.map_density = a.map_density;
-    if (given("--map-memory")) s.map_memory_mb = a.map_memory;
-    s.keep_maps = !a.maps_out.empty();
+    RenderSettings s = settings_from(scene, a);
 
     ProgressBar bar(!a.quiet);
     auto t0 = std::chrono::steady_clock::now();
@@ -150,9 +174,9 @@ int run_render(const RenderArgs& a, const CLI::App& cmd) {
         write_png(path, r.spot_diagrams[i].image, 0, true);
     }
     for (const NamedImage& m : r.maps) {
-        std::string base = (fs::path(a.maps_out) / file_name_for(m.name)).string();
+        std::string base = (fs::path(a.maps_out) / (file_name_for(m.name) + "." + m.part)).string();
         write_exr(base + ".exr", m.image);
-        write_png(base + ".png", normalised_preview(m.image), 0, true);
+        write_png(base + ".png", map_preview(m), 0, true);
     }
     if (!a.quiet) print_summary(r.stats, seconds, a.out);
     return 0;
@@ -196,24 +220,25 @@ int run_compare(const CompareArgs& c) {
     return 0;
 }
 
-// CLI11's own range checks print the whole range of a double; these say what is wanted.
-CLI::Validator number_check(bool strict) {
-    return CLI::Validator(
-        [strict](std::string& text) -> std::string {
-            char* end = nullptr;
-            double v = std::strtod(text.c_str(), &end);
-            bool number = end != text.c_str() && *end == '\0';
-            if (number && (strict ? v > 0 : v >= 0)) return {};
-            return std::string("expected a number ") + (strict ? "> 0" : ">= 0") + ", found '" +
-                   text + "'";
-        },
-        strict ? "POSITIVE" : "NONNEGATIVE");
+int run_options(bool markdown) {
+    if (markdown) {
+        std::fputs(options_markdown().c_str(), stdout);
+        return 0;
+    }
+    RenderSettings defaults;
+    for (const OptionInfo& o : render_options()) {
+        OptionValue d = o.get(defaults);
+        std::string shown = check_option(o, d).empty() ? " (default " + option_text(d) + ")" : "";
+        std::printf("%-16s %-16s %s\n    %s%s\n", std::string(o.key).c_str(),
+                    std::string(o.flag).c_str(), option_expectation(o).c_str(),
+                    std::string(o.help).c_str(), shown.c_str());
+    }
+    return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-    const CLI::Validator positive = number_check(true), non_negative = number_check(false);
     CLI::App app{
         "penumbra: soft shadows and caustics from area luminaires, by light-pass "
         "illumination maps and an eye pass without shadow rays"};
@@ -226,61 +251,15 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     render_cmd->add_option("-o,--output", ra.out, "Output image (linear OpenEXR)")->required();
     render_cmd->add_option("--png", ra.png, "Also write a tone-mapped sRGB PNG");
-    render_cmd->add_option("--method", ra.method, "Integrator: twopass or path (reference)")
-        ->check(CLI::IsMember({"path", "twopass"}));
-    render_cmd->add_option("--spp", ra.spp, "Samples per pixel")->check(positive);
-    render_cmd
-        ->add_option("--time-limit", ra.time_limit,
-                     "Stop after this many seconds (whole passes); with --spp, whichever "
-                     "comes first")
-        ->check(non_negative);
-    render_cmd->add_option("--threads", ra.threads, "Threads (0 = all cores)")->check(non_negative);
-    render_cmd->add_option("--seed", ra.seed, "Random seed");
-    render_cmd->add_option("--max-depth", ra.max_depth, "Maximum scattering events per path")
-        ->check(positive);
-    render_cmd->add_option("--exposure", ra.exposure, "PNG exposure in stops");
     render_cmd->add_option("--stats", ra.stats, "Write statistics as JSON");
     render_cmd->add_flag("--quiet", ra.quiet, "No progress bar and no summary");
-    render_cmd->add_option("--light-rays", ra.light_rays, "Two-pass: pencils per luminaire")
-        ->check(positive);
-    render_cmd->add_option("--kernel", ra.kernel, "Two-pass splat kernel: elliptical or circular")
-        ->check(CLI::IsMember({"elliptical", "circular"}));
-    render_cmd
-        ->add_option("--shadow-form", ra.shadow_form,
-                     "Two-pass shadows: negative (the paper) or ratio (E (1 - O/U))")
-        ->check(CLI::IsMember({"negative", "ratio"}));
-    render_cmd->add_flag("--no-confusion", ra.no_confusion,
-                         "Two-pass: point-source shadows (no superquadric of confusion)");
-    render_cmd->add_flag("--no-caustics", ra.no_caustics,
-                         "Two-pass: no light through mirrors and glass in the light pass");
-    render_cmd
-        ->add_option("--bounces", ra.bounces,
-                     "Two-pass: diffuse interreflection depth of the light pass (0 = none)")
-        ->check(non_negative);
-    render_cmd->add_flag("--no-adaptive", ra.no_adaptive,
-                         "Two-pass: no refinement of light-pass cells on illumination events");
-    render_cmd
-        ->add_option("--max-refine", ra.max_refine,
-                     "Two-pass: levels of refinement on events (default 3)")
-        ->check(non_negative);
-    render_cmd
-        ->add_option("--refine-texels", ra.refine_texels,
-                     "Two-pass: refine until kernels are about this many map texels (default 1)")
-        ->check(positive);
-    render_cmd->add_flag("--no-feeler", ra.no_feeler,
-                         "Two-pass: sample every direction, without the feeler pass");
     render_cmd->add_option("--spot-diagram", ra.spot_diagram,
                            "Two-pass: draw the light-pass samples in direction space to a PNG");
-    render_cmd
-        ->add_option("--map-density", ra.map_density,
-                     "Illumination map texels per unit length (default: from the view)")
-        ->check(non_negative);
-    render_cmd
-        ->add_option("--map-memory", ra.map_memory,
-                     "Cap on all illumination maps, MiB (default 2048)")
-        ->check(positive);
+    add_option_flags(*render_cmd, ra);
     render_cmd->add_option("--maps-out", ra.maps_out,
-                           "Write every illumination map as EXR (irradiance) and PNG to DIR");
+                           "Two-pass: write every illumination map and its parts (irradiance, "
+                           "visible fraction, caustics, interreflection) as EXR and PNG to DIR, "
+                           "created if needed");
 
     CompareArgs ca;
     CLI::App* compare_cmd =
@@ -295,10 +274,16 @@ int main(int argc, char** argv) {
                             "Difference shown as full red (default: the largest)");
     compare_cmd->add_flag("--json", ca.json, "Print the figures as JSON");
 
+    bool markdown = false;
+    CLI::App* options_cmd = app.add_subcommand(
+        "options", "List the render options: scene keys, flags, ranges and defaults");
+    options_cmd->add_flag("--markdown", markdown, "As the Markdown table of docs/options.md");
+
     AverageCommand average(app);
     CLI11_PARSE(app, argc, argv);
     try {
-        if (render_cmd->parsed()) return run_render(ra, *render_cmd);
+        if (render_cmd->parsed()) return run_render(ra);
+        if (options_cmd->parsed()) return run_options(markdown);
         if (compare_cmd->parsed()) return run_compare(ca);
         if (average.parsed()) return average.run();
     } catch (const std::exception& e) {

@@ -5,36 +5,31 @@
 
 namespace penumbra {
 
-EyePass::EyePass(const TraceableScene& scene, const SidedMaps& sides,
-                 std::vector<const IlluminationMaps*> occluded,
-                 std::vector<const IlluminationMaps*> unoccluded, const IlluminationMaps* indirect,
-                 const EyePassSettings& settings)
-    : scene_(scene),
-      sides_(sides),
-      occluded_(std::move(occluded)),
-      unoccluded_(std::move(unoccluded)),
-      indirect_(indirect),
-      settings_(settings) {}
+EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth)
+    : scene_(scene), maps_(maps), max_depth_(max_depth) {}
 
 Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
     Side side = arrival_side(direction, hit.ng);
     Vec3 n = side == kFront ? hit.ng : -hit.ng;
-    int map = sides_.map_index(hit.surface, side);
+    return irradiance_at(maps_.sides().map_index(hit.surface, side), hit.p, hit.prim, n);
+}
+
+Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
     const auto& lights = scene_.luminaires();
     Rgb e(0.0);
-    if (settings_.form == ShadowForm::Negative) {
-        for (const SphereLuminaire& l : lights) e += unoccluded_irradiance(l, hit.p, n);
-        if (map >= 0) e += occluded_[0]->irradiance(map, hit.p, hit.prim);
+    if (maps_.form() == ShadowForm::Negative) {
+        for (const SphereLuminaire& l : lights) e += unoccluded_irradiance(l, p, n);
+        if (map >= 0) e += maps_.occluded(0).irradiance(map, p, prim);
     } else {
         for (size_t i = 0; i < lights.size(); ++i) {
-            Rgb analytic = unoccluded_irradiance(lights[i], hit.p, n);
+            Rgb analytic = unoccluded_irradiance(lights[i], p, n);
             if (map < 0) {
                 e += analytic;
                 continue;
             }
             // The visible fraction 1 - O / U, per channel, where any line arrived.
-            Rgb o = occluded_[i]->irradiance(map, hit.p, hit.prim);
-            Rgb u = unoccluded_[i]->irradiance(map, hit.p, hit.prim);
+            Rgb o = maps_.occluded(i).irradiance(map, p, prim);
+            Rgb u = maps_.unoccluded(i)->irradiance(map, p, prim);
             for (int c = 0; c < 3; ++c) {
                 double visible = u[c] > 0 ? std::clamp(1 - o[c] / u[c], 0.0, 1.0) : 1.0;
                 e[c] += analytic[c] * visible;
@@ -42,9 +37,47 @@ Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
         }
     }
     // Caustics and interreflection, when kept apart from the shadow deposits.
-    if (map >= 0 && indirect_) e += indirect_->irradiance(map, hit.p, hit.prim);
+    if (map >= 0 && maps_.indirect_apart()) e += maps_.indirect().irradiance(map, p, prim);
     // Negative-power deposits can undershoot an umbra by their kernel's blur.
     return max(e, Rgb(0.0));
+}
+
+IrradianceParts EyePass::parts_at(int map, Vec3 p, int prim, Vec3 n) const {
+    IrradianceParts parts;
+    parts.total = irradiance_at(map, p, prim, n);
+    for (const SphereLuminaire& l : scene_.luminaires())
+        parts.unoccluded += unoccluded_irradiance(l, p, n);
+    if (const IlluminationMaps* c = maps_.caustic_part())
+        parts.caustic = c->irradiance(map, p, prim);
+    if (const IlluminationMaps* i = maps_.interreflection_part())
+        parts.interreflection = i->irradiance(map, p, prim);
+    // Without the copies the indirect set holds both; show it as interreflection.
+    if (!maps_.caustic_part() && maps_.indirect_apart())
+        parts.interreflection = maps_.indirect().irradiance(map, p, prim);
+    parts.direct = max(parts.total - parts.caustic - parts.interreflection, Rgb(0.0));
+    return parts;
+}
+
+EyePass::PartImages EyePass::map_images() const {
+    const IlluminationMaps& layout = maps_.occluded(0);
+    auto part = [&](auto pick) {
+        return layout.images([&](int map, Vec3 p, int prim, Vec3 n) {
+            // A map of a surface's back side faces the other way.
+            if (maps_.sides().side_of(map) == kBack) n = -n;
+            return pick(parts_at(map, p, prim, n));
+        });
+    };
+    PartImages out;
+    out.total = part([](const IrradianceParts& q) { return q.total; });
+    out.visible = part([](const IrradianceParts& q) {
+        Rgb v(1.0);
+        for (int c = 0; c < 3; ++c)
+            v[c] = q.unoccluded[c] > 0 ? std::clamp(q.direct[c] / q.unoccluded[c], 0.0, 1.0) : 1.0;
+        return v;
+    });
+    out.caustic = part([](const IrradianceParts& q) { return q.caustic; });
+    out.interreflection = part([](const IrradianceParts& q) { return q.interreflection; });
+    return out;
 }
 
 Rgb EyePass::radiance(const Ray& ray, RayCounts& counts, int* first_surface) const {
@@ -59,7 +92,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
     if (!hit.hit_anything()) return Rgb(0.0);
     if (hit.hit_luminaire()) return luminaire_radiance(scene_.luminaires()[size_t(hit.luminaire)]);
     // As in the path tracer: max_depth scattering events, then only emission is seen.
-    if (depth >= settings_.max_depth) return Rgb(0.0);
+    if (depth >= max_depth_) return Rgb(0.0);
     const Material& m = scene_.material_of(hit.surface);
     switch (m.type) {
         case MaterialType::Diffuse:
@@ -67,7 +100,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
         case MaterialType::Mirror: {
             Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
             Rgb w = weight * m.reflectance;
-            if (max_component(w) < settings_.min_weight) return Rgb(0.0);
+            if (max_component(w) < kMinWeight) return Rgb(0.0);
             return m.reflectance * trace(scene_.spawn_ray(hit, reflect(ray.direction, n)),
                                          depth + 1, w, counts, first);
         }
@@ -79,7 +112,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
                  {&split.reflected, split.transmitted ? &*split.transmitted : nullptr}) {
                 if (!b) continue;
                 Rgb w = weight * b->weight;
-                if (max_component(w) < settings_.min_weight) continue;
+                if (max_component(w) < kMinWeight) continue;
                 sum += b->weight *
                        trace(scene_.spawn_ray(hit, b->direction), depth + 1, w, counts, first);
             }

@@ -10,25 +10,23 @@
 #include "core/rng.h"
 #include "core/stats.h"
 #include "geometry/traceable_scene.h"
-#include "lightpass/light_pass.h"
-#include "maps/sided_maps.h"
+#include "maps/map_sets.h"
 
 namespace penumbra {
 
-struct EyePassSettings {
-    int max_depth = 8;
-    ShadowForm form = ShadowForm::Negative;
-    double min_weight = 1e-4;  // specular branches weaker than this are not followed
+// What a diffuse point's irradiance is made of, for --maps-out.
+struct IrradianceParts {
+    Rgb total{0.0};            // what the eye pass reads
+    Rgb unoccluded{0.0};       // the analytic direct light, as if nothing were in the way
+    Rgb direct{0.0};           // the direct light that arrives (the shadows taken off)
+    Rgb caustic{0.0};          // through mirrors and glass
+    Rgb interreflection{0.0};  // diffuse interreflection
 };
 
 class EyePass {
   public:
-    // The maps run_light_pass filled (LightPassTargets): in the ratio form one occluded and
-    // one unoccluded set per luminaire plus the indirect set; in the paper's form one set.
-    EyePass(const TraceableScene& scene, const SidedMaps& sides,
-            std::vector<const IlluminationMaps*> occluded,
-            std::vector<const IlluminationMaps*> unoccluded, const IlluminationMaps* indirect,
-            const EyePassSettings& settings);
+    // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth).
+    EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth);
 
     // Radiance along a camera ray; `first_surface` receives the surface the ray hit first.
     Rgb radiance(const Ray& ray, RayCounts& counts, int* first_surface = nullptr) const;
@@ -36,14 +34,27 @@ class EyePass {
     // Irradiance on the diffuse side of a hit that a ray arriving along `direction` sees.
     Rgb irradiance(const Hit& hit, Vec3 direction) const;
 
+    // Every map's texels as the eye pass reads them, and their parts (the caustic and
+    // interreflection parts need MapSetOptions::keep_parts). One image set per part, in the
+    // order of IrradianceParts' members.
+    struct PartImages {
+        std::vector<MapImage> total, visible, caustic, interreflection;
+    };
+    PartImages map_images() const;
+
   private:
+    // Irradiance on map `map` (one side of a surface) at p, with normal n.
+    Rgb irradiance_at(int map, Vec3 p, int prim, Vec3 n) const;
+    IrradianceParts parts_at(int map, Vec3 p, int prim, Vec3 n) const;
     Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int* first) const;
 
+    // Specular branches weaker than this are not followed: they could change a pixel by
+    // less than 1e-4 of the light they carry.
+    static constexpr double kMinWeight = 1e-4;
+
     const TraceableScene& scene_;
-    const SidedMaps& sides_;
-    std::vector<const IlluminationMaps*> occluded_, unoccluded_;
-    const IlluminationMaps* indirect_;
-    EyePassSettings settings_;
+    const MapSets& maps_;
+    int max_depth_;
 };
 
 }  // namespace penumbra

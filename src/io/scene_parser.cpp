@@ -802,80 +802,41 @@ Shape read_shape(const Context& ctx, const Field& f, size_t index,
     return shape;
 }
 
-// Readers for the render table: each sets one RenderSettings member.
-template <auto member, int lo>
-void int_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.int_at_least(f, lo);
-}
-template <auto member>
-void number_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.number(f);
-}
-template <auto member, int lo>
-void number_at_least_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.at_least(f, lo);
-}
-template <auto member>
-void positive_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.positive(f);
-}
-template <auto member>
-void unsigned_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.unsigned_integer(f);
-}
-void method_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.method =
-        c.choice<Method>(f, "method", {{"path", Method::Path}, {"twopass", Method::TwoPass}});
+// A render option's value as the option's type asks (scene/options.h): type errors here,
+// range errors from check_option, both at the value's position.
+OptionValue read_option(const Context& ctx, const Field& f, const OptionInfo& option) {
+    switch (option.type) {
+        case OptionType::Boolean:
+            return ctx.boolean(f);
+        case OptionType::Choice:
+            return ctx.string(f);
+        case OptionType::Unsigned:
+            return ctx.unsigned_integer(f);
+        case OptionType::Integer: {
+            double x = ctx.number(f);
+            if (!f.value->integer) ctx.fail(f, "expected an integer, found " + format_number(x));
+            return *f.value->integer;
+        }
+        case OptionType::Number:
+            return ctx.number(f);
+    }
+    ctx.fail(f, "unsupported option type");
 }
 
-void kernel_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.kernel = c.choice<SplatShape>(
-        f, "kernel", {{"elliptical", SplatShape::Elliptical}, {"circular", SplatShape::Circular}});
-}
-void shadow_form_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.shadow_form = c.choice<ShadowForm>(
-        f, "shadow_form", {{"negative", ShadowForm::Negative}, {"ratio", ShadowForm::Ratio}});
-}
-template <auto member>
-void bool_key(const Context& c, const Field& f, RenderSettings& r) {
-    r.*member = c.boolean(f);
-}
-
-// The "render" block: adding a key is one line here (its allowed keys come from this table).
-struct RenderKey {
-    const char* name;
-    void (*read)(const Context&, const Field&, RenderSettings&);
-};
-const RenderKey kRenderKeys[] = {
-    {"method", method_key},
-    {"spp", int_key<&RenderSettings::spp, 1>},
-    {"time_limit", number_at_least_key<&RenderSettings::time_limit, 0>},
-    {"threads", int_key<&RenderSettings::threads, 0>},
-    {"seed", unsigned_key<&RenderSettings::seed>},
-    {"max_depth", int_key<&RenderSettings::max_depth, 1>},
-    {"exposure", number_key<&RenderSettings::exposure>},
-    {"light_rays", int_key<&RenderSettings::light_rays, 1>},
-    {"kernel", kernel_key},
-    {"shadow_form", shadow_form_key},
-    {"confusion", bool_key<&RenderSettings::confusion>},
-    {"caustics", bool_key<&RenderSettings::caustics>},
-    {"bounces", int_key<&RenderSettings::bounces, 0>},
-    {"adaptive", bool_key<&RenderSettings::adaptive>},
-    {"max_refine", int_key<&RenderSettings::max_refine, 0>},
-    {"refine_texels", positive_key<&RenderSettings::refine_texels>},
-    {"feeler", bool_key<&RenderSettings::feeler>},
-    {"map_density", number_at_least_key<&RenderSettings::map_density, 0>},
-    {"map_memory_mb", number_at_least_key<&RenderSettings::map_memory_mb, 1>},
-};
-
+// The "render" block: one key per render option, from the options table.
 RenderSettings read_render(const Context& ctx, const Field& f) {
     ObjectReader obj(ctx, f);
     std::vector<std::string> names;
-    for (const RenderKey& key : kRenderKeys) names.push_back(key.name);
+    for (const OptionInfo& option : render_options()) names.emplace_back(option.key);
     obj.allow(names);
     RenderSettings settings;
-    for (const RenderKey& key : kRenderKeys) {
-        if (auto value = obj.optional(key.name)) key.read(ctx, *value, settings);
+    for (const OptionInfo& option : render_options()) {
+        auto field = obj.optional(std::string(option.key));
+        if (!field) continue;
+        OptionValue value = read_option(ctx, *field, option);
+        if (std::string error = check_option(option, value); !error.empty())
+            ctx.fail(*field, error);
+        option.set(settings, value);
     }
     return settings;
 }

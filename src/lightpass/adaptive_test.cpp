@@ -18,11 +18,11 @@ using testing::square_shadow;
 
 TEST(Adaptive, RefinementConcentratesSamplesAtTheShadowEdge) {
     Scene s = square_shadow(0.002);
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.light_rays = 1 << 16;
     lps.bounces = 0;
     lps.adaptive = true;
-    lps.record_spots = true;
+    lps.keep_spots = true;
     // Texels of 2.5 mm: refinement stops once kernels are about half a texel, which these allow
     // only after all three levels.
     MapSettings ms;
@@ -43,7 +43,7 @@ TEST(Adaptive, RefinementConcentratesSamplesAtTheShadowEdge) {
     ASSERT_GT(far, 0);
     double ratio = (near / near_area) / (far / far_area);
     std::printf("samples per unit direction area: %.3g times denser at the edge\n", ratio);
-    EXPECT_GT(tp.light.refined_cells, 0);
+    EXPECT_GT(tp.light.counts.refined_cells, 0);
     EXPECT_GT(ratio, 32);  // three levels of refinement allow up to 64
 }
 
@@ -63,22 +63,22 @@ TEST(Adaptive, PowerIsConservedThroughRefinement) {
     double exact = phi * (1 + omega / (4 * kPi));
     double error[2] = {0, 0};
     for (bool adaptive : {false, true}) {
-        LightPassSettings lps;
+        RenderSettings lps;
         lps.light_rays = 1 << 12;
         lps.bounces = 0;
-        lps.form = ShadowForm::Ratio;
+        lps.shadow_form = ShadowForm::Ratio;
         lps.adaptive = adaptive;
-        lps.record_spots = true;
+        lps.keep_spots = true;
         MapSettings ms;
         ms.map_density = 100;  // fine enough for refinement to go all three levels
         testing::TwoPass tp(s, lps, ms);
         double cells = 0;
         for (const SpotSample& sp : tp.light.spots[0]) cells += double(sp.cu) * double(sp.cv);
         EXPECT_NEAR(cells, 1.0, 1e-6);  // float cell extents
-        Vec3 u = tp.unoccluded[0]->total_power();
+        Vec3 u = tp.unoccluded()->total_power();
         EXPECT_NEAR(u.y, u.x / 2, 1e-9 * u.x);  // RGB carried through unchanged
         error[adaptive] = std::abs(u.x - exact) / exact;
-        if (adaptive) EXPECT_GT(tp.light.refined_cells, 0);
+        if (adaptive) EXPECT_GT(tp.light.counts.refined_cells, 0);
     }
     std::printf("unoccluded power error: uniform %.2e, adaptive %.2e\n", error[0], error[1]);
     EXPECT_LT(error[0], 0.01);
@@ -91,12 +91,12 @@ TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnAShadow) {
     // Maps fine enough (2 mm texels) to show what the samples resolve.
     MapSettings ms;
     ms.map_density = 500;
-    LightPassSettings uniform;
+    RenderSettings uniform;
     uniform.light_rays = 1 << 19;
     uniform.bounces = 0;
     uniform.adaptive = false;
     testing::TwoPass u(s, uniform, ms);
-    LightPassSettings adaptive = uniform;
+    RenderSettings adaptive = uniform;
     adaptive.adaptive = true;
     adaptive.light_rays = 1 << 15;
     testing::TwoPass a(s, adaptive, ms);
@@ -118,15 +118,15 @@ TEST(Adaptive, BeatsUniformSamplingAtEqualRaysOnACaustic) {
     ms.map_density = 128;
     TraceableScene ts(s);
     FloorBins ref = exact_caustic(ts, std::get<SphereLuminaire>(s.luminaires[0]), 4096);
-    LightPassSettings uniform;
+    RenderSettings uniform;
     uniform.bounces = 0;
     uniform.adaptive = false;
     uniform.light_rays = 660000;
     testing::TwoPass u(s, uniform, ms);
-    LightPassSettings adaptive = uniform;
+    RenderSettings adaptive = uniform;
     adaptive.adaptive = true;
     adaptive.light_rays = 1 << 15;
-    adaptive.record_spots = true;
+    adaptive.keep_spots = true;
     testing::TwoPass a(s, adaptive, ms);
     double eu = caustic_error(u, ref), ea = caustic_error(a, ref);
     uint64_t ru = light_pass_rays(u.light), ra = light_pass_rays(a.light);
@@ -152,20 +152,21 @@ namespace {
 // refinement around that edge has faded (x from -0.62 to 0.2, |z| < 0.3).
 double patch_deviation(bool adaptive, double grading) {
     Scene s = testing::mirror_patch();
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.bounces = 0;
     lps.light_rays = 1 << 16;
     lps.adaptive = adaptive;
-    lps.refine_grading = grading;
+    LightPassTuning tuning;
+    tuning.refine_grading = grading;
     MapSettings ms;
     ms.map_density = 256;
-    testing::TwoPass tp(s, lps, ms);
-    if (adaptive) EXPECT_GT(tp.light.refined_cells, 0);
+    testing::TwoPass tp(s, lps, ms, tuning);
+    if (adaptive) EXPECT_GT(tp.light.counts.refined_cells, 0);
     double worst = 0;
     for (double x = -0.62; x <= 0.2; x += 0.005)
         for (double z = -0.3; z <= 0.3; z += 0.05) {
             Vec3 p(x, 0, z);
-            double e = tp.indirect->irradiance(0, p).x;
+            double e = tp.indirect().irradiance(0, p).x;
             worst = std::max(worst, std::abs(e / testing::mirror_patch_exact(p) - 1));
         }
     return worst;
@@ -176,7 +177,7 @@ double patch_deviation(bool adaptive, double grading) {
 // exact up to the patch's sharp edge; widening back within one cell leaves ripples where the
 // widths change, and uniform sampling blurs the edge.
 TEST(Adaptive, RefinedKernelsMeetWithoutRipples) {
-    const double grading = LightPassSettings{}.refine_grading;
+    const double grading = LightPassTuning{}.refine_grading;
     double smooth = patch_deviation(true, grading);
     double abrupt = patch_deviation(true, 1);
     double uniform = patch_deviation(false, grading);

@@ -140,13 +140,13 @@ CausticSpot caustic_spot(double floor_y, double density) {
     for (QuadShape q :
          {quad(-L, -a, -L, L), quad(a, L, -L, L), quad(-a, a, a, L), quad(-a, a, -L, -a)})
         s.shapes.push_back(Shape{q, 2, "stop"});
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.light_rays = 1 << 21;
     lps.bounces = 0;
     MapSettings ms;
     ms.map_density = density;
     testing::TwoPass tp(s, lps, ms);
-    const SurfaceMap& m = *tp.indirect->map(0);
+    const SurfaceMap& m = *tp.indirect().map(0);
     GridRect rect = m.chart_rect(0);
     CausticSpot spot;
     double best = -1;
@@ -154,7 +154,7 @@ CausticSpot caustic_spot(double floor_y, double density) {
     for (int j = 0; j < rect.h; ++j)
         for (int i = 0; i < rect.w; ++i) {
             size_t idx = m.texel_index(0, i, j);
-            double w = tp.indirect->texel_power(0, idx).x;
+            double w = tp.indirect().texel_power(0, idx).x;
             Vec3 p = from_map(m, MapCoord{0, i + 0.5, j + 0.5});
             spot.power += w;
             if (std::hypot(p.x, p.z) <= within) spot.central += w;
@@ -193,7 +193,7 @@ TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
     Scene s = testing::lit_floor(0.5, {light_x, light_y, 0}, 0.01, Rgb(1000.0), 16);
     s.materials.push_back(testing::mirror("chrome"));
     s.shapes.push_back(Shape{CylinderShape{{0, 0, 0}, {0, H, 0}, R, false}, 1, "ring"});
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.light_rays = 1 << 22;
     lps.bounces = 0;
     MapSettings ms;
@@ -206,7 +206,7 @@ TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
     std::vector<double> xs, es;
     for (double x = -0.95; x <= 0.0; x += texel / 4) {
         xs.push_back(x);
-        es.push_back(tp.indirect->irradiance(0, {x, 0, 0}).x);
+        es.push_back(tp.indirect().irradiance(0, {x, 0, 0}).x);
     }
     size_t peak = size_t(std::max_element(es.begin(), es.end()) - es.begin());
     size_t edge = peak;
@@ -219,7 +219,7 @@ TEST(Caustics, MirrorRingDrawsItsNephroidWithTheCuspAtHalfTheRadius) {
         xs[peak], cusp_found, cusp_x, -R / 2);
     EXPECT_GT(es[peak], 5 * es.back());  // a real caustic, far brighter than the centre
     EXPECT_NEAR(cusp_found, cusp_x, 2 * texel);
-    EXPECT_GT(tp.light.convergence_events, 0u);
+    EXPECT_GT(tp.light.counts.convergence_events, 0u);
 }
 
 // Power through glass: every pencil that meets a glass ball inside a closed diffuse room
@@ -233,13 +233,14 @@ TEST(Caustics, PowerThroughGlassIsConservedWithFresnelAndTint) {
     s.materials.push_back(glass(ior, Rgb(tint)));
     s.luminaires.push_back(SphereLuminaire{{0, d, 0}, 1e-3, Rgb(100.0)});
     s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, r}, 1, "ball"});
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.light_rays = 1 << 20;
     lps.bounces = 0;
-    lps.min_weight = 1e-5;
+    LightPassTuning tuning;
+    tuning.min_weight = 1e-5;
     MapSettings ms;
     ms.max_log2 = 7;
-    testing::TwoPass tp(s, lps, ms);
+    testing::TwoPass tp(s, lps, ms, tuning);
 
     const double phi = 100, psi_max = std::asin(r / d);
     double expected = 0;
@@ -252,13 +253,13 @@ TEST(Caustics, PowerThroughGlassIsConservedWithFresnelAndTint) {
         double domega = 2 * kPi * std::sin(psi) * psi_max / n;
         expected += phi / (4 * kPi) * domega * (F + (1 - F) * tint * tint);
     }
-    double got = tp.light.caustic_power.x;
+    double got = tp.light.counts.caustic_power.x;
     std::printf("caustic power %.6g W, expected %.6g W\n", got, expected);
     EXPECT_NEAR(got, expected, 0.01 * expected);
     // Without the tint the walls would get all of it: the test tells the two apart.
     EXPECT_LT(got, 0.9 * phi * (1 - std::cos(psi_max)) / 2);
     // What the maps hold is what was counted.
-    EXPECT_NEAR(tp.indirect->total_power().x, got, 1e-6 * got);
+    EXPECT_NEAR(tp.indirect().total_power().x, got, 1e-6 * got);
 }
 
 }  // namespace

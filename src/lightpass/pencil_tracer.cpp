@@ -63,24 +63,73 @@ struct PencilTracer::Beam {
     int bounce = 0;
 };
 
-PencilTracer::PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
-                           const LightPassTargets& targets, const LightPassSettings& settings,
+// Where one sample's deposits, rays and counts go while it is traced.
+struct PencilTracer::Sink {
+    Rng& rng;
+    SplatList& list;
+    Tally& tally;
+    SampleOutcome& out;
+    bool converged = false;  // a caustic wavefront converged onto a diffuse surface
+};
+
+// Sums up the steps of a probe's path (surfaces met and specular events) as PathSummary.
+class PencilTracer::PathHasher {
+  public:
+    // Marks between the surfaces, numbered below every surface id (a miss is -1).
+    enum class Mark : int { Specular = -2, Refracted = -3, Reflected = -4 };
+    void surface(int id) { add(id); }
+    void mark(Mark m) {
+        add(int(m));
+        if (m == Mark::Specular) specular_ = true;
+    }
+    PathSummary summary() const { return {hash_, steps_ > 1, specular_}; }
+
+  private:
+    void add(int v) {
+        hash_ = mix64(hash_ ^ uint64_t(int64_t(v)));
+        ++steps_;
+    }
+    uint64_t hash_ = 0x9e3779b97f4a7c15ULL;
+    size_t steps_ = 0;
+    bool specular_ = false;
+};
+
+// What the strongest specular branch of a probe found where it ends on a diffuse surface.
+struct PencilTracer::BranchProbe {
+    double kernel_texels = INFINITY;
+    bool focus = false;
+    int orientation = 0;
+};
+
+PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
+                           const RenderSettings& options, const LightPassTuning& tuning,
                            size_t light_index, double diffuse_rays, double shoot_probability)
     : scene_(scene),
-      sides_(sides),
-      settings_(settings),
+      sides_(maps.sides()),
+      options_(options),
+      tuning_(tuning),
       light_(scene.luminaires()[light_index]),
       light_index_(light_index),
       diffuse_rays_(std::max(1.0, diffuse_rays)),
       shoot_probability_(shoot_probability) {
-    bool ratio = settings.form == ShadowForm::Ratio;
-    occluded_ = targets.occluded[ratio ? light_index : 0];
-    unoccluded_ = ratio ? targets.unoccluded[light_index] : nullptr;
-    indirect_ = targets.indirect ? targets.indirect : occluded_;
-    texel_size_.assign(size_t(sides.map_count()), INFINITY);
+    occluded_ = &maps.occluded(light_index);
+    unoccluded_ = maps.unoccluded(light_index);
+    indirect_ = &maps.indirect();
+    caustic_part_ = maps.caustic_part();
+    interreflection_part_ = maps.interreflection_part();
+    texel_size_.assign(size_t(sides_.map_count()), INFINITY);
     for (const MapInfo& info : occluded_->info())
-        if (info.surface >= 0 && info.surface < sides.map_count())
+        if (info.surface >= 0 && info.surface < sides_.map_count())
             texel_size_[size_t(info.surface)] = info.texel_size;
+}
+
+Tally& Tally::operator+=(const Tally& o) {
+    rays += o.rays;
+    counts += o.counts;
+    if (by_surface.size() < o.by_surface.size()) by_surface.resize(o.by_surface.size(), 0);
+    for (size_t s = 0; s < o.by_surface.size(); ++s) by_surface[s] += o.by_surface[s];
+    spots.insert(spots.end(), o.spots.begin(), o.spots.end());
+    return *this;
 }
 
 void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
@@ -95,21 +144,20 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
     list.add(maps, s);
 }
 
-SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, double kernel_scale,
-                                  int depth, int i, int j, bool events, Rng& rng, SplatList& list,
+SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list,
                                   Tally& tally) const {
     SampleOutcome out;
-    Pencil pencil = make_pencil(u, v, cu, cv);
-    Rgb cell_power = light_.power * (cu * cv);
+    Sink sink{rng, list, tally, out};
+    Pencil pencil = make_pencil(cell.u, cell.v, cell.cu, cell.cv);
+    Rgb cell_power = light_.power * (cell.cu * cell.cv);
 
     Ray ray{light_.center, pencil.axis, INFINITY};
     Hit hit = scene_.intersect(ray, kLightQuery);
     ++tally.rays.light;
     if (!hit.hit_surface()) return out;
     out.hit = true;
-    const double kernel = settings_.footprint_sigma * kernel_scale;
-    shadow_line(pencil.axis, pencil.du * kernel, pencil.dv * kernel, hit, cell_power, out, list,
-                tally);
+    const double kernel = tuning_.footprint_sigma * cell.kernel_scale;
+    shadow_line(pencil.axis, pencil.du * kernel, pencil.dv * kernel, hit, cell_power, sink);
 
     const Material& m = scene_.material_of(hit.surface);
     if (m.type == MaterialType::Diffuse) {
@@ -117,72 +165,71 @@ SampleOutcome PencilTracer::trace(double u, double v, double cu, double cv, doub
         // Refinement sharpens the direct light's shadows, not the interreflection: a cell
         // refined `depth` times shoots with 4^-depth of the probability, so the rays per
         // initial cell (and their kernels) do not change.
-        double p = std::ldexp(shoot_probability_, -2 * depth);
-        if (settings_.bounces > 0 && rng.uniform() < p) {
+        double p = std::ldexp(shoot_probability_, -2 * cell.depth);
+        if (options_.bounces > 0 && rng.uniform() < p) {
             Side side = arrival_side(pencil.axis, hit.ng);
             Vec3 n = side == kFront ? hit.ng : -hit.ng;
             // A shooting cell stands for 1 / p cells' worth of surface.
-            double k = settings_.footprint_sigma / std::sqrt(p);
+            double k = tuning_.footprint_sigma / std::sqrt(p);
             FootprintPair origin{footprint_on_plane(pencil.axis, pencil.du * k, hit.t, n),
                                  footprint_on_plane(pencil.axis, pencil.dv * k, hit.t, n)};
-            shoot_diffuse(hit, n, origin, cell_power / p, m.reflectance, 1, i, j, rng, out, list,
-                          tally);
+            shoot_diffuse(hit, n, origin, cell_power / p, m.reflectance, 1, cell.initial, sink);
         }
-    } else if (settings_.caustics) {
+    } else if (options_.caustics) {
         Beam beam;
         beam.ray = ray;
         beam.power = beam.cell_power = cell_power;
         beam.kernel = kernel;
-        beam.depth = depth;
+        beam.depth = cell.depth;
         beam.pencil.dd = {pencil.du, pencil.dv};
         beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
-        if (settings_.confusion) {
+        if (options_.confusion) {
             beam.confusion = confusion_cone(light_, hit.p, ray.direction);
             beam.has_confusion = true;
         }
-        scatter_specular(beam, hit, rng, out, list, tally);
+        scatter_specular(beam, hit, sink);
     }
 
-    if (!events) out.convergence = false;
-    if (out.convergence) ++tally.convergence_events;
+    if (cell.report_convergence && sink.converged) ++tally.counts.convergence_events;
     return out;
 }
 
-namespace {
-
-// The surfaces a path met, summed up for comparing neighbours.
-PathSummary summarise(const std::vector<int>& sig) {
-    PathSummary s;
-    uint64_t h = 0x9e3779b97f4a7c15ULL;
-    for (int surface : sig) h = mix64(h ^ uint64_t(int64_t(surface)));
-    s.hash = h;
-    s.layered = sig.size() > 1;
-    s.specular = std::find(sig.begin(), sig.end(), -2) != sig.end();
-    return s;
-}
-
-}  // namespace
-
 Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally) const {
     Probe p;
-    Pencil pencil = make_pencil(u, v, cu, cv);
-    p.centre = summarise(
-        path_signature(pencil.axis, tally, &p.kernel_texels, pencil, &p.focus, &p.orientation));
-    if (p.focus) ++tally.convergence_events;
+    std::optional<Pencil> pencil = make_pencil(u, v, cu, cv);
+    PathHasher path;
+    Hit first = follow_line(pencil->axis, pencil, path, p.kernel_texels, tally);
+    if (first.hit_surface() && options_.caustics &&
+        scene_.material_of(first.surface).type != MaterialType::Diffuse) {
+        BranchProbe b = follow_strongest_branch(first, pencil->axis, pencil, path, tally);
+        if (std::isfinite(b.kernel_texels))
+            p.kernel_texels =
+                std::max(std::isfinite(p.kernel_texels) ? p.kernel_texels : 0.0, b.kernel_texels);
+        p.focus = b.focus;
+        p.orientation = b.orientation;
+    }
+    p.centre = path.summary();
+    if (p.focus) ++tally.counts.convergence_events;
     return p;
 }
 
 PathSummary PencilTracer::probe_corner(Vec3 dir, Tally& tally) const {
-    return summarise(path_signature(dir, tally));
+    PathHasher path;
+    double unused = INFINITY;
+    Hit first = follow_line(dir, std::nullopt, path, unused, tally);
+    if (first.hit_surface() && options_.caustics &&
+        scene_.material_of(first.surface).type != MaterialType::Diffuse)
+        follow_strongest_branch(first, dir, std::nullopt, path, tally);
+    return path.summary();
 }
 
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                               SampleOutcome& out, SplatList& list, Tally& tally) const {
+                               Sink& sink) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
     Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
-    // the paper's form, with the larger of the pencil and the confusion footprint. In the
-    // ratio form the occluded map O gets it positive, and the unoccluded map U gets every
+    // the paper's form, with the pencil footprint convolved with the confusion. In the ratio
+    // form the occluded map O gets it positive, and the unoccluded map U gets every
     // crossing, occluded or not, with the pencil footprint alone: U is the line density the
     // analytic term stands for, so it must not depend on occlusion; and where refined and
     // unrefined cells meet (there the confusion is narrow and O's kernels are the pencil's
@@ -198,86 +245,95 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                                       footprint_on_plane(axis, dv, t, n)};
         if (occluded_line) {
             FootprintPair fp = pencil_fp;
-            if (settings_.confusion) {
+            if (options_.confusion) {
                 double to_apex = length(apex - light_.center);
                 double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
                 FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
                 fp = combine_footprints(fp, conf, n);
             }
-            bool negate = settings_.form == ShadowForm::Negative;
-            add(*occluded_, map, h, negate ? -power : power, fp, list);
-            ++out.shadow_splats;
+            bool negate = options_.shadow_form == ShadowForm::Negative;
+            add(*occluded_, map, h, negate ? -power : power, fp, sink.list);
+            ++sink.tally.counts.shadow_splats;
         }
         if (unoccluded_) {
-            add(*unoccluded_, map, h, power, pencil_fp, list);
-            ++out.shadow_splats;
+            add(*unoccluded_, map, h, power, pencil_fp, sink.list);
+            ++sink.tally.counts.shadow_splats;
         }
         return true;
     };
     deposit(hit, false);
-    for (int crossing = 1; crossing < settings_.max_crossings; ++crossing) {
+    for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         Ray ray = scene_.spawn_ray(hit, axis);
         hit = scene_.intersect(ray, kLightQuery);
-        ++tally.rays.shadow;
+        ++sink.tally.rays.shadow;
         if (!hit.hit_surface()) return;
-        ++tally.by_surface[size_t(hit.surface)];
-        if (deposit(hit, true)) out.shadow = true;
+        ++sink.tally.by_surface[size_t(hit.surface)];
+        if (deposit(hit, true)) sink.out.shadow = true;
         apex = hit.p;
     }
 }
 
-std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* kernel_texels,
-                                              const Pencil& pencil, bool* converging,
-                                              int* orientation) const {
-    std::vector<int> sig;
-    Ray ray{light_.center, dir, INFINITY};
-    Hit hit = scene_.intersect(ray, kLightQuery);
+double PencilTracer::footprint_texels(const Hit& h, Vec3 dir, const Pencil& pencil,
+                                      double t) const {
+    Side side = arrival_side(dir, h.ng);
+    int map = sides_.map_index(h.surface, side);
+    if (map < 0) return INFINITY;
+    double texel = texel_size_[size_t(map)];
+    if (!(texel > 0) || !std::isfinite(texel)) return INFINITY;
+    Vec3 n = side == kFront ? h.ng : -h.ng;
+    double k = tuning_.footprint_sigma;
+    FootprintPair fp{footprint_on_plane(dir, pencil.du * k, t, n),
+                     footprint_on_plane(dir, pencil.dv * k, t, n)};
+    return minor_sigma(fp) / texel;
+}
+
+namespace {
+
+// The wider of a measure so far (infinite: none yet) and a new one (infinite: none).
+void widen(double& widest, double measure) {
+    if (std::isfinite(measure)) widest = std::max(std::isfinite(widest) ? widest : 0.0, measure);
+}
+
+}  // namespace
+
+Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, PathHasher& path,
+                              double& kernel_texels, Tally& tally) const {
+    Hit hit = scene_.intersect(Ray{light_.center, dir, INFINITY}, kLightQuery);
     ++tally.rays.light;
-    sig.push_back(hit.surface);
-    if (!hit.hit_surface()) return sig;
+    path.surface(hit.surface);
+    if (!hit.hit_surface()) return hit;
     Hit first = hit;
     // The pencil's footprint, in texels, where the line crosses a mapped side: the widest
     // says how far refinement can go before kernels shrink below a texel.
-    auto measure = [&](const Hit& h) {
-        if (!kernel_texels) return;
-        Side side = arrival_side(dir, h.ng);
-        int map = sides_.map_index(h.surface, side);
-        if (map < 0) return;
-        Vec3 n = side == kFront ? h.ng : -h.ng;
-        double k = settings_.footprint_sigma;
-        FootprintPair fp{footprint_on_plane(dir, pencil.du * k, h.t, n),
-                         footprint_on_plane(dir, pencil.dv * k, h.t, n)};
-        double texel = texel_size_[size_t(map)];
-        if (texel > 0 && std::isfinite(texel))
-            *kernel_texels = std::max(*kernel_texels == INFINITY ? 0.0 : *kernel_texels,
-                                      minor_sigma(fp) / texel);
-    };
-    measure(hit);
+    if (pencil) widen(kernel_texels, footprint_texels(hit, dir, *pencil, hit.t));
     double t = hit.t;
-    for (int crossing = 1; crossing < settings_.max_crossings; ++crossing) {
+    for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         hit = scene_.intersect(scene_.spawn_ray(hit, dir), kLightQuery);
         ++tally.rays.light;
         if (!hit.hit_surface()) break;
         t += hit.t;
-        Hit at = hit;
-        at.t = t;
-        measure(at);
-        sig.push_back(hit.surface);
+        if (pencil) widen(kernel_texels, footprint_texels(hit, dir, *pencil, t));
+        path.surface(hit.surface);
     }
-    if (!settings_.caustics || scene_.material_of(first.surface).type == MaterialType::Diffuse)
-        return sig;
-    // The strongest branch of the specular chain from the first hit, with the pencil's
-    // differentials carried along when asked: a wavefront converging onto the diffuse surface
-    // at the end is a focus event.
-    sig.push_back(-2);
-    hit = first;
+    return first;
+}
+
+PencilTracer::BranchProbe PencilTracer::follow_strongest_branch(const Hit& first, Vec3 dir,
+                                                                const std::optional<Pencil>& pencil,
+                                                                PathHasher& path,
+                                                                Tally& tally) const {
+    // The pencil's differentials are carried along (zero without a pencil): a wavefront
+    // converging onto the diffuse surface at the end is a focus event.
+    BranchProbe found;
+    path.mark(PathHasher::Mark::Specular);
+    Hit hit = first;
     Vec3 d = dir;
     RayDifferentials diff;
-    diff.dd = {pencil.du, pencil.dv};
+    if (pencil) diff.dd = {pencil->du, pencil->dv};
     diff = transfer(diff, d, first.t, first.ng);
     RayDifferentials conf;
-    if (settings_.confusion) conf = confusion_cone(light_, first.p, dir);
-    for (int k = 0; k < 8 && hit.hit_surface(); ++k) {
+    if (options_.confusion) conf = confusion_cone(light_, first.p, dir);
+    for (int k = 0; k < kMaxSpecularEvents && hit.hit_surface(); ++k) {
         const Material& m = scene_.material_of(hit.surface);
         const Surface& surf = scene_.surface(hit.surface);
         double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
@@ -297,45 +353,39 @@ std::vector<int> PencilTracer::path_signature(Vec3 dir, Tally& tally, double* ke
                             : reflect_differentials(diff, in, n, surf, sign);
             conf = refracts ? refract_differentials(conf, in, n, eta, d, surf, sign)
                             : reflect_differentials(conf, in, n, surf, sign);
-            sig.push_back(refracts ? -3 : -4);
+            path.mark(refracts ? PathHasher::Mark::Refracted : PathHasher::Mark::Reflected);
         }
         hit = scene_.intersect(scene_.spawn_ray(hit, d), kLightQuery);
         ++tally.rays.light;
-        sig.push_back(hit.surface);
+        path.surface(hit.surface);
         if (!hit.hit_surface()) break;
         double before = cross_section(diff, d, 0), after = cross_section(diff, d, hit.t);
         diff = transfer(diff, d, hit.t, hit.ng);
         conf = transfer(conf, d, hit.t, hit.ng);
-        if (scene_.material_of(hit.surface).type == MaterialType::Diffuse) {
-            if (converging && after < settings_.convergence_ratio * before) *converging = true;
-            Side side = arrival_side(d, hit.ng);
-            if (orientation) {
-                Vec3 nn = side == kFront ? hit.ng : -hit.ng;
-                double signed_area = dot(cross(diff.dp[0], diff.dp[1]), nn);
-                *orientation = signed_area > 0 ? 1 : signed_area < 0 ? -1 : 0;
-            }
-            int map = sides_.map_index(hit.surface, side);
-            if (kernel_texels && map >= 0) {
-                double k = settings_.footprint_sigma;
-                double texel = texel_size_[size_t(map)];
-                double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
-                // Where the confusion is wider than `refine_texels`, refining past it gains
-                // nothing: the deposit convolves the two, so it is never narrower.
-                double floor = minor_sigma({conf.dp[0], conf.dp[1]}) / texel;
-                sigma *= std::min(1.0, settings_.refine_texels / std::max(1e-300, floor));
-                if (texel > 0 && std::isfinite(texel))
-                    *kernel_texels =
-                        std::max(*kernel_texels == INFINITY ? 0.0 : *kernel_texels, sigma);
-            }
-            break;
+        if (scene_.material_of(hit.surface).type != MaterialType::Diffuse) continue;
+        found.focus = after < tuning_.convergence_ratio * before;
+        Side side = arrival_side(d, hit.ng);
+        Vec3 nn = side == kFront ? hit.ng : -hit.ng;
+        double signed_area = dot(cross(diff.dp[0], diff.dp[1]), nn);
+        found.orientation = signed_area > 0 ? 1 : signed_area < 0 ? -1 : 0;
+        int map = sides_.map_index(hit.surface, side);
+        if (pencil && map >= 0) {
+            double k = tuning_.footprint_sigma;
+            double texel = texel_size_[size_t(map)];
+            double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
+            // Where the confusion is wider than refine_texels, refining past it gains
+            // nothing: the deposit convolves the two, so it is never narrower.
+            double floor = minor_sigma({conf.dp[0], conf.dp[1]}) / texel;
+            sigma *= std::min(1.0, options_.refine_texels / std::max(1e-300, floor));
+            if (texel > 0 && std::isfinite(texel)) found.kernel_texels = sigma;
         }
+        break;
     }
-    return sig;
+    return found;
 }
 
-void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, SampleOutcome& out,
-                                    SplatList& list, Tally& tally) const {
-    if (beam.specular >= settings_.max_specular) return;
+void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const {
+    if (beam.specular >= kMaxSpecularEvents) return;
     const Surface& surf = scene_.surface(hit.surface);
     const Material& m = scene_.material_of(hit.surface);
     Vec3 d = beam.ray.direction;
@@ -344,7 +394,7 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, 
     auto branch = [&](Vec3 dir, Rgb weight, bool refracted, double eta) {
         Beam child = beam;
         child.power = beam.power * weight;
-        if (max_component(child.power) < settings_.min_weight * max_component(beam.cell_power))
+        if (max_component(child.power) < tuning_.min_weight * max_component(beam.cell_power))
             return;
         child.specular = beam.specular + 1;
         if (refracted) {
@@ -355,7 +405,7 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, 
             child.confusion = reflect_differentials(beam.confusion, d, n, surf, sign);
         }
         child.ray = scene_.spawn_ray(hit, dir);
-        advance(child, rng, out, list, tally);
+        advance(child, sink);
     };
     if (m.type == MaterialType::Mirror) {
         branch(reflect(d, n), m.reflectance, false, 1);
@@ -368,12 +418,11 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, 
     }
 }
 
-void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& list,
-                           Tally& tally) const {
+void PencilTracer::advance(Beam& beam, Sink& sink) const {
     // Scattered light does meet luminaires, and ends there: they absorb what reaches them,
     // as in the reference path tracer. (Lines from a luminaire's centre pass through them.)
     Hit hit = scene_.intersect(beam.ray);
-    ++(beam.from_diffuse ? tally.rays.diffuse : tally.rays.caustic);
+    ++(beam.from_diffuse ? sink.tally.rays.diffuse : sink.tally.rays.caustic);
     if (!hit.hit_surface()) return;
     Vec3 d = beam.ray.direction;
     double before = cross_section(beam.pencil, d, 0);
@@ -382,10 +431,10 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
     if (beam.has_confusion) beam.confusion = transfer(beam.confusion, d, hit.t, hit.ng);
     const Material& m = scene_.material_of(hit.surface);
     if (m.type != MaterialType::Diffuse) {
-        scatter_specular(beam, hit, rng, out, list, tally);
+        scatter_specular(beam, hit, sink);
         return;
     }
-    if (!beam.from_diffuse && after < settings_.convergence_ratio * before) out.convergence = true;
+    if (!beam.from_diffuse && after < tuning_.convergence_ratio * before) sink.converged = true;
     Side side = arrival_side(d, hit.ng);
     int map = sides_.map_index(hit.surface, side);
     Vec3 nn = side == kFront ? hit.ng : -hit.ng;
@@ -403,17 +452,21 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
         }
     }
     if (map >= 0) {
-        add(*indirect_, map, hit, beam.power, fp, list);
+        add(*indirect_, map, hit, beam.power, fp, sink.list);
+        LightPassCounts& c = sink.tally.counts;
         if (beam.from_diffuse) {
-            ++out.diffuse_splats;
-            out.diffuse_power += beam.power;
+            ++c.diffuse_splats;
+            c.diffuse_power += beam.power;
         } else {
-            ++out.caustic_splats;
-            out.caustic_power += beam.power;
-            out.caustic = true;
+            ++c.caustic_splats;
+            c.caustic_power += beam.power;
+            sink.out.caustic = true;
         }
+        // The copy --maps-out shows alone (not read by the eye pass).
+        if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
+            add(*part, map, hit, beam.power, fp, sink.list);
     }
-    if (beam.bounce < settings_.bounces) {
+    if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;
         if (!beam.from_diffuse) {
             // A glass object splits a pencil into many weak branches; let those under a
@@ -424,11 +477,10 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
                 std::ldexp(std::min(1.0, 4 * max_component(beam.power) /
                                              std::max(1e-300, max_component(beam.cell_power))),
                            -2 * beam.depth);
-            if (rng.uniform() >= q) return;
+            if (sink.rng.uniform() >= q) return;
             power = power / q;
         }
-        shoot_diffuse(hit, nn, fp, power, m.reflectance, beam.bounce + 1, -1, -1, rng, out, list,
-                      tally);
+        shoot_diffuse(hit, nn, fp, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
 }
 
@@ -438,28 +490,29 @@ void PencilTracer::advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& 
 // bounds kernels near corners and contacts, and the solid angle it stands for,
 // pi / (N cos theta) for N rays of this luminaire's diffuse shooting, which sets them far away.
 void PencilTracer::shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& origin, Rgb incoming,
-                                 Rgb rho, int bounce, int i, int j, Rng& rng, SampleOutcome& out,
-                                 SplatList& list, Tally& tally) const {
+                                 Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
+                                 Sink& sink) const {
     Rgb power = incoming * rho;
     if (max_component(power) <= 0) return;
     if (bounce > 1) {
         // Russian roulette on the reflectance: survivors carry power / q.
         double q = std::min(1.0, max_component(rho));
-        if (rng.uniform() >= q) return;
+        if (sink.rng.uniform() >= q) return;
         power = power / q;
     }
-    Vec2 u = rng.uniform2();
-    if (i >= 0) {
+    Vec2 u = sink.rng.uniform2();
+    if (stratum) {
         // First bounce: stratify over 8 x 8 blocks of neighbouring cells, each cell a stratum
         // of the hemisphere (scrambled per block so strata do not line up).
+        int i = stratum->i, j = stratum->j;
         uint64_t block = mix64(uint64_t(i / 8) * 0x9e3779b97f4a7c15ULL + uint64_t(j / 8));
-        int stratum = int((uint64_t((i % 8) * 8 + (j % 8)) + block) % 64);
-        u = Vec2((stratum % 8 + u.x) / 8, (stratum / 8 + u.y) / 8);
+        int k = int((uint64_t((i % 8) * 8 + (j % 8)) + block) % 64);
+        u = Vec2((k % 8 + u.x) / 8, (k / 8 + u.y) / 8);
     }
     Vec3 dir = sample_cosine_hemisphere(n, u);
     double cos = std::max(dot(dir, n), 0.05);
     double omega = kPi / (diffuse_rays_ * cos);
-    double widen = std::sqrt(settings_.diffuse_overlap / (2 * kPi));
+    double widen = std::sqrt(tuning_.diffuse_overlap / (2 * kPi));
     double sigma = widen * std::sqrt(omega);
     auto e = across(dir);
     Beam beam;
@@ -472,7 +525,7 @@ void PencilTracer::shoot_diffuse(const Hit& hit, Vec3 n, const FootprintPair& or
     beam.from_diffuse = true;
     beam.power = beam.cell_power = power;
     beam.bounce = bounce;
-    advance(beam, rng, out, list, tally);
+    advance(beam, sink);
 }
 
 }  // namespace penumbra

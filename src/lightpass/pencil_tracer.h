@@ -1,8 +1,9 @@
 // One light-pass sample: a pencil from a luminaire's centre over one cell of directions,
 // traced through everything it meets (ALGORITHM.md 3, steps 3-6), its deposits collected in
-// a splat list, and the illumination events it found reported (ALGORITHM.md 4).
+// a splat list; and the probes that look for illumination events first (ALGORITHM.md 4).
 #pragma once
 
+#include <optional>
 #include <vector>
 
 #include "core/rng.h"
@@ -15,30 +16,47 @@
 
 namespace penumbra {
 
+// Specular events followed along one caustic path, by the light pass and its probes alike.
+// A chain of a dozen mirrors and glass crossings carries little light; 12 covers the crystal
+// and band scenes' paths with room to spare.
+inline constexpr int kMaxSpecularEvents = 12;
+
 // What one row of cells counted; rows are summed in order afterwards.
 struct Tally {
     RayCounts rays;
-    std::vector<uint64_t> by_surface;
-    uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
-    uint64_t edge_events = 0, convergence_events = 0;
-    uint64_t refined_cells = 0, accepted_cells = 0;
-    Rgb caustic_power{0.0}, diffuse_power{0.0};
+    LightPassCounts counts;
+    std::vector<uint64_t> by_surface;  // shadow-line segments ending on each surface
     std::vector<SpotSample> spots;
+
+    explicit Tally(size_t surfaces = 0) : by_surface(surfaces, 0) {}
+    Tally& operator+=(const Tally& o);
 };
 
+// What one sample found, for its spot in the diagram.
 struct SampleOutcome {
-    bool convergence = false;  // a caustic wavefront converged onto a diffuse surface
-    bool hit = false;          // the axial ray met a surface
-    bool shadow = false;       // it deposited negative power (or occluded line power)
-    bool caustic = false;      // it deposited light through mirrors or glass
-    // Counts of what `list` holds, added to the tally only if the sample is accepted.
-    uint64_t shadow_splats = 0, caustic_splats = 0, diffuse_splats = 0;
-    Rgb caustic_power{0.0}, diffuse_power{0.0};
+    bool hit = false;      // the axial ray met a surface
+    bool shadow = false;   // it deposited negative power (or occluded line power)
+    bool caustic = false;  // it deposited light through mirrors or glass
 };
 
-// The sequence of surfaces an exact ray from the luminaire's centre meets (its shadow line,
-// then the strongest branch of any specular chain), summed up for comparing neighbours:
-// an edge event (ALGORITHM.md 4) is two rays of one cell with different sequences.
+// One cell to sample: centred at (u, v) with extent (cu, cv), its kernels `kernel_scale` times
+// the usual footprint (ALGORITHM.md 4: wider where refinement grades off), refined `depth`
+// times. An initial cell also gives its grid position, which stratifies the first diffuse
+// bounce over blocks of neighbouring cells.
+struct CellSample {
+    double u = 0, v = 0, cu = 1, cv = 1;
+    double kernel_scale = 1;
+    int depth = 0;
+    struct Position {
+        int i, j;
+    };
+    std::optional<Position> initial;
+    bool report_convergence = false;  // count converging caustic wavefronts
+};
+
+// The surfaces an exact ray from the luminaire's centre meets (its shadow line, then the
+// strongest branch of any specular chain), summed up for comparing neighbours: an edge event
+// (ALGORITHM.md 4) is two rays of one cell with different sequences.
 struct PathSummary {
     uint64_t hash = 0;
     // Crosses more than one surface or goes on through mirrors or glass: only then is a
@@ -52,8 +70,8 @@ struct Probe {
     PathSummary centre;
     bool focus = false;  // its caustic wavefront converges onto a diffuse surface
     // The widest kernel the cell's pencil would deposit along its line, in texels (for a
-    // caustic, shrunk by how much wider than `refine_texels` its confusion is: refinement
-    // cannot narrow that).
+    // caustic, shrunk by how much wider than refine_texels its confusion is: refinement
+    // cannot narrow that); infinite where it crosses no mapped side.
     double kernel_texels = INFINITY;
     // The orientation of the pencil's footprint where the centre's specular branch ends on a
     // diffuse surface (+1 or -1; 0 for no such path). Neighbours on the same path with
@@ -63,9 +81,9 @@ struct Probe {
 
 class PencilTracer {
   public:
-    PencilTracer(const TraceableScene& scene, const SidedMaps& sides,
-                 const LightPassTargets& targets, const LightPassSettings& settings,
-                 size_t light_index, double diffuse_rays, double shoot_probability);
+    PencilTracer(const TraceableScene& scene, MapSets& maps, const RenderSettings& options,
+                 const LightPassTuning& tuning, size_t light_index, double diffuse_rays,
+                 double shoot_probability);
 
     // The exact ray at the centre of the cell centred at (u, v) of extent (cu, cv), followed
     // through every crossing and along the strongest branch of any specular chain, with its
@@ -74,39 +92,43 @@ class PencilTracer {
     // The same for a corner of the grid (shared by four cells), without differentials.
     PathSummary probe_corner(Vec3 dir, Tally& tally) const;
 
-    // Traces the cell centred at (u, v) of extent (cu, cv); its kernels are `kernel_scale`
-    // times the usual footprint (ALGORITHM.md 4: wider where refinement grades off).
-    // `events` asks for convergence events to be reported. Deposits go to `list`.
-    // `depth` is how many times the cell was refined.
-    SampleOutcome trace(double u, double v, double cu, double cv, double kernel_scale, int depth,
-                        int i, int j, bool events, Rng& rng, SplatList& list, Tally& tally) const;
+    // Traces one cell; its deposits go to `list`, its rays and counts to `tally`.
+    SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
 
     const SphereLuminaire& light() const { return light_; }
 
   private:
     struct Beam;
-    struct Path;
+    struct Sink;
+    class PathHasher;
+    struct BranchProbe;
 
     void shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                     SampleOutcome& out, SplatList& list, Tally& tally) const;
-    void scatter_specular(const Beam& beam, const Hit& hit, Rng& rng, SampleOutcome& out,
-                          SplatList& list, Tally& tally) const;
-    void advance(Beam& beam, Rng& rng, SampleOutcome& out, SplatList& list, Tally& tally) const;
+                     Sink& sink) const;
+    void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
+    void advance(Beam& beam, Sink& sink) const;
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
-                       Rgb rho, int bounce, int i, int j, Rng& rng, SampleOutcome& out,
-                       SplatList& list, Tally& tally) const;
+                       Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
+                       Sink& sink) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
              const struct FootprintPair& fp, SplatList& list) const;
-    // The surfaces an exact ray from the centre meets: its shadow line, then the strongest
-    // branch of its specular chain. Edges show as differences between neighbours.
-    // With `kernel_texels`, also the widest footprint of `pencil` along the line.
-    std::vector<int> path_signature(Vec3 dir, Tally& tally, double* kernel_texels = nullptr,
-                                    const Pencil& pencil = {}, bool* converging = nullptr,
-                                    int* orientation = nullptr) const;
+
+    // The probes' pieces: the shadow line of an exact ray from the centre (every surface it
+    // crosses, and with a pencil the widest footprint along it), then the strongest branch of
+    // the specular chain from its first hit.
+    Hit follow_line(Vec3 dir, const std::optional<Pencil>& pencil, PathHasher& path,
+                    double& kernel_texels, Tally& tally) const;
+    BranchProbe follow_strongest_branch(const Hit& first, Vec3 dir,
+                                        const std::optional<Pencil>& pencil, PathHasher& path,
+                                        Tally& tally) const;
+    // The pencil's footprint on the side of `h` that `dir` arrives on, in that map's texels;
+    // infinite where the side has no map.
+    double footprint_texels(const Hit& h, Vec3 dir, const Pencil& pencil, double t) const;
 
     const TraceableScene& scene_;
     const SidedMaps& sides_;
-    const LightPassSettings& settings_;
+    const RenderSettings& options_;
+    const LightPassTuning& tuning_;
     const SphereLuminaire& light_;
     size_t light_index_;
     double diffuse_rays_;
@@ -115,6 +137,8 @@ class PencilTracer {
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;
     IlluminationMaps* indirect_ = nullptr;
+    IlluminationMaps* caustic_part_ = nullptr;  // copies for --maps-out, or nullptr
+    IlluminationMaps* interreflection_part_ = nullptr;
 };
 
 }  // namespace penumbra

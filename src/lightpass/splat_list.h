@@ -1,6 +1,7 @@
 // Deferred splat lists (ALGORITHM.md 3.7): the deposits of one sample's whole ray tree, held
-// until the sample is accepted. On an illumination event the list is thrown away and the
-// sample's cell is split instead, so nothing already deposited has to be un-shot.
+// until the sample is done and then applied together. Refinement is decided before a sample
+// is traced (light_pass.cpp, AdaptiveSampler), so a list is never thrown away; it keeps a
+// sample's deposits in one place and applies them in the order they were made.
 #pragma once
 
 #include <vector>

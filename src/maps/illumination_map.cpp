@@ -353,9 +353,8 @@ Vec3 IlluminationMaps::total_power() const {
     return total;
 }
 
-size_t IlluminationMaps::memory_bytes() const {
-    return layout_->table_bytes + power_.size() * sizeof(TexelPower);
-}
+size_t IlluminationMaps::layout_bytes() const { return layout_->table_bytes; }
+size_t IlluminationMaps::texel_bytes() const { return power_.size() * sizeof(TexelPower); }
 
 const std::vector<MapInfo>& IlluminationMaps::info() const { return layout_->info; }
 
@@ -389,6 +388,46 @@ std::vector<MapImage> IlluminationMaps::images() const {
                         if (touched(p, l))
                             e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
                     mi.irradiance.at(ox + i, oy + j) = e;
+                }
+        }
+        out.push_back(std::move(mi));
+    }
+    return out;
+}
+
+std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
+    std::vector<MapImage> out;
+    for (size_t k = 0; k < layout_->maps.size(); ++k) {
+        const Pyramid& p = layout_->maps[k];
+        const SurfaceMap& m = p.levels[0];
+        MapImage mi;
+        mi.surface = m.surface;
+        mi.name = layout_->info[k].name;
+        int charts = m.kind == MapKind::Planar ? int(m.charts.size())
+                     : m.kind == MapKind::Cube ? 6
+                                               : 1;
+        // A triangle of each chart, for the meshes' lookups.
+        std::vector<int> chart_prim(size_t(charts), 0);
+        for (size_t t = m.prim_chart.size(); t-- > 0;)
+            if (m.prim_chart[t] >= 0) chart_prim[size_t(m.prim_chart[t])] = int(t);
+        if (m.kind == MapKind::Cube)
+            mi.irradiance = Image(3 * m.resolution, 2 * m.resolution);
+        else
+            mi.irradiance = Image(m.width, m.height);
+        for (int c = 0; c < charts; ++c) {
+            GridRect r = m.chart_rect(c);
+            // Cube faces go to a 3 x 2 grid: +X -X +Y on top, -Y +Z -Z below.
+            int ox = m.kind == MapKind::Cube ? (c % 3) * m.resolution : r.x0;
+            int oy = m.kind == MapKind::Cube ? (c / 3) * m.resolution : r.y0;
+            for (int j = 0; j < r.h; ++j)
+                for (int i = 0; i < r.w; ++i) {
+                    size_t idx = m.texel_index(c, i, j);
+                    if (m.texel_area(c, idx) <= 0) continue;
+                    MapCoord centre{c, i + 0.5, j + 0.5};
+                    Vec3 x = from_map(m, centre);
+                    Vec3 n = tangent_frame(m, x, centre).n;
+                    mi.irradiance.at(ox + i, oy + j) =
+                        value(m.surface, x, chart_prim[size_t(c)], n);
                 }
         }
         out.push_back(std::move(mi));

@@ -26,6 +26,7 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -95,9 +96,15 @@ class IlluminationMaps {
     Vec3 surface_power(int surface) const;
     Vec3 total_power() const;
 
-    size_t memory_bytes() const;  // shared layout tables plus this set's texel power (all levels)
+    size_t memory_bytes() const { return layout_bytes() + texel_bytes(); }
+    size_t layout_bytes() const;  // the layout tables, shared by every set made by empty_copy()
+    size_t texel_bytes() const;   // this set's texel power, all levels
     const std::vector<MapInfo>& info() const;
     std::vector<MapImage> images() const;
+    // Images in the same layout as images(), each texel `value(surface, p, prim, n)` at its
+    // centre: p the world point, prim a triangle of its chart (meshes), n the map's normal.
+    using TexelValue = std::function<Vec3(int surface, Vec3 p, int prim, Vec3 n)>;
+    std::vector<MapImage> images(const TexelValue& value) const;
 
     uint64_t splats() const;          // splats deposited
     uint64_t dropped_splats() const;  // splats that found no map or no texel

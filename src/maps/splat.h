@@ -30,10 +30,9 @@
 
 #include "core/math.h"
 #include "maps/parameterisation.h"
+#include "scene/options.h"  // SplatKernel
 
 namespace penumbra {
-
-enum class SplatKernel { Elliptical, Circular };
 
 struct Splat {
     int surface = -1;

@@ -88,6 +88,22 @@ Vec2 stratified(int pass, int spp, Vec2 jitter) {
     return {(cell % side + jitter.x) / side, (cell / side + jitter.y) / side};
 }
 
+// The two-pass figures, in the order the statistics have always listed them.
+void add_twopass_figures(RenderStats& stats, const LightPassResult& lp, const MapSets& maps,
+                         const PassResult& eye, int pixels) {
+    lp.counts.for_each_figure([&](const char* name, double v) { stats.add_figure(name, v); });
+    MapSetTotals t = maps.totals();
+    const LightPassCounts& c = lp.counts;
+    stats.add_figure("splats", double(c.shadow_splats + c.caustic_splats + c.diffuse_splats));
+    stats.add_figure("dropped_splats", double(t.dropped_splats));
+    stats.add_figure("texel_updates", double(t.texel_updates));
+    stats.add_figure("maps", double(maps.sides().maps().info().size()));
+    stats.add_figure("map_memory_bytes", double(t.memory_bytes));
+    // Counted, not assumed: whatever the eye pass's samples tallied as shadow rays.
+    stats.add_figure("eye_pass_shadow_rays", double(eye.rays.shadow));
+    stats.add_figure("shadow_rays_per_pixel", double(lp.rays.shadow) / double(pixels));
+}
+
 RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
                             const RenderSettings& settings, const ProgressFn& progress) {
     RenderResult out;
@@ -100,50 +116,14 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     double total_power = 0;
     for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
     ms.reference_power = std::max(total_power, 1e-30);
-    SidedMaps sides(traceable, scene.camera, ms);
-
-    // The paper's form keeps one map set for all luminaires; the ratio form needs the
-    // occluded and unoccluded line power of each luminaire separately.
-    bool ratio = settings.shadow_form == ShadowForm::Ratio;
-    size_t sets = ratio ? std::max<size_t>(1, traceable.luminaires().size()) : 1;
-    std::vector<IlluminationMaps> extra;
-    extra.reserve(2 * sets + 1);
-    std::vector<IlluminationMaps*> occluded{&sides.maps()}, unoccluded;
-    for (size_t i = 1; i < sets; ++i) occluded.push_back(&extra.emplace_back(sides.empty_copy()));
-    IlluminationMaps* indirect = &sides.maps();
-    if (ratio) {
-        for (size_t i = 0; i < sets; ++i)
-            unoccluded.push_back(&extra.emplace_back(sides.empty_copy()));
-        indirect = &extra.emplace_back(sides.empty_copy());
-    }
+    MapSets maps(traceable, scene.camera, ms,
+                 MapSetOptions{settings.shadow_form, false, settings.keep_maps});
     out.stats.add_phase("map layout", seconds_since(t0));
 
-    LightPassSettings lps;
-    lps.light_rays = settings.light_rays;
-    lps.kernel =
-        settings.kernel == SplatShape::Circular ? SplatKernel::Circular : SplatKernel::Elliptical;
-    lps.form = settings.shadow_form;
-    lps.confusion = settings.confusion;
-    lps.caustics = settings.caustics;
-    lps.bounces = settings.bounces;
-    lps.adaptive = settings.adaptive;
-    lps.max_refine = settings.max_refine;
-    lps.refine_texels = settings.refine_texels;
-    lps.feeler = settings.feeler;
-    lps.record_spots = settings.keep_spots;
-    lps.threads = settings.threads;
-    lps.seed = settings.seed;
-    LightPassResult lp = run_light_pass(
-        traceable, sides, LightPassTargets{occluded, unoccluded, ratio ? indirect : nullptr}, lps,
-        progress);
+    LightPassResult lp = run_light_pass(traceable, maps, settings, LightPassTuning{}, progress);
     out.stats.add_phase("light pass", lp.seconds);
 
-    EyePassSettings es;
-    es.max_depth = settings.max_depth;
-    es.form = settings.shadow_form;
-    std::vector<const IlluminationMaps*> occ_c(occluded.begin(), occluded.end());
-    std::vector<const IlluminationMaps*> unocc_c(unoccluded.begin(), unoccluded.end());
-    EyePass eye(traceable, sides, occ_c, unocc_c, ratio ? indirect : nullptr, es);
+    EyePass eye(traceable, maps, settings.max_depth);
     PinholeCamera camera(scene.camera);
     PassSettings pass =
         pass_settings(scene, settings, 0x657965ULL, "eye pass", traceable.surfaces().size());
@@ -168,47 +148,26 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.samples_per_pixel = r.passes;
     out.stats.rays = lp.rays;
     out.stats.rays += r.rays;
-
-    size_t map_bytes = 0;
-    for (const IlluminationMaps* m : occluded) map_bytes += m->memory_bytes();
-    for (const IlluminationMaps* m : unoccluded) map_bytes += m->memory_bytes();
-    uint64_t splats = 0, texel_updates = 0;
-    for (const IlluminationMaps* m : occluded)
-        splats += m->splats(), texel_updates += m->texel_updates();
-    for (const IlluminationMaps* m : unoccluded)
-        splats += m->splats(), texel_updates += m->texel_updates();
-    out.stats.add_figure("light_pass_cells", double(lp.cells));
-    out.stats.add_figure("shadow_splats", double(lp.shadow_splats));
-    out.stats.add_figure("caustic_splats", double(lp.caustic_splats));
-    out.stats.add_figure("diffuse_splats", double(lp.diffuse_splats));
-    out.stats.add_figure("light_pass_samples", double(lp.samples));
-    out.stats.add_figure("refined_cells", double(lp.refined_cells));
-    out.stats.add_figure("feeler_skipped_cells", double(lp.skipped_cells));
-    out.stats.add_figure("edge_events", double(lp.edge_events));
-    out.stats.add_figure("convergence_events", double(lp.convergence_events));
-    uint64_t dropped = 0;
-    for (const IlluminationMaps* m : occluded) dropped += m->dropped_splats();
-    out.stats.add_figure("splats",
-                         double(lp.shadow_splats + lp.caustic_splats + lp.diffuse_splats));
-    out.stats.add_figure("dropped_splats", double(dropped));
-    out.stats.add_figure("texel_updates", double(texel_updates));
-    out.stats.add_figure("maps", double(sides.maps().info().size()));
-    out.stats.add_figure("map_memory_bytes", double(map_bytes));
-    // Counted, not assumed: whatever the eye pass's samples tallied as shadow rays.
-    out.stats.add_figure("eye_pass_shadow_rays", double(r.rays.shadow));
-    out.stats.add_figure("shadow_rays_per_pixel",
-                         double(lp.rays.shadow) / (double(pass.width) * pass.height));
+    add_twopass_figures(out.stats, lp, maps, r, pass.width * pass.height);
     coverage.count_into(out.stats, traceable, lp.shadow_rays_by_surface);
+    const SidedMaps& sides = maps.sides();
     for (const MapInfo& info : sides.maps().info()) {
         int s = sides.surface_of(info.surface);
         out.stats.surfaces[size_t(s)].map_texels += info.texels;
     }
     for (size_t i = 0; i < lp.spots.size() && settings.keep_spots; ++i)
         out.spot_diagrams.push_back(
-            {"luminaire" + std::to_string(i), draw_spot_diagram(lp.spots[i], 1024)});
-    if (settings.keep_maps)
-        for (MapImage& m : sides.maps().images())
-            out.maps.push_back({m.name, std::move(m.irradiance)});
+            {"luminaire" + std::to_string(i), "", draw_spot_diagram(lp.spots[i], 1024)});
+    if (settings.keep_maps) {
+        EyePass::PartImages parts = eye.map_images();
+        auto keep = [&](std::vector<MapImage>& images, const char* part) {
+            for (MapImage& m : images) out.maps.push_back({m.name, part, std::move(m.irradiance)});
+        };
+        keep(parts.total, "irradiance");
+        keep(parts.visible, "visible");
+        keep(parts.caustic, "caustics");
+        keep(parts.interreflection, "interreflection");
+    }
     return out;
 }
 

@@ -13,13 +13,15 @@ namespace penumbra {
 
 struct NamedImage {
     std::string name;
+    std::string part;  // maps: irradiance, visible, caustics or interreflection
     Image image;
 };
 
 struct RenderResult {
     Image image;
     RenderStats stats;
-    std::vector<NamedImage> maps;           // illumination maps, when asked for (two-pass only)
+    std::vector<NamedImage>
+        maps;  // illumination maps and their parts, when asked for (two-pass only)
     std::vector<NamedImage> spot_diagrams;  // one per luminaire, when asked for
 };
 

@@ -46,7 +46,7 @@ Scene sphere_over_floor(double light_radius) {
 
 TEST(TwoPass, UnoccludedPlaneIsTheClosedForm) {
     Scene s = testing::lit_floor(0.5, {0.3, 1.2, -0.2}, 0.3, Rgb(100.0), 32);
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.bounces = 0;  // a lone plane has nothing to reflect onto, but keep it to direct light
     TwoPass tp(s, lps);
     const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
@@ -56,15 +56,15 @@ TEST(TwoPass, UnoccludedPlaneIsTheClosedForm) {
             EXPECT_NEAR(tp.floor_irradiance(x, z), expected, 1e-9 * expected);
         }
     // Nothing occludes: nothing is deposited as occluded.
-    EXPECT_EQ(tp.occluded[0]->total_power(), Rgb(0.0));
+    EXPECT_EQ(tp.occluded().total_power(), Rgb(0.0));
 }
 
 TEST(TwoPass, UmbraOfALargeOccluderIsDark) {
     Scene s = testing::lit_floor(0.5, {0, 3, 0}, 0.1, Rgb(400.0), 64);
     s.shapes.push_back(Shape{testing::floor_quad(1.0, 1.0), 0, "roof"});
     for (ShadowForm form : {ShadowForm::Negative, ShadowForm::Ratio}) {
-        LightPassSettings lps;
-        lps.form = form;
+        RenderSettings lps;
+        lps.shadow_form = form;
         lps.light_rays = 1 << 18;
         lps.bounces = 0;  // direct light only: the umbra is what the shadow lines make
         TwoPass tp(s, lps);
@@ -103,10 +103,10 @@ TEST(TwoPass, PenumbraMatchesTheExactVisibleFraction) {
         Scene s = sphere_over_floor(radius);
         for (ShadowForm form : {ShadowForm::Negative, ShadowForm::Ratio})
             for (bool adaptive : {form == ShadowForm::Ratio}) {
-                LightPassSettings lps;
+                RenderSettings lps;
                 lps.light_rays = 1 << 20;
                 lps.bounces = 0;
-                lps.form = form;
+                lps.shadow_form = form;
                 lps.adaptive = adaptive;
                 TwoPass tp(s, lps, MapSettings{});
                 // From the umbra's centre out past the penumbra's outer edge.
@@ -143,7 +143,7 @@ MeshShape box(Vec3 lo, Vec3 hi) {
 TEST(TwoPass, BoxOnTheFloorShowsNoLeakAtTheContact) {
     Scene s = testing::lit_floor(0.5, {-2, 3, 0}, 0.3, Rgb(400.0), 64);
     s.shapes.push_back(Shape{box({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
-    LightPassSettings lps;
+    RenderSettings lps;
     lps.light_rays = 1 << 20;
     lps.bounces = 0;
     TwoPass tp(s, lps);

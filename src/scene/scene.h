@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/math.h"
+#include "scene/options.h"
 
 namespace penumbra {
 
@@ -82,48 +83,6 @@ struct Shape {
     ShapeGeometry geometry;
     int material = 0;  // index into Scene::materials
     std::string name;  // optional user label; otherwise "shapes[i]"
-};
-
-enum class Method { Path, TwoPass };
-
-// How the light pass keeps the obstructed part of the direct light (ALGORITHM.md 3.8).
-enum class ShadowForm {
-    Negative,  // the paper: E = E_analytic + map of negative deposits
-    Ratio,     // E = E_analytic (1 - O / U): occluded over unoccluded line power
-};
-
-// Kernel of the light pass's splats: the elliptical pencil footprint, or the paper's circular
-// speed trick (radius = the larger footprint axis).
-enum class SplatShape { Elliptical, Circular };
-
-// Defaults for the command-line flags; a scene's "render" block may set any of them and the
-// command line overrides it.
-struct RenderSettings {
-    Method method = Method::TwoPass;
-    int spp = 0;            // 0 = the method's default (path: 64, twopass: 4)
-    double time_limit = 0;  // seconds; 0 = none
-    int threads = 0;        // 0 = all
-    uint64_t seed = 1;
-    int max_depth = 8;
-    double exposure = 0;  // stops, applied to the PNG only
-
-    // Two-pass method.
-    int64_t light_rays = 1 << 20;  // pencils per luminaire on the initial grid
-    SplatShape kernel = SplatShape::Elliptical;
-    ShadowForm shadow_form = ShadowForm::Ratio;
-    bool confusion = true;        // superquadric of confusion (off: point-source shadows)
-    bool caustics = true;         // pencils through mirrors and glass
-    int bounces = 3;              // diffuse interreflection depth in the light pass (0 = none)
-    bool adaptive = true;         // refine light-pass cells on illumination events
-    int max_refine = 3;           // levels of refinement
-    double refine_texels = 1;     // refine until kernels are about this many texels
-    bool feeler = true;           // skip directions a coarse feeler pass found empty
-    bool keep_spots = false;      // return the spot diagram (for --spot-diagram)
-    double map_density = 0;       // texels per unit length; 0 = from the view
-    double map_memory_mb = 2048;  // cap on all illumination maps together
-    bool keep_maps = false;       // return the maps' images (for --maps-out)
-
-    int effective_spp() const { return spp > 0 ? spp : (method == Method::Path ? 64 : 4); }
 };
 
 struct Scene {

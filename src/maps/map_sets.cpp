@@ -1,0 +1,42 @@
+#include "maps/map_sets.h"
+
+#include <algorithm>
+
+namespace penumbra {
+
+MapSets::MapSets(const TraceableScene& scene, const Camera& camera, const MapSettings& settings,
+                 const MapSetOptions& options)
+    : options_(options), sides_(scene, camera, settings) {
+    bool ratio = options.form == ShadowForm::Ratio;
+    size_t lights = std::max<size_t>(1, scene.luminaires().size());
+    occluded_.push_back(0);
+    if (ratio) {
+        for (size_t i = 1; i < lights; ++i) occluded_.push_back(add_set());
+        for (size_t i = 0; i < lights; ++i) unoccluded_.push_back(add_set());
+    }
+    indirect_ = ratio || options.separate_indirect ? add_set() : 0;
+    if (options.keep_parts) {
+        caustic_ = add_set();
+        inter_ = add_set();
+    }
+}
+
+int MapSets::add_set() {
+    extra_.push_back(sides_.empty_copy());
+    return int(extra_.size());
+}
+
+MapSetTotals MapSets::totals() const {
+    MapSetTotals t;
+    t.memory_bytes = sides_.maps().layout_bytes();
+    for (size_t k = 0; k <= extra_.size(); ++k) {
+        const IlluminationMaps& m = set(int(k));
+        t.memory_bytes += m.texel_bytes();
+        t.splats += m.splats();
+        t.dropped_splats += m.dropped_splats();
+        t.texel_updates += m.texel_updates();
+    }
+    return t;
+}
+
+}  // namespace penumbra

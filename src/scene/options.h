@@ -1,0 +1,157 @@
+// The user-facing render options, each declared once (STYLE.md, "a setting declared in many
+// places"): one row of PENUMBRA_RENDER_OPTIONS gives its name, type, default, command-line
+// flag, range and help. From the rows come the RenderSettings members, the scene file's
+// "render" keys (io/scene_parser), the command-line flags (app/) and the option table in
+// docs/options.md (`penumbra options --markdown`; a test keeps the file in step).
+//
+// Internal tunings are not options: they are named constants or LightPassTuning members beside
+// the reason for their value.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace penumbra {
+
+enum class Method { Path, TwoPass };
+
+// How the light pass keeps the obstructed part of the direct light (ALGORITHM.md 3.8).
+enum class ShadowForm {
+    Negative,  // the paper: E = E_analytic + map of negative deposits
+    Ratio,     // E = E_analytic (1 - O / U): occluded over unoccluded line power
+};
+
+// Kernel of the light pass's splats: the elliptical pencil footprint, or the paper's circular
+// speed trick (radius = the larger footprint axis).
+enum class SplatKernel { Elliptical, Circular };
+
+// The names of an enum's values, as the scene file and the flags spell them.
+template <typename E>
+struct EnumNames;
+template <>
+struct EnumNames<Method> {
+    static constexpr std::array<std::pair<std::string_view, Method>, 2> values{
+        {{"path", Method::Path}, {"twopass", Method::TwoPass}}};
+};
+template <>
+struct EnumNames<ShadowForm> {
+    static constexpr std::array<std::pair<std::string_view, ShadowForm>, 2> values{
+        {{"negative", ShadowForm::Negative}, {"ratio", ShadowForm::Ratio}}};
+};
+template <>
+struct EnumNames<SplatKernel> {
+    static constexpr std::array<std::pair<std::string_view, SplatKernel>, 2> values{
+        {{"elliptical", SplatKernel::Elliptical}, {"circular", SplatKernel::Circular}}};
+};
+
+// The values a numeric option accepts: [lo, hi], or (lo, hi] when `open_below`.
+struct OptionRange {
+    double lo = -std::numeric_limits<double>::infinity();
+    double hi = std::numeric_limits<double>::infinity();
+    bool open_below = false;
+};
+inline constexpr OptionRange kAnyValue{};
+inline constexpr OptionRange kPositive{0, std::numeric_limits<double>::infinity(), true};
+inline constexpr OptionRange at_least(double lo) {
+    return {lo, std::numeric_limits<double>::infinity(), false};
+}
+
+// One row per option: member (also the scene key), C++ type, default, flag, range, help.
+// A bool option whose default is true gets a "--no-" flag that turns it off. An option whose
+// default lies outside its range (spp) means "chosen by the method", as its help says.
+// clang-format off
+#define PENUMBRA_RENDER_OPTIONS(X)                                                                \
+    X(method, Method, Method::TwoPass, "--method", kAnyValue,                                     \
+      "Integrator: twopass (the two-pass method) or path (the reference path tracer)")           \
+    X(spp, int, 0, "--spp", at_least(1),                                                          \
+      "Eye samples per pixel (default 4 for twopass, 64 for path)")                               \
+    X(time_limit, double, 0, "--time-limit", at_least(0),                                         \
+      "Stop after this many seconds (whole passes); with --spp, whichever comes first; 0 = none") \
+    X(threads, int, 0, "--threads", at_least(0),                                                  \
+      "Threads, 0 = all cores; the image is identical for every count")                           \
+    X(seed, uint64_t, 1, "--seed", at_least(0),                                                   \
+      "Random seed; same scene, seed and options give the same image")                            \
+    X(max_depth, int, 8, "--max-depth", at_least(1),                                              \
+      "Scattering events per path (path) or specular bounces per eye ray (twopass)")              \
+    X(exposure, double, 0, "--exposure", kAnyValue,                                               \
+      "PNG exposure in stops (the EXR is never scaled)")                                          \
+    X(light_rays, int64_t, 1 << 20, "--light-rays", at_least(1),                                  \
+      "Two-pass: pencils per luminaire on the initial direction grid")                            \
+    X(kernel, SplatKernel, SplatKernel::Elliptical, "--kernel", kAnyValue,                        \
+      "Two-pass splat kernel: elliptical (the pencil footprint) or circular (the paper's)")       \
+    X(shadow_form, ShadowForm, ShadowForm::Ratio, "--shadow-form", kAnyValue,                     \
+      "Two-pass shadows: ratio, E (1 - O/U), or negative, the paper's negative deposits")         \
+    X(confusion, bool, true, "--no-confusion", kAnyValue,                                         \
+      "Two-pass: widen shadows and caustics by the luminaire's cone (off: point source)")         \
+    X(caustics, bool, true, "--no-caustics", kAnyValue,                                           \
+      "Two-pass: light through mirrors and glass in the light pass")                              \
+    X(bounces, int, 3, "--bounces", at_least(0),                                                  \
+      "Two-pass: diffuse interreflection depth of the light pass (0 = none)")                     \
+    X(adaptive, bool, true, "--no-adaptive", kAnyValue,                                           \
+      "Two-pass: refine light-pass cells on illumination events")                                 \
+    X(max_refine, int, 3, "--max-refine", at_least(0),                                            \
+      "Two-pass: levels of refinement on events")                                                 \
+    X(refine_texels, double, 1, "--refine-texels", kPositive,                                     \
+      "Two-pass: refine until kernels are about this many map texels")                            \
+    X(feeler, bool, true, "--no-feeler", kAnyValue,                                               \
+      "Two-pass: skip directions a coarse feeler pass found empty")                               \
+    X(map_density, double, 0, "--map-density", at_least(0),                                      \
+      "Illumination-map texels per unit length; 0 = from the view (a texel at most half a pixel)") \
+    X(map_memory_mb, double, 2048, "--map-memory", at_least(1),                                   \
+      "Cap on all illumination maps together, MiB; too large a request is coarsened or refused")
+// clang-format on
+
+// Defaults for the command-line flags; a scene's "render" block may set any of them and the
+// command line overrides it.
+struct RenderSettings {
+#define PENUMBRA_OPTION_MEMBER(name, type, init, flag, range, help) type name = init;
+    PENUMBRA_RENDER_OPTIONS(PENUMBRA_OPTION_MEMBER)
+#undef PENUMBRA_OPTION_MEMBER
+
+    // Not options: set from the output flags that ask for them.
+    bool keep_spots = false;  // return the spot diagram (--spot-diagram)
+    bool keep_maps = false;   // return the maps' images (--maps-out)
+
+    int effective_spp() const { return spp > 0 ? spp : (method == Method::Path ? 64 : 4); }
+};
+
+// A parsed option value, before it is stored: scene files and flags both end up here.
+using OptionValue = std::variant<bool, int64_t, uint64_t, double, std::string>;
+
+enum class OptionType { Boolean, Integer, Unsigned, Number, Choice };
+
+// What the rows say about one option, for the readers of scene files and flags.
+struct OptionInfo {
+    std::string_view key;   // scene file: render.<key>
+    std::string_view flag;  // command line
+    std::string_view help;
+    OptionType type;
+    OptionRange range;
+    double storage_max;                     // the largest value the member's type holds
+    std::vector<std::string_view> choices;  // OptionType::Choice: the accepted names
+    void (*set)(RenderSettings&, const OptionValue&);
+    OptionValue (*get)(const RenderSettings&);
+};
+
+// Every option, in the order of the rows.
+const std::vector<OptionInfo>& render_options();
+
+// "an integer >= 1", "a positive number", "one of: twopass, path", ...
+std::string option_expectation(const OptionInfo& option);
+// Empty when `value` is acceptable for `option`, else what was expected and what was found.
+std::string check_option(const OptionInfo& option, const OptionValue& value);
+// Reads a flag's text as the option's type; nullopt-like: returns false and fills `error`.
+bool parse_option_text(const OptionInfo& option, const std::string& text, OptionValue& value,
+                       std::string& error);
+// The value as the scene file and the docs spell it.
+std::string option_text(const OptionValue& value);
+// The option table of docs/options.md, as Markdown.
+std::string options_markdown();
+
+}  // namespace penumbra
