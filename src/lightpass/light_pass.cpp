@@ -37,8 +37,9 @@ Grid grid_for(int64_t pencils) {
     return g;
 }
 
-// The feeler pass (ALGORITHM.md 3.2): one ray per block of cells. A block is sampled in full
-// if its feeler, or a neighbour's, met geometry, so silhouettes between feelers survive.
+// The feeler pass (ALGORITHM.md 3.2): one ray per block of feeler_block x feeler_block cells.
+// A block is sampled in full if its feeler, or a neighbour's, met geometry, so silhouettes
+// between feelers survive.
 struct Feeler {
     int block = 8;
     Grid blocks;
@@ -405,7 +406,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
     std::mutex progress_mutex;
 
     for (size_t li = 0; li < lights.size(); ++li) {
-        Feeler feeler(scene, lights[li], grid, tuning.feeler_block, options.feeler);
+        Feeler feeler(scene, lights[li], grid, options.feeler_block, options.feeler);
         out.rays.feeler += uint64_t(feeler.rays);
         // The feeler's view also sizes the interreflection kernels.
         double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();

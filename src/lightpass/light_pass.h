@@ -61,9 +61,6 @@ struct LightPassTuning {
     // Refine at the folds of caustics too: where neighbouring cells' pencils reach the same
     // receiver by the same path with opposite orientations, the caustic surface crosses it.
     bool refine_focus = true;
-    // The feeler pass: one ray per `feeler_block` x `feeler_block` cells; only blocks where
-    // it or a neighbour met geometry are sampled in full.
-    int feeler_block = 8;
 };
 
 // The light pass's counters, one row each: type, member, figure name in the statistics ("" = not
@@ -116,7 +113,8 @@ struct LightPassResult {
 
 // Fills `maps` (their form must be options.shadow_form) from every luminaire of `scene`. Uses
 // the two-pass options of `options` (light_rays, kernel, confusion, caustics, bounces,
-// adaptive, max_refine, refine_texels, feeler), its threads and seed, and keep_spots.
+// adaptive, max_refine, refine_texels, feeler, feeler_block), its threads and seed, and
+// keep_spots.
 LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                                const RenderSettings& options, const LightPassTuning& tuning,
                                const ProgressFn& progress);

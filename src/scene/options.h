@@ -101,6 +101,8 @@ inline constexpr OptionRange at_least(double lo) {
       "Two-pass: refine until kernels are about this many map texels")                            \
     X(feeler, bool, true, "--no-feeler", kAnyValue,                                               \
       "Two-pass: skip directions a coarse feeler pass found empty")                               \
+    X(feeler_block, int, 8, "--feeler-block", at_least(1),                                        \
+      "Two-pass: the feeler pass casts one ray per block of this many cells squared")             \
     X(map_density, double, 0, "--map-density", at_least(0),                                      \
       "Illumination-map texels per unit length; 0 = from the view (a texel at most half a pixel)") \
     X(map_memory_mb, double, 2048, "--map-memory", at_least(1),                                   \
