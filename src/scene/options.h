@@ -148,7 +148,8 @@ const std::vector<OptionInfo>& render_options();
 std::string option_expectation(const OptionInfo& option);
 // Empty when `value` is acceptable for `option`, else what was expected and what was found.
 std::string check_option(const OptionInfo& option, const OptionValue& value);
-// Reads a flag's text as the option's type; nullopt-like: returns false and fills `error`.
+// Reads a flag's text as the option's type and checks it: false, with `error` filled, if it
+// is not acceptable.
 bool parse_option_text(const OptionInfo& option, const std::string& text, OptionValue& value,
                        std::string& error);
 // The value as the scene file and the docs spell it.
