@@ -358,7 +358,10 @@ size_t IlluminationMaps::texel_bytes() const { return power_.size() * sizeof(Tex
 
 const std::vector<MapInfo>& IlluminationMaps::info() const { return layout_->info; }
 
-std::vector<MapImage> IlluminationMaps::images() const {
+// Every map's level-0 layout as an image, texel(pyramid, chart, i, j, index) at each texel on
+// the surface; cube faces go to a 3 x 2 grid: +X -X +Y on top, -Y +Z -Z below.
+template <typename TexelFn>
+std::vector<MapImage> IlluminationMaps::layout_images(TexelFn texel) const {
     std::vector<MapImage> out;
     for (size_t k = 0; k < layout_->maps.size(); ++k) {
         const Pyramid& p = layout_->maps[k];
@@ -375,19 +378,13 @@ std::vector<MapImage> IlluminationMaps::images() const {
             mi.irradiance = Image(m.width, m.height);
         for (int c = 0; c < charts; ++c) {
             GridRect r = m.chart_rect(c);
-            // Cube faces go to a 3 x 2 grid: +X -X +Y on top, -Y +Z -Z below.
             int ox = m.kind == MapKind::Cube ? (c % 3) * m.resolution : r.x0;
             int oy = m.kind == MapKind::Cube ? (c / 3) * m.resolution : r.y0;
             for (int j = 0; j < r.h; ++j)
                 for (int i = 0; i < r.w; ++i) {
                     size_t idx = m.texel_index(c, i, j);
-                    if (m.texel_area(c, idx) <= 0) continue;
-                    Vec3 e = touched(p, 0) ? texel_irradiance(p, 0, c, idx) : Vec3(0.0);
-                    MapCoord centre{c, i + 0.5, j + 0.5};
-                    for (int l = 1; l < int(p.levels.size()); ++l)
-                        if (touched(p, l))
-                            e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
-                    mi.irradiance.at(ox + i, oy + j) = e;
+                    if (m.texel_area(c, idx) > 0)
+                        mi.irradiance.at(ox + i, oy + j) = texel(p, c, i, j, idx);
                 }
         }
         out.push_back(std::move(mi));
@@ -395,44 +392,34 @@ std::vector<MapImage> IlluminationMaps::images() const {
     return out;
 }
 
-std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
-    std::vector<MapImage> out;
-    for (size_t k = 0; k < layout_->maps.size(); ++k) {
-        const Pyramid& p = layout_->maps[k];
+std::vector<MapImage> IlluminationMaps::images() const {
+    return layout_images([&](const Pyramid& p, int c, int i, int j, size_t idx) {
         const SurfaceMap& m = p.levels[0];
-        MapImage mi;
-        mi.surface = m.surface;
-        mi.name = layout_->info[k].name;
-        int charts = m.kind == MapKind::Planar ? int(m.charts.size())
-                     : m.kind == MapKind::Cube ? 6
-                                               : 1;
-        // A triangle of each chart, for the meshes' lookups.
-        std::vector<int> chart_prim(size_t(charts), 0);
-        for (size_t t = m.prim_chart.size(); t-- > 0;)
-            if (m.prim_chart[t] >= 0) chart_prim[size_t(m.prim_chart[t])] = int(t);
-        if (m.kind == MapKind::Cube)
-            mi.irradiance = Image(3 * m.resolution, 2 * m.resolution);
-        else
-            mi.irradiance = Image(m.width, m.height);
-        for (int c = 0; c < charts; ++c) {
-            GridRect r = m.chart_rect(c);
-            // Cube faces go to a 3 x 2 grid: +X -X +Y on top, -Y +Z -Z below.
-            int ox = m.kind == MapKind::Cube ? (c % 3) * m.resolution : r.x0;
-            int oy = m.kind == MapKind::Cube ? (c / 3) * m.resolution : r.y0;
-            for (int j = 0; j < r.h; ++j)
-                for (int i = 0; i < r.w; ++i) {
-                    size_t idx = m.texel_index(c, i, j);
-                    if (m.texel_area(c, idx) <= 0) continue;
-                    MapCoord centre{c, i + 0.5, j + 0.5};
-                    Vec3 x = from_map(m, centre);
-                    Vec3 n = tangent_frame(m, x, centre).n;
-                    mi.irradiance.at(ox + i, oy + j) =
-                        value(m.surface, x, chart_prim[size_t(c)], n);
-                }
+        Vec3 e = touched(p, 0) ? texel_irradiance(p, 0, c, idx) : Vec3(0.0);
+        MapCoord centre{c, i + 0.5, j + 0.5};
+        for (int l = 1; l < int(p.levels.size()); ++l)
+            if (touched(p, l)) e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
+        return e;
+    });
+}
+
+std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
+    // A triangle of each chart, for the meshes' lookups; found once per map.
+    const Pyramid* charted = nullptr;
+    std::vector<int> chart_prim;
+    return layout_images([&](const Pyramid& p, int c, int i, int j, size_t) {
+        const SurfaceMap& m = p.levels[0];
+        if (charted != &p) {
+            charted = &p;
+            chart_prim.assign(std::max<size_t>(1, m.charts.size()), 0);
+            for (size_t t = m.prim_chart.size(); t-- > 0;)
+                if (m.prim_chart[t] >= 0) chart_prim[size_t(m.prim_chart[t])] = int(t);
         }
-        out.push_back(std::move(mi));
-    }
-    return out;
+        MapCoord centre{c, i + 0.5, j + 0.5};
+        Vec3 x = from_map(m, centre);
+        int prim = m.kind == MapKind::Planar ? chart_prim[size_t(c)] : 0;
+        return value(m.surface, x, prim, tangent_frame(m, x, centre).n);
+    });
 }
 
 uint64_t IlluminationMaps::splats() const { return counters_->sum(&Counters::Shard::splats); }

@@ -143,6 +143,8 @@ class IlluminationMaps {
     void touch(const Pyramid& p, int level);
     bool touched(const Pyramid& p, int level) const;
     void splat_impl(const Splat& splat, SplatKernel kernel, int level);
+    template <typename TexelFn>
+    std::vector<MapImage> layout_images(TexelFn texel) const;
     Vec3 lookup(const Pyramid& p, int level, MapCoord c) const;
     Vec3 texel_irradiance(const Pyramid& p, int level, int chart, size_t index) const;
 };
