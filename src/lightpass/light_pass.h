@@ -39,6 +39,10 @@ struct LightPassTuning {
                                    // Gaussians of 0.6 spacing on a lattice sum to a field flat
                                    // to about 1e-3
     int max_crossings = 64;        // surfaces one shadow line may cross
+    // The shadow line's apex on a solid occluder (ALGORITHM.md 3.6): the chord's midpoint,
+    // hardened at contacts (pencil_tracer.cpp); off, the last crossing (the exit), the rule
+    // before issue 12, kept for measuring the two against each other.
+    bool chord_midpoint = true;
     double min_weight = 1e-3;      // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).

@@ -47,24 +47,30 @@ inline Vec3 footprint_on_plane(Vec3 axis, Vec3 e, double t, Vec3 n) {
     return (e - axis * (dot(e, n) / an)) * t;
 }
 
-// Two footprint vectors of the confusion disc: a cone of half-angle beta from an apex at
-// distance `tau` before the receiver along `axis`, as a Gaussian with the disc's variance
-// (a uniform disc of radius rho has sigma = rho / 2 per axis), laid on the receiver's
-// tangent plane: unstretched across the plane of incidence, stretched by 1 / cos(incidence)
-// along it.
+// The confusion disc (ALGORITHM.md 3.6): a cone of half-angle beta from an apex at distance
+// `tau` before the receiver along `axis` cuts the receiver's tangent plane in an ellipse of
+// semi-axes rho = tau tan(beta) across the plane of incidence and rho / cos(incidence) along
+// it. Returned as the two vectors that map the unit disc onto it.
 struct FootprintPair {
     Vec3 a, b;
     double area() const { return length(cross(a, b)); }
 };
 
-inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double sin_beta) {
+inline FootprintPair confusion_disc(Vec3 axis, Vec3 n, double tau, double sin_beta) {
     double tan_beta = sin_beta / std::sqrt(std::max(1e-300, 1 - sin_beta * sin_beta));
-    double sigma = 0.5 * tau * tan_beta;
+    double rho = tau * tan_beta;
     Vec3 w1 = cross(axis, n);
     if (length_squared(w1) < 1e-20) w1 = Frame(axis).s;
     w1 = normalize(w1);
     Vec3 w2 = cross(w1, axis);
-    return {w1 * sigma, footprint_on_plane(axis, w2 * sigma, 1.0, n)};
+    return {w1 * rho, footprint_on_plane(axis, w2 * rho, 1.0, n)};
+}
+
+// The same disc as the Gaussian of its variance (a uniform disc of radius rho has
+// sigma = rho / 2 per axis): the paper's kernel, and `--confusion-kernel gaussian`.
+inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double sin_beta) {
+    FootprintPair d = confusion_disc(axis, n, tau, sin_beta);
+    return {d.a * 0.5, d.b * 0.5};
 }
 
 }  // namespace penumbra

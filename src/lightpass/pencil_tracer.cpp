@@ -133,7 +133,7 @@ Tally& Tally::operator+=(const Tally& o) {
 }
 
 void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-                       const FootprintPair& fp, SplatList& list) const {
+                       const FootprintPair& fp, SplatList& list, const FootprintPair* disc) const {
     Splat s;
     s.surface = map;
     s.prim = hit.prim;
@@ -141,6 +141,10 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
     s.power = power;
     s.a = fp.a;
     s.b = fp.b;
+    if (disc) {
+        s.da = disc->a;
+        s.db = disc->b;
+    }
     list.add(maps, s);
 }
 
@@ -223,18 +227,50 @@ PathSummary PencilTracer::probe_corner(Vec3 dir, Tally& tally) const {
     return path.summary();
 }
 
+// The apex of the confusion cone (ALGORITHM.md 3.6) on a line that crossed a solid occluder,
+// for a receiver at `receiver`: the chord's midpoint between the occluder's entry and exit,
+// hardened at contacts.
+// - Why the midpoint. The penumbra is the luminaire's view of the occluder's silhouette, and
+//   lines up to rho inside the silhouette feed it. Treating the occluder as a thin sheet at the
+//   apex, the sheet must lie where the silhouette is: for a sphere the chord midpoints of all
+//   lines from the centre lie exactly in the plane of the silhouette circle (the plane through
+//   the occluder's centre across the line to the luminaire's centre), whatever the line's depth
+//   inside it. The exit point lies below that plane by half the chord, so deep lines get a tau
+//   too short (30% at 40% of the radius inside, under a luminaire of radius 0.6) and the entry
+//   point one too long. confusion_model.py: mean error of the blocked fraction 0.019 -> 0.009,
+//   0.042 -> 0.018, 0.079 -> 0.027 on plate1b's r025, r050 and r100 (Gaussian kernels);
+//   tests/exactness_test.cpp measures the renderer.
+// - Why hardened. Where the receiver is closer to the occluder's back than half the chord (a
+//   box on the floor, a sphere resting on it), the occluder's near part fills the receiver's
+//   view of the luminaire and the sheet model fails: a box's far wall next to its foot hides
+//   the whole luminaire, but the midpoint of a line that enters the box's top and leaves by
+//   that wall sits half the box up, and its wide kernel would pull light into the umbra at the
+//   foot. So tau is at most twice the distance from the exit: min(tau_mid, 2 tau_exit), which
+//   is the midpoint rule wherever the receiver is at least half a chord behind the occluder,
+//   continuous, and zero at a contact.
+// - Open surfaces (a disc, a quad) have no inside: entry and exit are the one crossing.
+namespace {
+constexpr double kContactHardening = 2;
+}
+
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
                                Sink& sink) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
-    Vec3 apex = hit.p;  // the last crossing before the receiver (ALGORITHM.md 3.8)
+    // The last crossing before the receiver (the exit), and where the solid it left was entered.
+    Vec3 exit = hit.p, entry = hit.p;
+    auto crossed = [&](const Hit& h) {
+        bool entering = !scene_.surface(h.surface).closed || dot(axis, h.ng) < 0;
+        if (entering) entry = h.p;
+        exit = h.p;
+    };
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
-    // the paper's form, with the pencil footprint convolved with the confusion. In the ratio
-    // form the occluded map O gets it positive, and the unoccluded map U gets every
-    // crossing, occluded or not, with the pencil footprint alone: U is the line density the
-    // analytic term stands for, so it must not depend on occlusion; and where refined and
-    // unrefined cells meet (there the confusion is narrow and O's kernels are the pencil's
-    // too) the uneven overlap of kernels of different widths is the same in O and U and
-    // cancels in O / U.
+    // the paper's form, with the pencil footprint convolved with the confusion disc (or the
+    // Gaussian of its variance). In the ratio form the occluded map O gets it positive, and
+    // the unoccluded map U gets every crossing, occluded or not, with the pencil footprint
+    // alone: U is the line density the analytic term stands for, so it must not depend on
+    // occlusion; and where refined and unrefined cells meet (there the confusion is narrow
+    // and O's kernels are the pencil's too) the uneven overlap of kernels of different widths
+    // is the same in O and U and cancels in O / U.
     auto deposit = [&](const Hit& h, bool occluded_line) {
         Side side = arrival_side(axis, h.ng);
         int map = sides_.map_index(h.surface, side);
@@ -244,15 +280,27 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
                                       footprint_on_plane(axis, dv, t, n)};
         if (occluded_line) {
-            FootprintPair fp = pencil_fp;
+            FootprintPair fp = pencil_fp, disc;
+            bool has_disc = false;
             if (options_.confusion) {
+                Vec3 apex = exit;
+                double tau = length(h.p - exit);
+                if (tuning_.chord_midpoint) {
+                    apex = (entry + exit) * 0.5;
+                    tau = std::min(length(h.p - apex), kContactHardening * tau);
+                }
                 double to_apex = length(apex - light_.center);
                 double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
-                FootprintPair conf = confusion_footprint(axis, n, length(h.p - apex), sin_beta);
-                fp = combine_footprints(fp, conf, n);
+                if (options_.confusion_kernel == ConfusionKernel::Disc) {
+                    disc = confusion_disc(axis, n, tau, sin_beta);
+                    has_disc = true;
+                } else {
+                    fp = combine_footprints(fp, confusion_footprint(axis, n, tau, sin_beta), n);
+                }
             }
             bool negate = options_.shadow_form == ShadowForm::Negative;
-            add(*occluded_, map, h, negate ? -power : power, fp, sink.list);
+            add(*occluded_, map, h, negate ? -power : power, fp, sink.list,
+                has_disc ? &disc : nullptr);
             ++sink.tally.counts.shadow_splats;
         }
         if (unoccluded_) {
@@ -262,6 +310,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         return true;
     };
     deposit(hit, false);
+    crossed(hit);
     for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         Ray ray = scene_.spawn_ray(hit, axis);
         hit = scene_.intersect(ray, kLightQuery);
@@ -269,7 +318,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (!hit.hit_surface()) return;
         ++sink.tally.by_surface[size_t(hit.surface)];
         if (deposit(hit, true)) sink.out.shadow = true;
-        apex = hit.p;
+        crossed(hit);
     }
 }
 
@@ -438,7 +487,8 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     Side side = arrival_side(d, hit.ng);
     int map = sides_.map_index(hit.surface, side);
     Vec3 nn = side == kFront ? hit.ng : -hit.ng;
-    FootprintPair fp;
+    FootprintPair fp, disc, spread;  // spread: the whole deposit's, as one Gaussian
+    bool has_disc = false;
     if (beam.from_diffuse) {
         // The spread of the emitting patch and the ray's cone, convolved.
         fp = combine_footprints({beam.pencil.dp[0], beam.pencil.dp[1]},
@@ -447,12 +497,22 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         double k = beam.kernel;
         fp = {beam.pencil.dp[0] * k, beam.pencil.dp[1] * k};
         if (beam.has_confusion) {
+            // The luminaire's image through the chain: the disc its 1-sigma differentials
+            // carry (twice them), or the Gaussian of its variance.
             FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
-            fp = combine_footprints(fp, conf, nn);
+            if (options_.confusion_kernel == ConfusionKernel::Disc) {
+                disc = {conf.a * 2.0, conf.b * 2.0};
+                has_disc = true;
+                spread = combine_footprints(fp, conf, nn);
+            } else {
+                fp = combine_footprints(fp, conf, nn);
+            }
         }
     }
+    if (!has_disc) spread = fp;
+    const FootprintPair* disc_or_none = has_disc ? &disc : nullptr;
     if (map >= 0) {
-        add(*indirect_, map, hit, beam.power, fp, sink.list);
+        add(*indirect_, map, hit, beam.power, fp, sink.list, disc_or_none);
         LightPassCounts& c = sink.tally.counts;
         if (beam.from_diffuse) {
             ++c.diffuse_splats;
@@ -464,7 +524,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         }
         // The copy --maps-out shows alone (not read by the eye pass).
         if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
-            add(*part, map, hit, beam.power, fp, sink.list);
+            add(*part, map, hit, beam.power, fp, sink.list, disc_or_none);
     }
     if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;
@@ -480,7 +540,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             if (sink.rng.uniform() >= q) return;
             power = power / q;
         }
-        shoot_diffuse(hit, nn, fp, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
+        shoot_diffuse(hit, nn, spread, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
 }
 

@@ -111,7 +111,8 @@ class PencilTracer {
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
                        Sink& sink) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-             const struct FootprintPair& fp, SplatList& list) const;
+             const struct FootprintPair& fp, SplatList& list,
+             const struct FootprintPair* disc = nullptr) const;
 
     // The probes' pieces: the shadow line of an exact ray from the centre (every surface it
     // crosses, and with a pencil the widest footprint along it), then the strongest branch of

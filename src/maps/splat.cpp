@@ -419,14 +419,191 @@ void cube_gaussian(const SurfaceMap& m, const KernelShape& k, const TangentFrame
     }
 }
 
+// The confusion disc (ALGORITHM.md 3.6): a uniform ellipse convolved with the pencil's
+// Gaussian. In the ellipse's own coordinates (where it is the unit disc) the Gaussian has
+// covariance S' = E^-1 S E^-T; its spread along the radial direction u, s = sqrt(u^T S' u),
+// sets the soft rim, and the weight at normalised radius r is disc_coverage(r / s, 1 / s),
+// the coverage of an isotropic Gaussian of that spread. Exact for a disc on a receiver facing
+// the line under a round Gaussian; elsewhere the Gaussian's anisotropy across the radial
+// direction is dropped, which bends the rim's curvature correction only (splat_test measures
+// the whole kernel against numerical convolution).
+constexpr double kDiscStep = 0.125;  // table spacing in sigma units, both axes
+constexpr double kDiscReach = 6;     // the table's rows reach r = a + 6 sigma
+constexpr double kDiscCut = 4;       // kernels end 4 sigma past the rim: Phi(-4) = 3e-5
+// A disc kernel goes to the pyramid level where its minor semi-axis is at least this many
+// texels (or the Gaussian's sigma is kLevelSigma / 2, whichever is coarser): the rim is then
+// smoothed by at least the 0.5 texel floor and the read-back's tent, about 5% of the radius
+// (a 1% wider variance), and a splat costs about pi (12 + 2)^2 texel writes at most.
+constexpr double kDiscLevelTexels = 12;
+// A disc under this multiple of the Gaussian's minor sigma is folded into it as the Gaussian
+// of its variance (a quarter of its semi-axes squared). Measured on the exactness tests
+// (tests/exactness_test.cpp): at 0.5, penumbrae under small luminaires (R/d = 0.02, discs of a
+// few texels next to refined pencils) got 2-3x the old error and light in the umbra, as the
+// disc kernels of O no longer matched U's pencil kernels where refinement grades; at 2 those
+// cases are back to within 0.3% of the Gaussian's and the wide ones keep the disc.
+constexpr double kDiscFold = 2;
+
+struct DiscTable {
+    int rows = 0, cols = 0;
+    std::vector<double> f;
+};
+
+const DiscTable& disc_table() {
+    static const DiscTable table = [] {
+        DiscTable t;
+        t.rows = int(std::lround(kDiscTableRadius / kDiscStep)) + 2;
+        t.cols = int(std::lround((kDiscTableRadius + kDiscReach) / kDiscStep)) + 2;
+        t.f.resize(size_t(t.rows) * size_t(t.cols));
+        for (int i = 0; i < t.rows; ++i)
+            for (int j = 0; j < t.cols; ++j)
+                t.f[size_t(i) * size_t(t.cols) + size_t(j)] =
+                    disc_coverage_exact(j * kDiscStep, i * kDiscStep);
+        return t;
+    }();
+    return table;
+}
+
+// The disc in texel units on one level: E maps the unit disc onto it, centred at (cx, cy).
+struct DiscTexels {
+    double e00 = 0, e01 = 0, e10 = 0, e11 = 0;  // columns: da and db in texels
+    double minor = 0, major = 0;                // its semi-axes (singular values of E)
+};
+
+DiscTexels disc_texels(const TangentFrame& f, Vec3 da, Vec3 db) {
+    DiscTexels d;
+    d.e00 = dot(da, f.e1) * f.texels_per_unit1;
+    d.e10 = dot(da, f.e2) * f.texels_per_unit2;
+    d.e01 = dot(db, f.e1) * f.texels_per_unit1;
+    d.e11 = dot(db, f.e2) * f.texels_per_unit2;
+    // Singular values from E E^T's eigenvalues.
+    double xx = d.e00 * d.e00 + d.e01 * d.e01, xy = d.e00 * d.e10 + d.e01 * d.e11,
+           yy = d.e10 * d.e10 + d.e11 * d.e11;
+    double m = 0.5 * (xx + yy), r = std::sqrt(0.25 * (xx - yy) * (xx - yy) + xy * xy);
+    d.major = std::sqrt(m + r);
+    d.minor = std::sqrt(std::max(0.0, m - r));
+    return d;
+}
+
+// Planar charts and bands: the disc kernel's weights, and its mirror images across borders.
+void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const DiscTexels& d,
+               Scratch& s) {
+    double det = d.e00 * d.e11 - d.e01 * d.e10;
+    if (!(std::abs(det) > 0)) return;
+    // E^-1, and S' = E^-1 S E^-T.
+    double i00 = d.e11 / det, i01 = -d.e01 / det, i10 = -d.e10 / det, i11 = d.e00 / det;
+    double t00 = i00 * k.sxx + i01 * k.sxy, t01 = i00 * k.sxy + i01 * k.syy;
+    double t10 = i10 * k.sxx + i11 * k.sxy, t11 = i10 * k.sxy + i11 * k.syy;
+    double pxx = t00 * i00 + t01 * i01, pxy = t00 * i10 + t01 * i11, pyy = t10 * i10 + t11 * i11;
+    double pm = 0.5 * (pxx + pyy);
+    double smax = std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
+    double reach = 1 + kDiscCut * smax;  // the support, in normalised radius
+    const double centre = disc_coverage(0, 1 / std::sqrt(std::max(pm, 1e-18)));
+    auto weight = [&](double dx, double dy) {
+        double yx = i00 * dx + i01 * dy, yy = i10 * dx + i11 * dy;
+        double r2 = yx * yx + yy * yy;
+        if (r2 >= reach * reach) return 0.0;
+        double s2 = r2 > 1e-18 ? (pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy) / r2 : pm;
+        double sg = std::sqrt(std::max(s2, 1e-18));
+        double r = std::sqrt(r2);
+        if (r > 1 + kDiscCut * sg) return 0.0;
+        // Each direction's profile scaled to one common centre value, so that a Gaussian
+        // wider along one axis than another does not give the kernel a ridge at its centre.
+        double w = disc_coverage(r / sg, 1 / sg) * (centre / disc_coverage(0, 1 / sg));
+        // The rim's curvature term: the isotropic profile holds phi(x) s / 2 of it, the true
+        // one phi(x) s_t^2 / (2 s), s_t the spread along the rim (kernels near the ends of a
+        // long ellipse, whose rim is sharply curved there, would be 5% off without it).
+        double st2 = std::max(0.0, 2 * pm - s2), x = (1 - r) / sg;
+        // The term is first order in s: it fades out by s = 1/2, where the profile is no
+        // longer a rim.
+        double fade = std::max(0.0, 1 - 2 * sg);
+        w += fade * std::exp(-0.5 * x * x) * (s2 - st2) / (2 * sg * std::sqrt(2 * kPi));
+        return std::max(w, 0.0);
+    };
+    GridRect rect = m.chart_rect(c.chart);
+    bool wrap = m.kind == MapKind::Band;
+    const float* area = m.kind == MapKind::Planar ? m.area_rel.data() : nullptr;
+    size_t stride = size_t(m.width);
+    // The support's half-extents in texels: the ellipse E (reach disc).
+    double hx = reach * std::sqrt(d.e00 * d.e00 + d.e01 * d.e01);
+    double hy = reach * std::sqrt(d.e10 * d.e10 + d.e11 * d.e11);
+    // One pass over the texels whose centre q has M(q) within the support (M the identity for
+    // the kernel itself, a mirror for its images).
+    auto pass = [&](const Mirror& mir) {
+        // Bounding box of M(support box): M is affine, so the images of its corners bound it.
+        double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+        for (int q = 0; q < 4; ++q) {
+            Vec2 p = mir.apply({c.x + (q & 1 ? hx : -hx), c.y + (q & 2 ? hy : -hy)});
+            x0 = std::min(x0, p.x);
+            x1 = std::max(x1, p.x);
+            y0 = std::min(y0, p.y);
+            y1 = std::max(y1, p.y);
+        }
+        int j0 = std::max(0, int(std::ceil(y0 - 0.5))),
+            j1 = std::min(rect.h - 1, int(std::floor(y1 - 0.5)));
+        int i0 = int(std::ceil(x0 - 0.5)), i1 = int(std::floor(x1 - 0.5));
+        if (!wrap) {
+            i0 = std::max(i0, 0);
+            i1 = std::min(i1, rect.w - 1);
+        } else if (i1 - i0 + 1 > rect.w) {
+            i0 = int(std::floor(c.x - 0.5 * rect.w));
+            i1 = i0 + rect.w - 1;
+        }
+        for (int j = j0; j <= j1; ++j) {
+            size_t row = size_t(rect.y0 + j) * stride;
+            for (int i = i0; i <= i1; ++i) {
+                Vec2 q = mir.apply({i + 0.5, j + 0.5});
+                double w = weight(q.x - c.x, q.y - c.y);
+                if (!(w > 0)) continue;
+                int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
+                size_t idx = row + size_t(rect.x0 + col);
+                double a = area ? double(area[idx]) : 1.0;
+                if (a > 0) s.push(idx, w * a);
+            }
+        }
+    };
+    pass(Mirror{});
+    // Borders: the covariance whose 3-sigma reach is the support's, so find_mirrors sees the
+    // kernel's true extent.
+    double f2 = reach * reach / 9;
+    GridKernel g{c.x, c.y, f2 * (d.e00 * d.e00 + d.e01 * d.e01),
+                 f2 * (d.e00 * d.e10 + d.e01 * d.e11), f2 * (d.e10 * d.e10 + d.e11 * d.e11)};
+    Mirrors mirrors = find_mirrors(m, c.chart, g);
+    for (int q = 0; q < mirrors.count; ++q) pass(mirrors.m[size_t(q)]);
+}
+
+}  // namespace
+
+namespace {
+
+// The covariance sum of footprint vectors (1 sigma each) on the tangent axes, world units.
+struct Cov2 {
+    double xx = 0, xy = 0, yy = 0;
+    void add(const TangentFrame& f, Vec3 v) {
+        double x = dot(v, f.e1), y = dot(v, f.e2);
+        xx += x * x;
+        xy += x * y;
+        yy += y * y;
+    }
+};
+
+KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel);
+
 }  // namespace
 
 KernelShape kernel_shape(const TangentFrame& f, Vec3 a, Vec3 b, SplatKernel kernel) {
-    double a1 = dot(a, f.e1), a2 = dot(a, f.e2), b1 = dot(b, f.e1), b2 = dot(b, f.e2);
+    Cov2 c;
+    c.add(f, a);
+    c.add(f, b);
+    return kernel_shape_of(f, c, kernel);
+}
+
+namespace {
+
+KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel) {
     double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
     KernelShape k;
     if (kernel == SplatKernel::Circular) {
-        double sxx = a1 * a1 + b1 * b1, sxy = a1 * a2 + b1 * b2, syy = a2 * a2 + b2 * b2;
+        double sxx = c.xx, sxy = c.xy, syy = c.yy;
         double m = 0.5 * (sxx + syy), d = 0.5 * (sxx - syy);
         double s2 = m + std::sqrt(d * d + sxy * sxy);  // the ellipse's larger axis, squared
         k.sxx = s2 * j1 * j1;
@@ -436,13 +613,9 @@ KernelShape kernel_shape(const TangentFrame& f, Vec3 a, Vec3 b, SplatKernel kern
         k.syy = std::max(k.syy, kMinVariance);
         return k;
     }
-    a1 *= j1;
-    b1 *= j1;
-    a2 *= j2;
-    b2 *= j2;
-    k.sxx = a1 * a1 + b1 * b1;
-    k.sxy = a1 * a2 + b1 * b2;
-    k.syy = a2 * a2 + b2 * b2;
+    k.sxx = c.xx * j1 * j1;
+    k.sxy = c.xy * j1 * j2;
+    k.syy = c.yy * j2 * j2;
     double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
     double rad = std::sqrt(d * d + k.sxy * k.sxy);
     double big = m + rad, small = m - rad;
@@ -471,8 +644,6 @@ KernelShape kernel_shape(const TangentFrame& f, Vec3 a, Vec3 b, SplatKernel kern
     return k;
 }
 
-namespace {
-
 // The bilinear lookup spreads every texel's irradiance with a tent, whose variance is 1/6
 // texel^2 per axis: a field deposited with covariance Sigma reads back with Sigma + I / 6. So
 // kernels are deposited with Sigma - I / 6 (as far as the minor-axis floor allows) and read
@@ -488,12 +659,56 @@ KernelShape deblurred(KernelShape k) {
     return k;
 }
 
+// How a splat's kernel is laid on one level: its Gaussian, and the confusion disc if it keeps
+// its own shape. The disc is folded into the Gaussian as the Gaussian of its variance where
+// the two would differ by little (a disc well under the Gaussian's width), with the paper's
+// circular kernels, and on discs and spheres, whose kernels are Gaussians only.
+struct LevelKernel {
+    KernelShape gauss;
+    DiscTexels disc;
+    bool has_disc = false;
+};
+
+LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat& sp,
+                         SplatKernel kernel) {
+    LevelKernel lk;
+    Cov2 c;
+    c.add(f, sp.a);
+    c.add(f, sp.b);
+    if (length_squared(sp.da) + length_squared(sp.db) > 0) {
+        lk.disc = disc_texels(f, sp.da, sp.db);
+        double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
+        KernelShape raw{c.xx * j1 * j1, c.xy * j1 * j2, c.yy * j2 * j2, false};
+        bool grid = m.kind == MapKind::Planar || m.kind == MapKind::Band;
+        if (kernel == SplatKernel::Circular || !grid ||
+            lk.disc.major < kDiscFold * minor_sigma(raw)) {
+            c.add(f, sp.da * 0.5);  // a uniform disc of radius rho has sigma rho / 2
+            c.add(f, sp.db * 0.5);
+        } else {
+            lk.has_disc = true;
+        }
+    }
+    lk.gauss = kernel_shape_of(f, c, kernel);
+    if (lk.has_disc && lk.gauss.bilinear) {
+        if (lk.disc.major < 0.5) {
+            lk.has_disc = false;  // everything under half a texel: the bilinear taps
+        } else {
+            lk.gauss.sxx = std::max(lk.gauss.sxx, kMinVariance);
+            lk.gauss.syy = std::max(lk.gauss.syy, kMinVariance);
+            lk.gauss.bilinear = false;
+        }
+    }
+    return lk;
+}
+
 // The weights of a splat on one level, at the point's coordinates c and tangent frame f there.
 void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame& f,
-            const KernelShape& shape, SplatKernel kernel, Scratch& s) {
+            const LevelKernel& lk, SplatKernel kernel, Scratch& s) {
     s.clear();
-    KernelShape k = deblurred(shape);
-    if (!k.bilinear) {
+    KernelShape k = deblurred(lk.gauss);
+    if (lk.has_disc) {
+        grid_disc(m, c, k, lk.disc, s);
+    } else if (!k.bilinear) {
         switch (m.kind) {
             case MapKind::Planar:
             case MapKind::Band:
@@ -521,10 +736,42 @@ void gather_on_level(std::span<const SurfaceMap* const> levels, int level, const
     const SurfaceMap& m = *levels[size_t(level)];
     MapCoord c = level == 0 ? c0 : to_level(*levels[0], m, c0);
     TangentFrame f = tangent_frame(m, sp.p, c);
-    gather(m, sp, c, f, kernel_shape(f, sp.a, sp.b, kernel), kernel, s);
+    gather(m, sp, c, f, level_kernel(m, f, sp, kernel), kernel, s);
 }
 
 }  // namespace
+
+double disc_coverage_exact(double r, double a) {
+    if (!(a > 0)) return 0;
+    // Over the disc's chords x = a sin t: the integral of phi(x - r) (2 Phi(h) - 1) dx with
+    // h = a cos t the chord's half-length and dx = h dt; the integrand vanishes smoothly at
+    // both ends, so the midpoint rule converges fast.
+    const int n = 128;
+    double sum = 0;
+    for (int q = 0; q < n; ++q) {
+        double t = kPi * ((q + 0.5) / n - 0.5);
+        double x = a * std::sin(t), h = a * std::cos(t);
+        sum += std::exp(-0.5 * (x - r) * (x - r)) * std::erf(h * (1 / std::sqrt(2.0))) * h;
+    }
+    return sum * (kPi / n) / std::sqrt(2 * kPi);
+}
+
+double disc_coverage(double r, double a) {
+    if (a >= kDiscTableRadius) {
+        double x = a - r;
+        return 0.5 * std::erfc(-x / std::sqrt(2.0)) -
+               std::exp(-0.5 * x * x) / (std::sqrt(2 * kPi) * 2 * a);
+    }
+    const DiscTable& t = disc_table();
+    double fa = a / kDiscStep, fr = r / kDiscStep;
+    int ia = std::min(int(fa), t.rows - 2), ir = int(fr);
+    if (ir >= t.cols - 1) return 0;
+    double wa = fa - ia, wr = fr - ir;
+    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
+    const double* row1 = row0 + t.cols;
+    return (1 - wa) * ((1 - wr) * row0[ir] + wr * row0[ir + 1]) +
+           wa * ((1 - wr) * row1[ir] + wr * row1[ir + 1]);
+}
 
 double minor_sigma(const KernelShape& k) {
     double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
@@ -553,9 +800,12 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
         // rounding their sides up, so sigma is rescaled by the actual resolutions.
         level = 0;
         TangentFrame f = tangent_frame(fine, sp.p, c);
-        KernelShape k = kernel_shape(f, sp.a, sp.b, kernel);
+        LevelKernel lk = level_kernel(fine, f, sp, kernel);
+        const KernelShape& k = lk.gauss;
         if (!k.bilinear) {
             double sigma = minor_sigma(k), r0 = fine.resolution;
+            if (lk.has_disc)
+                sigma = std::max(sigma, lk.disc.minor * (0.5 * kLevelSigma / kDiscLevelTexels));
             // Cube texels shrink towards the face corners (to 0.44 of the centre's side);
             // choosing by the local size would blend a field of equal kernels differently
             // across a face, so the nominal size 2 r / R decides.

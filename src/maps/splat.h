@@ -40,7 +40,19 @@ struct Splat {
     Vec3 p;               // world point on the surface
     Vec3 power{0.0};      // RGB watts; negative for shadow deposits
     Vec3 a{0.0}, b{0.0};  // footprint vectors (1 sigma), on the tangent plane at p
+    // The confusion disc (ALGORITHM.md 3.6): the ellipse {x da + y db : x^2 + y^2 <= 1} on the
+    // tangent plane, a uniform top hat convolved with the Gaussian of a, b. Zero: a Gaussian.
+    Vec3 da{0.0}, db{0.0};
 };
+
+// A uniform disc of radius `a` convolved with a unit Gaussian, at distance `r` from its
+// centre, over the disc's area: P(|X + r e| < a) for X a standard 2D normal (1 - Marcum's
+// Q1(r, a)). Tabulated for a < kDiscTableRadius, the curvature-corrected edge
+// Phi(a - r) - phi(a - r) / (2 a) beyond. Accurate to about 1e-3 (splat_test measures it).
+double disc_coverage(double r, double a);
+constexpr double kDiscTableRadius = 12;
+// The same by direct quadrature (slow; for the tests and the table).
+double disc_coverage_exact(double r, double a);
 
 // Accumulated power of a texel in fixed point: order-independent under concurrent atomic
 // adds, so maps are identical at any thread count (STYLE.md rule 10).

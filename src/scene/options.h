@@ -31,6 +31,11 @@ enum class ShadowForm {
 // speed trick (radius = the larger footprint axis).
 enum class SplatKernel { Elliptical, Circular };
 
+// Shape of the superquadric of confusion's kernel (ALGORITHM.md 3.6): the luminaire's true
+// footprint (a uniform disc, an ellipse on a tilted receiver, convolved with the pencil's
+// Gaussian), or the paper's Gaussian of the same variance.
+enum class ConfusionKernel { Disc, Gaussian };
+
 // The names of an enum's values, as the scene file and the flags spell them.
 template <typename E>
 struct EnumNames;
@@ -43,6 +48,11 @@ template <>
 struct EnumNames<ShadowForm> {
     static constexpr std::array<std::pair<std::string_view, ShadowForm>, 2> values{
         {{"negative", ShadowForm::Negative}, {"ratio", ShadowForm::Ratio}}};
+};
+template <>
+struct EnumNames<ConfusionKernel> {
+    static constexpr std::array<std::pair<std::string_view, ConfusionKernel>, 2> values{
+        {{"disc", ConfusionKernel::Disc}, {"gaussian", ConfusionKernel::Gaussian}}};
 };
 template <>
 struct EnumNames<SplatKernel> {
@@ -89,6 +99,9 @@ inline constexpr OptionRange at_least(double lo) {
       "Two-pass shadows: ratio, E (1 - O/U), or negative, the paper's negative deposits")         \
     X(confusion, bool, true, "--no-confusion", kAnyValue,                                         \
       "Two-pass: widen shadows and caustics by the luminaire's cone (off: point source)")         \
+    X(confusion_kernel, ConfusionKernel, ConfusionKernel::Disc, "--confusion-kernel", kAnyValue,  \
+      "Two-pass blur of penumbrae and area-source caustics: disc (the luminaire's footprint) "    \
+      "or gaussian (the paper's, of equal variance)")                                             \
     X(caustics, bool, true, "--no-caustics", kAnyValue,                                           \
       "Two-pass: light through mirrors and glass in the light pass")                              \
     X(bounces, int, 3, "--bounces", at_least(0),                                                  \
