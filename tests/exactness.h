@@ -58,6 +58,7 @@ struct ShadowErrors {
     double umbra = 0;      // mean two-pass / unoccluded where nothing of the luminaire is seen
     double umbra_max = 0;  // the largest of those
     int shadow_points = 0, umbra_points = 0;
+    int missed = 0;  // points whose receiver the eye pass's ray did not find (a bad window)
 };
 
 // Over an n x n grid of receiver points x = origin + s e1 + t e2 (s, t in [0, 1)), normal nrm.
@@ -74,6 +75,10 @@ inline ShadowErrors shadow_errors(const TwoPass& tp, const SphereLuminaire& l, V
             if (f > 0.999) continue;  // lit: not the shadow
             double e0 = unoccluded_irradiance(l, x, nrm).x;
             double e = twopass_irradiance(tp, x, nrm);
+            if (e == -1) {
+                ++out.missed;
+                continue;
+            }
             ++out.shadow_points;
             err += std::abs(e - f * e0);
             ref_err += 0.5 * std::abs(f0 - f1) * e0;

@@ -52,13 +52,14 @@ TwoPass two_pass(const Scene& s, const RenderSettings& options = direct_only()) 
     return TwoPass(s, options, ms);
 }
 
-Scene small_floor(Vec3 light, double radius) {
+Scene small_floor(Vec3 light, double radius, double half = 2.5) {
     Scene s = testing::lit_floor(0.5, light, radius, Rgb(400.0), 64);
-    s.shapes[0] = Shape{testing::floor_quad(2), 0, "floor"};
+    s.shapes[0] = Shape{testing::floor_quad(half), 0, "floor"};
     return s;
 }
 
 void print(const char* name, const ShadowErrors& e) {
+    EXPECT_EQ(e.missed, 0) << name << ": points off the receiver";
     std::printf(
         "%-34s L1 %.4f (quadrature noise %.4f)  umbra mean %.4f max %.4f  (%d points, %d umbra)\n",
         name, e.l1, e.reference, e.umbra, e.umbra_max, e.shadow_points, e.umbra_points);
@@ -107,17 +108,17 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
     EXPECT_LT(e.umbra, c.umbra);
 }
 
-// Measured: L1 0.0146 0.0102 0.0169 / 0.0094 0.0097 0.0130 / 0.0072 0.0090 0.0150, umbra
+// Measured: L1 0.0146 0.0102 0.0169 / 0.0094 0.0097 0.0130 / 0.0072 0.0090 0.0122, umbra
 // 0.0052 0.0068 0.0008 / 0.0054 0.0033 0 / 0.0040 0.0003 0 (heights 0.5, 1.0, 1.6, R/d 0.02,
 // 0.1, 0.3). Before (the exit apex, Gaussian kernels): L1 0.0119 0.0278 0.0653 / 0.0075 0.0305
-// 0.0561 / 0.0085 0.0341 0.0595.
+// 0.0561 / 0.0085 0.0341 0.0567.
 INSTANTIATE_TEST_SUITE_P(
     HeightsAndLuminaires, ExactnessSphere,
     ::testing::Values(SphereCase{0.5, 0.02, 0.016, 0.006}, SphereCase{0.5, 0.1, 0.011, 0.0075},
                       SphereCase{0.5, 0.3, 0.018, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.006},
                       SphereCase{1.0, 0.1, 0.01, 0.005}, SphereCase{1.0, 0.3, 0.014, 0.005},
                       SphereCase{1.6, 0.02, 0.01, 0.005}, SphereCase{1.6, 0.1, 0.01, 0.005},
-                      SphereCase{1.6, 0.3, 0.016, 0.005}),
+                      SphereCase{1.6, 0.3, 0.014, 0.005}),
     [](const ::testing::TestParamInfo<SphereCase>& info) {
         char name[32];
         std::snprintf(name, sizeof name, "h%02d_ratio%03d",
@@ -156,8 +157,8 @@ TEST(Exactness, BoxOnTheFloor) {
                                       unoccluded_irradiance(l, x, {0, 1, 0}).x);
         }
     std::printf("box on the floor: contact leak %.4f\n", leak);
-    // Missed: 6.5% (before: 7.2%); not yet understood (see issue 12's closing note).
-    EXPECT_LT(e.l1, 0.07);
+    // Missed: 1.62% (before: 2.33%).
+    EXPECT_LT(e.l1, 0.018);
     EXPECT_LT(e.umbra, 0.0075);  // missed: 0.67% (before 0.24%)
     EXPECT_LT(leak, 0.01);
 }
@@ -178,7 +179,7 @@ TEST(Exactness, TiltedReceiver) {
     ShadowErrors e =
         testing::shadow_errors(tp, l, {1.5, 0.2, -0.9}, {0, 1.6, 0}, {0, 0, 1.6}, {-1, 0, 0}, 28);
     print("tilted receiver (wall)", e);
-    EXPECT_LT(e.l1, 0.012);  // missed: 1.10% (before: 4.68%)
+    EXPECT_LT(e.l1, 0.0125);  // missed: 1.15% (before: 4.75%)
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -191,6 +192,29 @@ TEST(Exactness, LongThinRod) {
     print("long thin rod", e);
     EXPECT_LT(e.l1, 0.031);  // missed: 2.80% (before: 4.04%)
     EXPECT_LT(e.umbra, 0.005);
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// Consistency: more light rays, less error. The pencil's own kernel shrinks with its spacing
+// while the confusion disc stays the luminaire's, so the penumbra converges towards the
+// model's limit; over three doublings of the light rays the L1 falls at each step.
+TEST(Exactness, PenumbraErrorFallsAsLightRaysDouble) {
+    Scene s = sphere_case({1.0, 0.1, 0, 0});
+    double previous = INFINITY;
+    for (int64_t rays : {int64_t(1) << 16, int64_t(1) << 17, int64_t(1) << 18, int64_t(1) << 19}) {
+        TwoPass tp = two_pass(s, direct_only(rays));
+        ShadowErrors e = floor_errors(tp, s, -1.2, 0.6, -0.9, 0.9);
+        char name[64];
+        std::snprintf(name, sizeof name, "sphere h 1.0 R/d 0.10, %lld rays", (long long)rays);
+        print(name, e);
+        EXPECT_LT(e.l1, previous) << rays << " light rays";
+        previous = e.l1;
+    }
 }
 
 }  // namespace
