@@ -511,6 +511,11 @@ TEST(SceneParserErrors, RenderValidation) {
         parse_scene_string(with_render(R"({"max_depth": 3, "refine_texels": 0.5})"), "scene.json");
     EXPECT_EQ(s.render.max_depth, 3);
     EXPECT_DOUBLE_EQ(s.render.refine_texels, 0.5);
+    EXPECT_EQ(s.render.confusion_kernel, ConfusionKernel::Disc);
+    s = parse_scene_string(with_render(R"({"confusion_kernel": "gaussian"})"), "scene.json");
+    EXPECT_EQ(s.render.confusion_kernel, ConfusionKernel::Gaussian);
+    e = error_of(with_render(R"({"confusion_kernel": "box"})"));
+    EXPECT_CONTAINS(e, "render.confusion_kernel");
 }
 
 // ---------------------------------------------------------------------------------------------
