@@ -45,4 +45,18 @@ struct PassResult {
 PassResult render_passes(const PassSettings& s, const PixelSampler& sample,
                          const ProgressFn& progress);
 
+// Light a sample adds to some pixel other than its own (bdpt's light-tracing strategies).
+struct PixelSplat {
+    uint32_t pixel;  // y * width + x
+    Vec3 value;      // this pass's contribution; the image divides by the passes like a sample
+};
+using SplattingSampler = std::function<Vec3(int x, int y, int pass, Rng& rng, SampleCounts& counts,
+                                            std::vector<PixelSplat>& splats)>;
+
+// As render_passes, for samplers that also splat. Each tile collects its splats in a list of
+// its own; after each batch of tiles the lists are summed into the image in tile order, so
+// the image is the same at any thread count (no float atomics, no order of arrival).
+PassResult render_passes_splatting(const PassSettings& s, const SplattingSampler& sample,
+                                   const ProgressFn& progress);
+
 }  // namespace penumbra

@@ -9,6 +9,7 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
+#include "render/render_bdpt.h"
 
 namespace penumbra {
 
@@ -178,9 +179,10 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     auto t0 = std::chrono::steady_clock::now();
     TraceableScene traceable(scene);
     double build = seconds_since(t0);
-    RenderResult out = settings.method == Method::Path
-                           ? render_path(scene, traceable, settings, progress)
-                           : render_twopass(scene, traceable, settings, progress);
+    RenderResult out =
+        settings.method == Method::Path   ? render_path(scene, traceable, settings, progress)
+        : settings.method == Method::Bdpt ? render_bdpt(scene, traceable, settings, progress)
+                                          : render_twopass(scene, traceable, settings, progress);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
     return out;
 }

@@ -19,7 +19,7 @@
 
 namespace penumbra {
 
-enum class Method { Path, TwoPass };
+enum class Method { Path, TwoPass, Bdpt };
 
 // How the light pass keeps the obstructed part of the direct light (ALGORITHM.md 3.8).
 enum class ShadowForm {
@@ -41,8 +41,8 @@ template <typename E>
 struct EnumNames;
 template <>
 struct EnumNames<Method> {
-    static constexpr std::array<std::pair<std::string_view, Method>, 2> values{
-        {{"path", Method::Path}, {"twopass", Method::TwoPass}}};
+    static constexpr std::array<std::pair<std::string_view, Method>, 3> values{
+        {{"path", Method::Path}, {"twopass", Method::TwoPass}, {"bdpt", Method::Bdpt}}};
 };
 template <>
 struct EnumNames<ShadowForm> {
@@ -78,9 +78,9 @@ inline constexpr OptionRange at_least(double lo) {
 // clang-format off
 #define PENUMBRA_RENDER_OPTIONS(X)                                                                \
     X(method, Method, Method::TwoPass, "--method", kAnyValue,                                     \
-      "Integrator: twopass (the two-pass method) or path (the reference path tracer)")           \
+      "Integrator: twopass (the two-pass method), path or bdpt (the references)")                \
     X(spp, int, 0, "--spp", at_least(1),                                                          \
-      "Eye samples per pixel (default 4 for twopass, 64 for path)")                               \
+      "Eye samples per pixel (default 4 for twopass, 64 for path and bdpt)")                      \
     X(time_limit, double, 0, "--time-limit", at_least(0),                                         \
       "Stop after this many seconds (whole passes); with --spp, whichever comes first; 0 = none") \
     X(threads, int, 0, "--threads", at_least(0),                                                  \
@@ -88,7 +88,7 @@ inline constexpr OptionRange at_least(double lo) {
     X(seed, uint64_t, 1, "--seed", at_least(0),                                                   \
       "Random seed; same scene, seed and options give the same image")                            \
     X(max_depth, int, 8, "--max-depth", at_least(1),                                              \
-      "Scattering events per path (path) or specular bounces per eye ray (twopass)")              \
+      "Scattering events per path (path, bdpt) or specular bounces per eye ray (twopass)")        \
     X(exposure, double, 0, "--exposure", kAnyValue,                                               \
       "PNG exposure in stops (the EXR is never scaled)")                                          \
     X(light_rays, int64_t, 1 << 20, "--light-rays", at_least(1),                                  \
@@ -133,7 +133,7 @@ struct RenderSettings {
     bool keep_spots = false;  // return the spot diagram (--spot-diagram)
     bool keep_maps = false;   // return the maps' images (--maps-out)
 
-    int effective_spp() const { return spp > 0 ? spp : (method == Method::Path ? 64 : 4); }
+    int effective_spp() const { return spp > 0 ? spp : (method == Method::TwoPass ? 4 : 64); }
 };
 
 // A parsed option value, before it is stored: scene files and flags both end up here.
