@@ -115,8 +115,11 @@ void extend(const Context& c, std::vector<Vertex>& path, Vertex v) {
     const Vertex& at = path.back();
     const Vertex* before = path.size() >= 2 ? &path[path.size() - 2] : nullptr;
     if (at.delta) {
-        v.pdf_fwd = 1;
-        if (before) path[path.size() - 2].pdf_rev = 1;
+        // A delta BSDF picks its one direction with probability 1 per unit solid angle
+        // (Veach 10.3.5): the delta itself cancels between strategies, the geometry does not.
+        v.pdf_fwd = to_area(1, at, v);
+        if (before && before->kind != VertexKind::Camera)
+            path[path.size() - 2].pdf_rev = to_area(1, at, *before);
     } else {
         v.pdf_fwd = area_pdf(c, at, before, v);
         if (before && before->kind != VertexKind::Camera)
