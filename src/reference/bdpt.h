@@ -7,7 +7,8 @@
 //
 // Conventions (as the path tracer's): luminaires are opaque spheres that emit uniformly and
 // absorb what reaches them; diffuse surfaces reflect on both sides; mirror and glass are
-// delta BSDFs (never connected; their vertices count as 1 in the MIS densities, pbrt's rule).
+// delta BSDFs: never connected, and in MIS they pick their one direction with density 1 per
+// unit solid angle (the delta cancels between strategies; the geometry term does not).
 // Camera subpaths carry radiance, light subpaths importance: refraction scales radiance by
 // eta^2 (eta = n_incident / n_transmitted along the camera path) and importance not at all.
 #pragma once
@@ -45,10 +46,9 @@ namespace bdpt {
 
 enum class VertexKind { Camera, Light, Surface };
 
-// One vertex of a subpath. pdf_fwd is the area density (solid angle for nothing: always per
-// unit area at this vertex) with which its own subpath reached it; pdf_rev the density with
-// which the other direction would reach it from the next vertex. Both are 1 after a delta
-// scattering (the delta factors cancel between strategies that can both sample the path).
+// One vertex of a subpath. pdf_fwd is the density (per unit area at this vertex) with which
+// its own subpath reached it; pdf_rev the density with which a subpath from the other end
+// would reach it from the next vertex.
 struct Vertex {
     VertexKind kind = VertexKind::Surface;
     Hit hit;  // p, ng (outward for a luminaire, the surface's own for others)
