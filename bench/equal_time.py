@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Two-pass against the path tracer at equal wall-clock time, against a converged reference.
 
 Usage (paths relative to the repository):

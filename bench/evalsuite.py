@@ -10,8 +10,12 @@ The suite's scenes are scenes/*.json that have a sidecar scenes/NAME.windows.jso
       "twopass_args": ["--light-rays", "16384"]
     }
 
-Windows are fractions of the image width and height (y down from the top row), so they work
-at any resolution; `twopass_args` (optional) are extra flags for the two-pass render.
+Windows are fractions of the image width and height (y down from the top row) of the scene as
+written, so they work at any resolution (and at another aspect ratio: the vertical field of
+view is kept, so x fractions are mapped about the centre); `twopass_args` (optional) are extra
+flags for the two-pass render; `reference` (optional, "path" or "bdpt") picks the reference
+integrator, which is otherwise bdpt for scenes with mirror or glass materials (caustics) and
+the path tracer for the others.
 """
 
 import hashlib
@@ -56,9 +60,31 @@ def sidecar(name):
         return json.load(f)
 
 
-def scaled_scene(name, width, work_dir):
+def scene_json(name):
+    with open(os.path.join(SCENES, name + ".json")) as f:
+        return json.load(f)
+
+
+def reference_method(name):
+    """The sidecar's "reference", else bdpt where light meets mirrors or glass, else path."""
+    side = sidecar(name)
+    if "reference" in side:
+        if side["reference"] not in ("path", "bdpt"):
+            sys.exit("%s.windows.json: \"reference\" must be \"path\" or \"bdpt\"" % name)
+        return side["reference"]
+    specular = any(m.get("type") in ("mirror", "dielectric") for m in scene_json(name)["materials"])
+    return "bdpt" if specular else "path"
+
+
+def scene_aspect(name):
+    cam = scene_json(name)["camera"]
+    return cam["width"] / cam["height"]
+
+
+def scaled_scene(name, width, work_dir, height=None):
     """Writes a copy of scenes/NAME.json with the camera scaled to `width` (height in
-    proportion) and mesh paths made absolute, into work_dir; returns (path, w, h, key).
+    proportion, or `height`) and mesh paths made absolute, into work_dir; returns
+    (path, w, h, key).
     `key` hashes the scene text, its mesh files and the resolution, so a changed scene (or
     mesh) gets a new key."""
     src = os.path.join(SCENES, name + ".json")
@@ -67,7 +93,7 @@ def scaled_scene(name, width, work_dir):
     scene = json.loads(text)
     cam = scene["camera"]
     w = int(width) if width else cam["width"]
-    h = max(1, round(cam["height"] * w / cam["width"]))
+    h = int(height) if height else max(1, round(cam["height"] * w / cam["width"]))
     cam["width"], cam["height"] = w, h
     digest = hashlib.sha256(text.encode())
     for shape in scene["shapes"]:
@@ -84,8 +110,13 @@ def scaled_scene(name, width, work_dir):
     return path, w, h, key
 
 
-def pixel_window(frac, w, h):
-    """Fractions [x0, y0, x1, y1] to a half-open pixel window inside the image."""
+def pixel_window(frac, w, h, aspect=None):
+    """Fractions [x0, y0, x1, y1] to a half-open pixel window inside the image. `aspect` is
+    the scene's own width / height: at another aspect the same vertical field of view shows
+    more or less on the sides, so x fractions are scaled about the centre."""
+    if aspect:
+        k = aspect / (w / h)
+        frac = [0.5 + (frac[0] - 0.5) * k, frac[1], 0.5 + (frac[2] - 0.5) * k, frac[3]]
     x0 = max(0, min(w - 1, int(frac[0] * w)))
     y0 = max(0, min(h - 1, int(frac[1] * h)))
     x1 = max(x0 + 1, min(w, math.ceil(frac[2] * w)))

@@ -1,29 +1,40 @@
-#!/usr/bin/env python3
-"""The evaluation report: two-pass method against the path tracer at equal wall-clock time.
+#!/usr/bin/python3
+"""The evaluation report: two-pass, path tracer and bdpt at equal time, and error against time.
 
 Usage (from anywhere; paths are relative to the repository):
 
-    bench/report.py [--width 256] [--ref-spp 4096] [--ref-time-limit 0] [--time-scale 1]
-                    [--threads 0] [--binary build/penumbra] [--out bench/report.md] [SCENE ...]
+    bench/report.py [--width 256] [--height H] [--ref-spp 4096] [--ref-time-limit 0]
+                    [--time-scale 1] [--budgets 2,8,30] [--threads 0]
+                    [--binary build/penumbra] [--out bench/report.md] [SCENE ...]
 
 For each suite scene (scenes/NAME.json with scenes/NAME.windows.json; all if none is named):
 
 1. the converged reference, rendered or taken from the cache by bench/references.py
-   (--ref-spp samples per pixel per half, or --ref-time-limit seconds per half);
+   (--ref-spp samples per pixel per half, or --ref-time-limit seconds per half), by bdpt for
+   scenes with mirrors or glass and by the path tracer otherwise; its noise (relMSE between
+   its halves, whole and per window) is reported beside every error;
 2. a two-pass render with its defaults (plus the sidecar's "twopass_args"); its total seconds
    come from its --stats JSON;
-3. a path-traced render given `--time-limit` = those seconds (times --time-scale) and a
-   huge --spp, so both methods get the same wall-clock time;
-4. relMSE of both against the reference, over the whole image and over each named window of
-   the sidecar (fractions of the image, so any --width works); false-colour difference
-   images (`penumbra compare --diff`, one scale for both methods of a scene: a luminance
-   difference of the reference's mean shows full red);
-5. time per pass, rays by kind, map memory, and the paper's headline figure: shadow rays per
+3. path-traced and bdpt renders given `--time-limit` = those seconds (times --time-scale) and
+   a huge --spp, so the three methods get the same wall-clock time;
+4. relMSE of each against the reference, over the whole image and over each named window of
+   the sidecar (fractions of the image, so any size works); false-colour difference images
+   (`penumbra compare --diff`, one scale for the methods of a scene: a luminance difference of
+   the reference's mean shows full red);
+5. error against time (--budgets, seconds; "" for none): the path tracer and bdpt get each
+   budget as --time-limit, the two-pass the light pass that fits it (bench/equal_time.py's
+   calibration); a PNG plot per scene (matplotlib: `apt-get install python3-matplotlib`, or
+   scripts/setup.sh) with a panel for the whole image and one per window, and the reference's
+   noise as a dashed line: below it, differences stop meaning anything;
+6. time per pass, rays by kind, map memory, and the paper's headline figure: shadow rays per
    surface against the pixels the surface covers (the stats' "surfaces" rows).
 
-Writes the markdown report to --out (default bench/report.md), its PNGs to a folder beside
-it named like it (bench/report/), and the EXRs and stats JSON to bench/out/ (gitignored).
-Keep --width small (128-256) on a shared machine: every scene is rendered three times.
+--width alone keeps each scene's aspect ratio; --width 1280 --height 720 renders that size
+(the vertical field of view is kept and windows follow the content). Writes the markdown
+report to --out (default bench/report.md), its PNGs to a folder beside it named like it
+(bench/report/), and the EXRs and stats JSON to bench/out/ (gitignored). The run is CPU-heavy
+(every scene: three equal-time renders and three methods at each budget): on a shared machine
+run it under `nice -n 19` at a small size (--width 96 to 256).
 """
 
 import argparse
@@ -34,8 +45,12 @@ import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import equal_time  # noqa: E402
 import evalsuite as ev  # noqa: E402
 import references  # noqa: E402
+
+METHODS = ("twopass", "path", "bdpt")
+LABEL = {"twopass": "two-pass", "path": "path", "bdpt": "bdpt"}
 
 HUGE_SPP = 1 << 24
 
@@ -59,43 +74,108 @@ def fmt_g(v):
     return "%.3g" % v
 
 
+def errors_of(binary, exr, ref, windows, w, h, aspect, diff=None, diff_scale=None):
+    errs = {"whole": ev.compare(binary, exr, ref, diff=diff, diff_scale=diff_scale)}
+    for wname, frac in windows.items():
+        errs[wname] = ev.compare(binary, exr, ref, window=ev.pixel_window(frac, w, h, aspect))
+    return errs
+
+
 def render_scene(binary, name, a, img_dir, out_dir):
     side = ev.sidecar(name)
     ref = references.ensure_reference(binary, name, a.width, a.ref_spp, a.ref_time_limit,
-                                      a.threads)
+                                      a.threads, height=a.height)
     scene = ref["scene"]
     w, h = ref["width"], ref["height"]
-    res = {"name": name, "ref": ref, "width": w, "height": h, "methods": {}}
+    aspect = ev.scene_aspect(name)
+    windows = side.get("windows", {})
+    res = {"name": name, "ref": ref, "width": w, "height": h, "methods": {}, "budgets": []}
     shutil.copyfile(os.path.join(os.path.dirname(ref["path"]), "reference.png"),
                     os.path.join(img_dir, name + "-reference.png"))
 
     tp_args = ["--method", "twopass", "--seed", "7", "--threads", str(a.threads)]
     tp_args += side.get("twopass_args", [])
-    tp_exr = os.path.join(out_dir, name + "-twopass.exr")
-    tp = ev.render(binary, scene, tp_exr, png=os.path.join(img_dir, name + "-twopass.png"),
-                   stats=os.path.join(out_dir, name + "-twopass-stats.json"), args=tp_args)
-    budget = tp["seconds"]["total"] * a.time_scale
-    pt_args = ["--method", "path", "--seed", "7", "--threads", str(a.threads),
-               "--spp", str(HUGE_SPP), "--time-limit", "%.3f" % budget]
-    pt_exr = os.path.join(out_dir, name + "-path.exr")
-    pt = ev.render(binary, scene, pt_exr, png=os.path.join(img_dir, name + "-path.png"),
-                   stats=os.path.join(out_dir, name + "-path-stats.json"), args=pt_args)
-    res["args"] = {"twopass": tp_args, "path": pt_args}
+    exrs = {m: os.path.join(out_dir, "%s-%s.exr" % (name, m)) for m in METHODS}
+    stats = {}
+    stats["twopass"] = ev.render(binary, scene, exrs["twopass"],
+                                 png=os.path.join(img_dir, name + "-twopass.png"),
+                                 stats=os.path.join(out_dir, name + "-twopass-stats.json"),
+                                 args=tp_args)
+    budget = stats["twopass"]["seconds"]["total"] * a.time_scale
+    res["args"] = {"twopass": tp_args}
+    for m in ("path", "bdpt"):
+        args = ["--method", m, "--seed", "7", "--threads", str(a.threads),
+                "--spp", str(HUGE_SPP), "--time-limit", "%.3f" % budget]
+        stats[m] = ev.render(binary, scene, exrs[m], png=os.path.join(img_dir, "%s-%s.png" % (name, m)),
+                             stats=os.path.join(out_dir, "%s-%s-stats.json" % (name, m)), args=args)
+        res["args"][m] = args
 
-    whole = ev.compare(binary, tp_exr, ref["path"])
-    scale = max(whole["mean_b"], 1e-6)
-    windows = side.get("windows", {})
-    for method, exr, stats in (("twopass", tp_exr, tp), ("path", pt_exr, pt)):
-        errs = {"whole": ev.compare(binary, exr, ref["path"],
-                                    diff=os.path.join(img_dir, "%s-%s-diff.png" % (name, method)),
-                                    diff_scale=scale)}
-        for wname, frac in windows.items():
-            errs[wname] = ev.compare(binary, exr, ref["path"], window=ev.pixel_window(frac, w, h))
-        res["methods"][method] = {"stats": stats, "errors": errs}
-    sys.stderr.write("report: %s two-pass %.2f s relMSE %.3g | path %d spp relMSE %.3g\n"
-                     % (name, tp["seconds"]["total"], res["methods"]["twopass"]["errors"]["whole"]["relmse"],
-                        pt["samples_per_pixel"], res["methods"]["path"]["errors"]["whole"]["relmse"]))
+    scale = max(ev.compare(binary, exrs["twopass"], ref["path"])["mean_b"], 1e-6)
+    for m in METHODS:
+        errs = errors_of(binary, exrs[m], ref["path"], windows, w, h, aspect,
+                         diff=os.path.join(img_dir, "%s-%s-diff.png" % (name, m)), diff_scale=scale)
+        res["methods"][m] = {"stats": stats[m], "errors": errs}
+    sys.stderr.write("report: %s %.2f s each: %s\n" % (name, budget, ", ".join(
+        "%s relMSE %.3g" % (m, res["methods"][m]["errors"]["whole"]["relmse"]) for m in METHODS)))
+
+    # Error against time.
+    work = os.path.join(out_dir, "budgets")
+    os.makedirs(work, exist_ok=True)
+    for t in a.budget_list:
+        row = {"budget": t, "methods": {}}
+        tp = os.path.join(work, "%s-twopass-%g.exr" % (name, t))
+        rays, st = equal_time.twopass_within(binary, scene, tp, t,
+                                             ["--threads", str(a.threads)] + list(side.get("twopass_args", [])))
+        row["methods"]["twopass"] = {"exr": tp, "stats": st, "settings": "%d pencils" % rays}
+        for m in ("path", "bdpt"):
+            exr = os.path.join(work, "%s-%s-%g.exr" % (name, m, t))
+            st = ev.render(binary, scene, exr, stats=exr + ".json",
+                           args=["--method", m, "--seed", "11", "--threads", str(a.threads),
+                                 "--spp", str(HUGE_SPP), "--time-limit", str(t)])
+            row["methods"][m] = {"exr": exr, "stats": st, "settings": "%d spp" % st["samples_per_pixel"]}
+        for m, r in row["methods"].items():
+            r["errors"] = errors_of(binary, r["exr"], ref["path"], windows, w, h, aspect)
+        res["budgets"].append(row)
+        sys.stderr.write("report: %s at %g s: %s\n" % (name, t, ", ".join(
+            "%s %.3g" % (m, row["methods"][m]["errors"]["whole"]["relmse"]) for m in METHODS)))
+    if res["budgets"]:
+        res["plot"] = plot_scene(res, windows, img_dir)
     return res
+
+
+def plot_scene(res, windows, img_dir):
+    """Error against time, a panel for the whole image and one per window; returns the file
+    name (in img_dir) or None without matplotlib."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        sys.stderr.write("report: no matplotlib (apt-get install python3-matplotlib): no plots\n")
+        return None
+    panels = ["whole"] + list(windows)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.6 * len(panels), 3.4), squeeze=False)
+    for ax, panel in zip(axes[0], panels):
+        for m, style in zip(METHODS, ("o-", "s-", "^-")):
+            xs = [r["methods"][m]["stats"]["seconds"]["total"] for r in res["budgets"]]
+            ys = [max(r["methods"][m]["errors"][panel]["relmse"], 1e-9) for r in res["budgets"]]
+            ax.plot(xs, ys, style, label=LABEL[m])
+        noise = references.reference_noise(res["ref"], None if panel == "whole" else panel)
+        if noise:
+            ax.axhline(noise, color="grey", linestyle="--", label="reference noise")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("seconds")
+        ax.set_title(panel)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("relMSE against the reference")
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("%s (%dx%d)" % (res["name"], res["width"], res["height"]))
+    fig.tight_layout()
+    name = res["name"] + "-error-time.png"
+    fig.savefig(os.path.join(img_dir, name), dpi=90)
+    plt.close(fig)
+    return name
 
 
 def write_report(results, a, out_md, img_rel):
@@ -105,59 +185,95 @@ def write_report(results, a, out_md, img_rel):
             if wn not in window_names:
                 window_names.append(wn)
     L = []
-    L.append("# Evaluation: two-pass method against the path tracer at equal time\n")
+    L.append("# Evaluation: two-pass, path tracer and bdpt at equal time\n")
     L.append("Generated by `bench/report.py %s` on %s, revision %s.\n"
              % (" ".join(sys.argv[1:]), datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
                 git_revision()))
     L.append("Each scene is rendered by the two-pass method with its defaults; the path tracer "
-             "then gets the same wall-clock time (`--time-limit`, whole passes). Both are "
-             "compared with a converged path-traced reference (`bench/references.py`: two "
-             "independent halves, averaged). relMSE = mean of (a - b)^2 / (b^2 + 0.01) over "
-             "pixels and channels. Windows are the named regions of each scene's "
-             "`scenes/NAME.windows.json`. \"ref. noise\" is the reference's own estimated "
-             "relMSE: errors near it are below what this reference can resolve.\n")
+             "and the bidirectional path tracer then get the same wall-clock time "
+             "(`--time-limit`, whole passes). All are compared with a converged reference "
+             "(`bench/references.py`: two independent halves, averaged; bdpt for scenes with "
+             "mirrors or glass, the path tracer otherwise). relMSE = mean of (a - b)^2 / "
+             "(b^2 + 0.01) over pixels and channels. Windows are the named regions of each "
+             "scene's `scenes/NAME.windows.json`. \"ref. noise\" is the reference's own "
+             "estimated relMSE (relMSE between its halves / 4): errors near it are below what "
+             "this reference can resolve.\n")
 
-    L.append("## Error (relMSE against the reference)\n")
-    head = "| scene | size | ref. spp x2 | ref. noise | method | seconds | spp | whole |"
+    L.append("## References and their noise\n")
+    L.append("The aim is a reference noise of at most 1e-3 in every window; windows above it "
+             "are marked.\n")
+    L.extend(references.noise_table([(r["name"], r["ref"]) for r in results]))
+    L.append("")
+
+    L.append("## Error at equal time (relMSE against the reference; ref. noise in brackets)\n")
+    head = "| scene | size | method | seconds | spp | whole |"
     head += "".join(" %s |" % wn for wn in window_names)
     L.append(head)
-    L.append("|" + "---|" * (8 + len(window_names)))
+    L.append("|" + "---|" * (6 + len(window_names)))
     for r in results:
-        for method in ("twopass", "path"):
+        for method in METHODS:
             m = r["methods"][method]
-            cells = ["%s" % r["name"], "%dx%d" % (r["width"], r["height"]),
-                     str(r["ref"]["spp_per_half"]), fmt_g(r["ref"]["relmse_reference_estimate"]),
-                     "two-pass" if method == "twopass" else "path",
+            noise = references.reference_noise(r["ref"])
+            cells = [r["name"], "%dx%d" % (r["width"], r["height"]), LABEL[method],
                      "%.2f" % m["stats"]["seconds"]["total"], str(m["stats"]["samples_per_pixel"]),
-                     fmt_g(m["errors"]["whole"]["relmse"])]
+                     "%s (%s)" % (fmt_g(m["errors"]["whole"]["relmse"]), fmt_g(noise))]
             for wn in window_names:
                 e = m["errors"].get(wn)
-                cells.append(fmt_g(e["relmse"]) if e else "")
+                n = references.reference_noise(r["ref"], wn)
+                cells.append("%s (%s)" % (fmt_g(e["relmse"]), fmt_g(n) if n is not None else "-")
+                             if e else "")
             L.append("| " + " | ".join(cells) + " |")
     L.append("")
 
+    if any(r["budgets"] for r in results):
+        L.append("## Error against time\n")
+        L.append("Path tracer and bdpt with `--time-limit` = the budget; the two-pass with the "
+                 "light pass that fits it (its seconds are what it took). The plots show the "
+                 "same figures with the reference's noise as a dashed line.\n")
+        head = "| scene | budget | method | seconds | settings | whole |"
+        head += "".join(" %s |" % wn for wn in window_names)
+        L.append(head)
+        L.append("|" + "---|" * (6 + len(window_names)))
+        for r in results:
+            for row in r["budgets"]:
+                for method in METHODS:
+                    m = row["methods"][method]
+                    cells = [r["name"], "%g s" % row["budget"], LABEL[method],
+                             "%.2f" % m["stats"]["seconds"]["total"], m["settings"],
+                             fmt_g(m["errors"]["whole"]["relmse"])]
+                    for wn in window_names:
+                        e = m["errors"].get(wn)
+                        cells.append(fmt_g(e["relmse"]) if e else "")
+                    L.append("| " + " | ".join(cells) + " |")
+        L.append("")
+        for r in results:
+            if r.get("plot"):
+                L.append("![%s: error against time](%s/%s)\n" % (r["name"], img_rel, r["plot"]))
+
     L.append("## Time per pass (seconds)\n")
-    L.append("| scene | method | scene build | map layout | light pass | eye pass | path tracing | total |")
-    L.append("|---|---|---|---|---|---|---|---|")
+    cols = ["scene build", "map layout", "light pass", "eye pass", "path tracing", "bdpt", "total"]
+    L.append("| scene | method | " + " | ".join(cols) + " |")
+    L.append("|---|---|" + "---|" * len(cols))
     for r in results:
-        for method in ("twopass", "path"):
+        for method in METHODS:
             s = r["methods"][method]["stats"]["seconds"]
-            cols = ["scene build", "map layout", "light pass", "eye pass", "path tracing", "total"]
-            L.append("| %s | %s | %s |" % (r["name"], method,
+            L.append("| %s | %s | %s |" % (r["name"], LABEL[method],
                                            " | ".join("%.3f" % s[c] if c in s else "" for c in cols)))
     L.append("")
 
     L.append("## Rays by kind, map memory\n")
+    L.append("bdpt counts its camera subpaths as camera and bounce rays, its light subpaths as "
+             "light rays and every connection (light tracing's included) as a shadow ray.\n")
     kinds = ["camera", "shadow", "bounce", "feeler", "light", "caustic", "diffuse", "total"]
     L.append("| scene | method | " + " | ".join(kinds) + " | shadow rays / pixel | map memory (MiB) |")
     L.append("|---|---|" + "---|" * (len(kinds) + 2))
     for r in results:
-        for method in ("twopass", "path"):
+        for method in METHODS:
             st = r["methods"][method]["stats"]
             fig = st.get("figures", {})
             mem = fig.get("map_memory_bytes")
             L.append("| %s | %s | %s | %s | %s |" % (
-                r["name"], method, " | ".join(fmt_int(st["rays"][k]) for k in kinds),
+                r["name"], LABEL[method], " | ".join(fmt_int(st["rays"][k]) for k in kinds),
                 "%.2f" % fig.get("shadow_rays_per_pixel", 0),
                 "%.1f" % (mem / 2**20) if mem is not None else ""))
     L.append("")
@@ -183,14 +299,14 @@ def write_report(results, a, out_md, img_rel):
 
     L.append("## Images\n")
     L.append("Difference images: |luminance difference| in false colour (black, blue, green, "
-             "yellow, red = the reference's mean luminance or more), the same scale for both "
-             "methods of a scene.\n")
-    L.append("| scene | reference | two-pass | path, equal time | two-pass diff | path diff |")
-    L.append("|---|---|---|---|---|---|")
+             "yellow, red = the reference's mean luminance or more), the same scale for the "
+             "three methods of a scene.\n")
+    L.append("| scene | reference | two-pass | path, equal time | bdpt, equal time | two-pass diff | path diff | bdpt diff |")
+    L.append("|---|---|---|---|---|---|---|---|")
     for r in results:
         n = r["name"]
-        imgs = ["%s-reference.png" % n, "%s-twopass.png" % n, "%s-path.png" % n,
-                "%s-twopass-diff.png" % n, "%s-path-diff.png" % n]
+        imgs = ["%s-reference.png" % n] + ["%s-%s.png" % (n, m) for m in METHODS] + \
+               ["%s-%s-diff.png" % (n, m) for m in METHODS]
         L.append("| %s | %s |" % (n, " | ".join("![](%s/%s)" % (img_rel, i) for i in imgs)))
     L.append("")
     with open(out_md, "w") as f:
@@ -202,6 +318,9 @@ def main():
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenes", nargs="*", help="suite scene names (default: all)")
     p.add_argument("--width", type=int, default=256, help="image width (height in proportion)")
+    p.add_argument("--height", type=int, help="image height (e.g. --width 1280 --height 720)")
+    p.add_argument("--budgets", default="2,8,30",
+                   help="seconds for the error-against-time plot, comma-separated (\"\" = none)")
     p.add_argument("--ref-spp", type=int, default=4096, help="reference spp per half")
     p.add_argument("--ref-time-limit", type=float, default=0, help="reference seconds per half")
     p.add_argument("--time-scale", type=float, default=1.0,
@@ -210,6 +329,7 @@ def main():
     p.add_argument("--binary", help="penumbra executable (default: build/penumbra)")
     p.add_argument("--out", default=os.path.join(ev.REPO, "bench", "report.md"))
     a = p.parse_args()
+    a.budget_list = [float(b) for b in a.budgets.split(",") if b.strip()]
     binary = ev.find_binary(a.binary)
     out_md = os.path.abspath(a.out)
     img_dir = os.path.splitext(out_md)[0]
