@@ -65,6 +65,25 @@ TEST_F(Cli, RendersAGoodScene) {
     EXPECT_TRUE(fs::exists(out));
 }
 
+TEST_F(Cli, BdptRendersAndCountsItsRaysByKind) {
+    std::string out = (dir / "out.exr").string(), stats = (dir / "stats.json").string();
+    Outcome r = run("render '" + scene() + "' -o '" + out + "' --method bdpt --spp 2 --stats '" +
+                    stats + "' --quiet");
+    ASSERT_EQ(r.status, 0) << r.output;
+    std::ifstream f(stats);
+    std::string json((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    EXPECT_NE(json.find("\"method\": \"bdpt\""), std::string::npos) << json;
+    EXPECT_NE(json.find("\"samples_per_pixel\": 2"), std::string::npos) << json;
+    // 8 x 8 pixels, 2 passes: one light subpath per sample, each at least one ray.
+    auto count = [&](const std::string& key) {
+        size_t at = json.find("\"" + key + "\": ");
+        return at == std::string::npos ? -1L : std::stol(json.substr(at + key.size() + 4));
+    };
+    EXPECT_EQ(count("camera"), 128);
+    EXPECT_GE(count("light"), 128);
+    EXPECT_GT(count("shadow"), 0);
+}
+
 TEST_F(Cli, OutOfRangeFlagSaysWhatIsExpected) {
     std::string out = (dir / "out.exr").string();
     Outcome r = run("render '" + scene() + "' -o '" + out + "' --spp -1");

@@ -494,7 +494,7 @@ TEST(SceneParserErrors, RenderValidation) {
     std::string e = error_of(with_render(R"({"method": "photon"})"));
     EXPECT_CONTAINS(e,
                     "scene.json:9:24: error: render.method: unknown method 'photon'; expected one "
-                    "of: path, twopass");
+                    "of: path, twopass, bdpt");
     e = error_of(with_render(R"({"spp": 0})"));
     EXPECT_CONTAINS(e, "scene.json:9:21: error: render.spp: expected an integer >= 1, found 0");
     e = error_of(with_render(R"({"seed": -3})"));
