@@ -59,7 +59,7 @@ def main():
     for name in ev.suite_scenes(a.scenes):
         meta = references.ensure_reference(binary, name, a.width, a.ref_spp)
         side = ev.sidecar(name)
-        extra = list(side.get("twopass_args", []))
+        extra = ev.without_light_rays(side.get("twopass_args", []))
         windows = side.get("windows", {})
         w, h = meta["width"], meta["height"]
         cols = ["whole"] + list(windows)

@@ -124,6 +124,19 @@ def pixel_window(frac, w, h, aspect=None):
     return x0, y0, x1, y1
 
 
+def without_light_rays(args):
+    """The sidecar's two-pass flags without --light-rays, which a budget run chooses itself."""
+    out, skip = [], False
+    for x in args:
+        if skip:
+            skip = False
+        elif x == "--light-rays":
+            skip = True
+        else:
+            out.append(x)
+    return out
+
+
 def run(cmd, quiet=True):
     """Runs a command; on failure prints its output and stops."""
     r = subprocess.run(cmd, capture_output=True, text=True)

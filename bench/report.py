@@ -39,6 +39,7 @@ run it under `nice -n 19` at a small size (--width 96 to 256).
 
 import argparse
 import datetime
+import json
 import os
 import shutil
 import subprocess
@@ -125,7 +126,8 @@ def render_scene(binary, name, a, img_dir, out_dir):
         row = {"budget": t, "methods": {}}
         tp = os.path.join(work, "%s-twopass-%g.exr" % (name, t))
         rays, st = equal_time.twopass_within(binary, scene, tp, t,
-                                             ["--threads", str(a.threads)] + list(side.get("twopass_args", [])))
+                                             ["--threads", str(a.threads)] + ev.without_light_rays(
+                                                 side.get("twopass_args", [])))
         row["methods"]["twopass"] = {"exr": tp, "stats": st, "settings": "%d pencils" % rays}
         for m in ("path", "bdpt"):
             exr = os.path.join(work, "%s-%s-%g.exr" % (name, m, t))
@@ -328,6 +330,9 @@ def main():
     p.add_argument("--threads", type=int, default=0)
     p.add_argument("--binary", help="penumbra executable (default: build/penumbra)")
     p.add_argument("--out", default=os.path.join(ev.REPO, "bench", "report.md"))
+    p.add_argument("--resume", action="store_true",
+                   help="take scenes already done at this size from bench/out/results/ "
+                        "(after an interrupted run)")
     a = p.parse_args()
     a.budget_list = [float(b) for b in a.budgets.split(",") if b.strip()]
     binary = ev.find_binary(a.binary)
@@ -337,8 +342,19 @@ def main():
     os.makedirs(img_dir, exist_ok=True)
     os.makedirs(out_dir, exist_ok=True)
     results = []
+    done_dir = os.path.join(out_dir, "results")
+    os.makedirs(done_dir, exist_ok=True)
     for n in ev.suite_scenes(a.scenes):
-        results.append(render_scene(binary, n, a, img_dir, out_dir))
+        done = os.path.join(done_dir, "%s-%s.json" % (n, a.width if not a.height else
+                                                       "%dx%d" % (a.width, a.height)))
+        if a.resume and os.path.exists(done):
+            with open(done) as f:
+                results.append(json.load(f))
+            sys.stderr.write("report: %s taken from %s\n" % (n, os.path.relpath(done)))
+        else:
+            results.append(render_scene(binary, n, a, img_dir, out_dir))
+            with open(done, "w") as f:
+                json.dump(results[-1], f)
         # Rewritten after every scene, so an interrupted run still leaves a report.
         write_report(results, a, out_md, os.path.basename(img_dir))
     sys.stderr.write("report: wrote %s and %s/\n" % (os.path.relpath(out_md), os.path.relpath(img_dir)))
