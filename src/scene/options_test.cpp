@@ -61,7 +61,7 @@ TEST(Options, ChecksSayWhatIsExpected) {
     EXPECT_EQ(check_option(option("refine_texels"), 0.0), "expected a positive number, found 0");
     EXPECT_EQ(check_option(option("time_limit"), -1.0), "expected a number >= 0, found -1");
     EXPECT_EQ(check_option(option("method"), std::string("photon")),
-              "unknown method 'photon'; expected one of: path, twopass");
+              "unknown method 'photon'; expected one of: path, twopass, bdpt");
     // An int member cannot hold more than 2^31 - 1.
     EXPECT_NE(check_option(option("spp"), int64_t(1) << 40), "");
     EXPECT_EQ(check_option(option("light_rays"), int64_t(1) << 40), "");
