@@ -10,13 +10,20 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 
+# ASan + UBSan over everything we compile (scripts/sanitize.sh).
+option(PENUMBRA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(PENUMBRA_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(embree 3 REQUIRED)
 find_package(TBB REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(PNG REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(tinyobjloader REQUIRED)
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 
@@ -36,7 +43,7 @@ list(FILTER PENUMBRA_IO_SOURCES EXCLUDE REGEX "_test\\.cpp$")
 add_library(penumbra_io STATIC ${PENUMBRA_IO_SOURCES})
 target_compile_options(penumbra_io PRIVATE -Wall -Wextra)
 target_link_libraries(penumbra_io PUBLIC penumbra_core nlohmann_json::nlohmann_json
-  OpenEXR::OpenEXR PNG::PNG tinyobjloader::tinyobjloader)
+  OpenEXR::OpenEXR PNG::PNG)
 
 file(GLOB PENUMBRA_APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 list(FILTER PENUMBRA_APP_SOURCES EXCLUDE REGEX "_test\\.cpp$")
@@ -68,3 +75,9 @@ endif()
 add_executable(penumbra_adaptive_study bench/adaptive/adaptive_study.cpp)
 target_link_libraries(penumbra_adaptive_study PRIVATE penumbra_io CLI11::CLI11)
 target_include_directories(penumbra_adaptive_study PRIVATE ${CMAKE_SOURCE_DIR})
+
+# libFuzzer harnesses of the scene, OBJ and PLY readers (clang; scripts/fuzz.sh).
+option(PENUMBRA_FUZZ "Build the libFuzzer harnesses in fuzz/ (needs clang)" OFF)
+if(PENUMBRA_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 packages=(cmake ninja-build g++ libembree-dev libtbb-dev libopenexr-dev libpng-dev
-          nlohmann-json3-dev libcli11-dev libtinyobjloader-dev libgtest-dev libbenchmark-dev
+          nlohmann-json3-dev libcli11-dev libgtest-dev libbenchmark-dev
           python3-matplotlib)  # the last for bench/report.py's error-against-time plots
 missing=()
 for p in "${packages[@]}"; do

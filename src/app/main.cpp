@@ -1,18 +1,25 @@
 // The penumbra command line: `render` a scene file to images, `compare` two EXR images.
+#include <signal.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
+#include <new>
 
 #include "app/average_command.h"
 #include "app/progress_bar.h"
 #include "core/image_metrics.h"
+#include "core/interrupt.h"
 #include "io/image_io.h"
 #include "io/scene_parser.h"
 #include "io/stats_io.h"
+#include "render/limits.h"
 #include "render/render.h"
 
 namespace fs = std::filesystem;
@@ -27,6 +34,55 @@ struct RenderArgs {
     bool quiet = false;
     std::vector<std::string> option_text;
     std::vector<CLI::Option*> option_flags;
+};
+
+// Signals (SIGINT, SIGTERM): the first asks the render to stop and write what it has; a second
+// exits at once, unless outputs are being written (their temporary files are renamed or
+// removed first), in which case the process exits as soon as they are.
+std::atomic<int> g_signal{0};
+std::atomic<bool> g_writing{false};
+std::atomic<int> g_abort_after_write{0};
+
+void write_stderr(const char* text) {
+    ssize_t ignored = ::write(STDERR_FILENO, text, std::strlen(text));
+    (void)ignored;
+}
+
+extern "C" void on_signal(int sig) {
+    if (g_signal.exchange(sig) == 0) {
+        request_stop();
+        write_stderr(
+            "\npenumbra: interrupted: finishing the current pass unit and writing the image so "
+            "far (signal again to abort)\n");
+        return;
+    }
+    if (g_writing.load()) {
+        g_abort_after_write.store(sig);
+        return;
+    }
+    write_stderr("\npenumbra: aborted\n");
+    _exit(128 + sig);
+}
+
+void install_signal_handlers() {
+    struct sigaction sa {};
+    sa.sa_handler = on_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+}
+
+// Outputs are written inside this guard; a second signal during it takes effect after it.
+struct WritingGuard {
+    WritingGuard() { g_writing.store(true); }
+    ~WritingGuard() {
+        g_writing.store(false);
+        if (int sig = g_abort_after_write.load()) {
+            write_stderr("penumbra: aborted\n");
+            _exit(128 + sig);
+        }
+    }
 };
 
 // One flag per render option, with the option's own check: a bool that defaults to true is a
@@ -155,12 +211,23 @@ int run_render(const RenderArgs& a) {
     Scene scene = load_scene(a.scene);
     RenderSettings s = settings_from(scene, a);
 
+    // Refused before any work, and warned about before it starts.
+    for (const std::string& w : check_limits(scene, s))
+        std::fprintf(stderr, "penumbra: warning: %s\n", w.c_str());
+
     ProgressBar bar(!a.quiet);
     auto t0 = std::chrono::steady_clock::now();
     RenderResult r = render(scene, s, [&](const char* phase, double f) { bar.update(phase, f); });
     double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     bar.finish();
+    size_t already_warned = check_limits(scene, s).size();
+    for (size_t i = already_warned; i < r.stats.warnings.size(); ++i)
+        std::fprintf(stderr, "penumbra: warning: %s\n", r.stats.warnings[i].c_str());
+    if (!r.stats.complete)
+        std::fprintf(stderr, "penumbra: the image is INCOMPLETE (see the warnings above)%s\n",
+                     a.stats.empty() ? "" : "; the stats say \"complete\": false");
 
+    WritingGuard writing;
     write_exr(a.out, r.image);
     if (!a.png.empty()) write_png(a.png, r.image, s.exposure);
     if (!a.stats.empty())
@@ -179,6 +246,8 @@ int run_render(const RenderArgs& a) {
         write_png(base + ".png", map_preview(m), 0, true);
     }
     if (!a.quiet) print_summary(r.stats, seconds, a.out);
+    // An interrupted render wrote its image, but says so in its status too.
+    if (int sig = g_signal.load()) return 128 + sig;
     return 0;
 }
 
@@ -239,6 +308,7 @@ int run_options(bool markdown) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    install_signal_handlers();  // first, so that no early signal meets the default action
     CLI::App app{
         "penumbra: soft shadows and caustics from area luminaires, by light-pass "
         "illumination maps and an eye pass without shadow rays"};
@@ -286,6 +356,14 @@ int main(int argc, char** argv) {
         if (options_cmd->parsed()) return run_options(markdown);
         if (compare_cmd->parsed()) return run_compare(ca);
         if (average.parsed()) return average.run();
+    } catch (const std::bad_alloc&) {
+        // The limits are checked before the work, so this is a last resort, not the answer.
+        std::fprintf(stderr,
+                     "penumbra: out of memory: this machine could not provide what the render "
+                     "needs, though its estimate was within --memory-limit (default 8192 MiB); "
+                     "set --memory-limit to what the machine has free, so that such a render is "
+                     "refused up front with its estimate\n");
+        return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "penumbra: %s\n", e.what());
         return 1;

@@ -34,6 +34,10 @@ struct RayCounts {
 
 struct RenderStats {
     std::string method;
+    // False when a time limit cut the light pass short or a stop request (a signal) ended the
+    // render early: the image is what was done so far. `warnings` says what happened.
+    bool complete = true;
+    std::vector<std::string> warnings;
     RayCounts rays;
     int samples_per_pixel = 0;
     // Wall-clock seconds per phase, in the order they ran.

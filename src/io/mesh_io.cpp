@@ -1,11 +1,12 @@
 #include "io/mesh_io.h"
 
-#include <tiny_obj_loader.h>
-
 #include <algorithm>
 #include <bit>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -15,18 +16,17 @@
 #include <string_view>
 #include <vector>
 
+#include "io/input_limits.h"
+
 namespace penumbra {
 namespace {
 
 std::string read_file_bytes(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) {
-        throw MeshError(path + ": cannot open file (" + std::strerror(errno) + ")");
+    std::string bytes, error;
+    if (!read_file_limited(path, kMaxMeshFileBytes, bytes, error)) {
+        throw MeshError(path + ": " + error);
     }
-    std::ostringstream bytes;
-    bytes << in.rdbuf();
-    if (in.bad()) throw MeshError(path + ": read error");
-    return bytes.str();
+    return bytes;
 }
 
 std::string lower_extension(const std::string& path) {
@@ -82,6 +82,29 @@ int ply_type_size(PlyType t) {
 
 bool ply_is_integer(PlyType t) { return t != PlyType::Float32 && t != PlyType::Float64; }
 
+// The values a type holds; an ascii value outside them is an error (a list length or an index
+// of 1e300 must not reach an integer conversion). Floats take any finite double.
+std::pair<double, double> ply_range(PlyType t) {
+    switch (t) {
+        case PlyType::Int8:
+            return {-128, 127};
+        case PlyType::UInt8:
+            return {0, 255};
+        case PlyType::Int16:
+            return {-32768, 32767};
+        case PlyType::UInt16:
+            return {0, 65535};
+        case PlyType::Int32:
+            return {-2147483648.0, 2147483647.0};
+        case PlyType::UInt32:
+            return {0, 4294967295.0};
+        case PlyType::Float32:
+        case PlyType::Float64:
+            break;
+    }
+    return {-std::numeric_limits<double>::max(), std::numeric_limits<double>::max()};
+}
+
 struct PlyProperty {
     std::string name;
     PlyType type = PlyType::Float32;  // item type for lists
@@ -94,6 +117,18 @@ struct PlyElement {
     uint64_t count = 0;
     std::vector<PlyProperty> properties;
 };
+
+// The fewest bytes one instance of an element can take: ascii values need a digit and a
+// separator, binary ones their size (a list at least its count). The header's counts are checked
+// against the data with it, so a lying count fails at once instead of looping.
+uint64_t ply_min_element_bytes(const std::vector<PlyProperty>& properties, bool ascii) {
+    uint64_t bytes = 0;
+    for (const PlyProperty& p : properties) {
+        bytes +=
+            ascii ? 2 : static_cast<uint64_t>(ply_type_size(p.is_list ? p.count_type : p.type));
+    }
+    return bytes;
+}
 
 enum class PlyFormat { Ascii, BinaryLittleEndian, BinaryBigEndian };
 
@@ -153,6 +188,12 @@ class PlyAsciiSource {
         }
         if (ply_is_integer(type) && value != std::floor(value)) {
             fail("expected an integer for " + what.str() + ", found '" + token + "'");
+        }
+        auto [lo, hi] = ply_range(type);
+        if (value < lo || value > hi) {
+            fail("value '" + token + "' for " + what.str() + " is outside the range of its type [" +
+                 std::to_string(static_cast<long long>(lo)) + ", " +
+                 std::to_string(static_cast<long long>(hi)) + "]");
         }
         return value;
     }
@@ -290,7 +331,10 @@ PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
             char* end = nullptr;
             errno = 0;
             unsigned long long count = std::strtoull(count_text.c_str(), &end, 10);
-            if (count_text.empty() || count_text[0] == '-' || *end != '\0' || errno == ERANGE) {
+            bool digits =
+                !count_text.empty() && std::all_of(count_text.begin(), count_text.end(),
+                                                   [](char c) { return c >= '0' && c <= '9'; });
+            if (!digits || end != count_text.data() + count_text.size() || errno == ERANGE) {
                 fail("expected a non-negative element count, found '" + count_text + "'");
             }
             header.elements.push_back({std::string(words[1]), count, {}});
@@ -331,7 +375,8 @@ PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
 // Walks every element in file order (data for unknown elements and properties must still be
 // consumed to reach what follows), keeping vertex positions and face index lists.
 template <typename Source>
-MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::string& name) {
+MeshShape read_ply_body(const PlyHeader& header, Source& source, uint64_t bytes_after_header,
+                        const std::string& name) {
     const PlyElement* vertex = nullptr;
     const PlyElement* face = nullptr;
     int xyz[3] = {-1, -1, -1};
@@ -373,10 +418,26 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
         throw MeshError(name + ": too many vertices (" + std::to_string(vertex->count) + ")");
     }
 
+    // Every element with properties takes some bytes per instance: the counts in the header
+    // must fit in what follows it (ascii: the last value needs no separator, hence the +1).
+    bool ascii = header.format == PlyFormat::Ascii;
+    uint64_t data_bytes = bytes_after_header + (ascii ? 1 : 0);
+    for (const PlyElement& element : header.elements) {
+        uint64_t each = ply_min_element_bytes(element.properties, ascii);
+        if (each > 0 && element.count > data_bytes / each) {
+            throw MeshError(name + ": the header declares " + std::to_string(element.count) + " '" +
+                            element.name + "' elements of at least " + std::to_string(each) +
+                            " bytes each, but only " + std::to_string(bytes_after_header) +
+                            " bytes follow the header");
+        }
+        if (each > 0) data_bytes -= element.count * each;
+    }
+
     MeshShape mesh;
     mesh.source = name;
     std::vector<int> polygon;
     for (const PlyElement& element : header.elements) {
+        if (element.properties.empty()) continue;  // no data to read, whatever its count
         bool is_vertex = &element == vertex;
         bool is_face = &element == face;
         for (uint64_t i = 0; i < element.count; ++i) {
@@ -409,9 +470,12 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
                     if (!keep) continue;
                     // Checked against the header's count, so faces may precede vertices.
                     if (v < 0 || v >= static_cast<double>(vertex->count) || v != std::floor(v)) {
-                        source.fail("face " + std::to_string(i) + " refers to vertex " +
-                                    std::to_string(static_cast<long long>(v)) + "; the file has " +
-                                    std::to_string(vertex->count) + " vertices");
+                        // %g, not an integer conversion: a float index can be 1e300.
+                        char shown[32];
+                        std::snprintf(shown, sizeof shown, "%.17g", v);
+                        source.fail("face " + std::to_string(i) + " refers to vertex " + shown +
+                                    "; the file has " + std::to_string(vertex->count) +
+                                    " vertices");
                     }
                     polygon.push_back(static_cast<int>(v));
                 }
@@ -427,74 +491,144 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, const std::stri
     return mesh;
 }
 
+// ---------------------------------------------------------------------------------------------
+// OBJ: our own strict reader of the statements a triangle mesh needs. Numbers are parsed with
+// std::from_chars, so an overflowing exponent, NaN or inf is an error with its line instead of
+// undefined behaviour or a silent 0 (what a general-purpose reader gave us).
+
+// Statements that carry nothing a penumbra mesh uses: texture and normal data, grouping,
+// materials, smoothing, and the free-form geometry statements (which a polygon mesh lacks).
+constexpr std::string_view kObjIgnored[] = {
+    "vt",         "vn",        "vp",    "vw",       "o",        "g",    "s",      "mg",
+    "usemtl",     "mtllib",    "l",     "p",        "cstype",   "deg",  "bmat",   "step",
+    "curv",       "curv2",     "surf",  "parm",     "trim",     "hole", "scrv",   "sp",
+    "end",        "con",       "bevel", "c_interp", "d_interp", "lod",  "usemap", "maplib",
+    "shadow_obj", "trace_obj", "ctech", "stech",    "call",     "csh"};
+
+class ObjLines {
+  public:
+    ObjLines(const std::string& bytes, const std::string& name) : bytes_(bytes), name_(name) {}
+
+    // The next line without its end-of-line and comment; false at the end of the file.
+    bool next(std::string_view& line) {
+        if (pos_ >= bytes_.size()) return false;
+        size_t eol = bytes_.find('\n', pos_);
+        if (eol == std::string::npos) eol = bytes_.size();
+        line = std::string_view(bytes_.data() + pos_, eol - pos_);
+        pos_ = eol + 1;
+        ++line_;
+        if (auto hash = line.find('#'); hash != std::string_view::npos) line = line.substr(0, hash);
+        return true;
+    }
+
+    [[noreturn]] void fail(const std::string& message) const {
+        throw MeshError(name_ + ":" + std::to_string(line_) + ": " + message);
+    }
+
+  private:
+    const std::string& bytes_;
+    const std::string& name_;
+    size_t pos_ = 0;
+    size_t line_ = 0;
+};
+
+double obj_number(std::string_view word, const ObjLines& lines) {
+    double value = 0;
+    const char* first = word.data();
+    const char* last = word.data() + word.size();
+    if (first != last && *first == '+') ++first;  // from_chars does not take a leading '+'
+    auto [end, ec] = std::from_chars(first, last, value);
+    if (ec == std::errc::result_out_of_range) {
+        lines.fail("number '" + std::string(word) + "' is out of range");
+    }
+    if (ec != std::errc() || end != last) {
+        lines.fail("expected a number, found '" + std::string(word) + "'");
+    }
+    if (!std::isfinite(value))
+        lines.fail("expected a finite number, found '" + std::string(word) + "'");
+    return value;
+}
+
+// One corner of a face: "v", "v/vt", "v//vn" or "v/vt/vn"; only v is kept. Negative indices
+// count back from the last vertex read so far.
+int obj_corner(std::string_view word, size_t vertex_count, const ObjLines& lines) {
+    std::string_view index = word.substr(0, word.find('/'));
+    int64_t i = 0;
+    auto [end, ec] = std::from_chars(index.data(), index.data() + index.size(), i);
+    if (ec != std::errc() || end != index.data() + index.size() || i == 0) {
+        lines.fail("expected a vertex index (1, 2, ... or -1, -2, ...), found '" +
+                   std::string(word) + "'");
+    }
+    int64_t zero_based = i > 0 ? i - 1 : static_cast<int64_t>(vertex_count) + i;
+    if (zero_based < 0 || zero_based >= static_cast<int64_t>(vertex_count)) {
+        lines.fail("a face refers to vertex " + std::string(index) +
+                   ", which does not exist (there are " + std::to_string(vertex_count) +
+                   " vertices so far)");
+    }
+    return static_cast<int>(zero_based);
+}
+
 }  // namespace
 
 MeshShape parse_ply(const std::string& bytes, const std::string& name) {
     PlyHeader header = parse_ply_header(bytes, name);
     if (header.format == PlyFormat::Ascii) {
         PlyAsciiSource source(bytes, header.data_offset, header.data_line, name);
-        return read_ply_body(header, source, name);
+        return read_ply_body(header, source, bytes.size() - header.data_offset, name);
     }
     PlyBinarySource source(bytes, header.data_offset, header.format == PlyFormat::BinaryBigEndian,
                            name);
-    return read_ply_body(header, source, name);
+    return read_ply_body(header, source, bytes.size() - header.data_offset, name);
 }
 
 MeshShape load_ply(const std::string& path) { return parse_ply(read_file_bytes(path), path); }
 
-MeshShape load_obj(const std::string& path) {
-    // tinyobjloader reports a missing file only as "Cannot open file"; check first for a reason.
-    {
-        std::ifstream probe(path);
-        if (!probe) throw MeshError(path + ": cannot open file (" + std::strerror(errno) + ")");
-    }
-    tinyobj::ObjReaderConfig config;
-    config.triangulate = true;
-    config.vertex_color = false;
-    tinyobj::ObjReader reader;
-    if (!reader.ParseFromFile(path, config)) {
-        std::string error = reader.Error();
-        while (!error.empty() && std::isspace(static_cast<unsigned char>(error.back()))) {
-            error.pop_back();
-        }
-        throw MeshError(path + ": " + (error.empty() ? "malformed OBJ file" : error));
-    }
-    const tinyobj::attrib_t& attrib = reader.GetAttrib();
+MeshShape parse_obj(const std::string& bytes, const std::string& name) {
     MeshShape mesh;
-    mesh.source = path;
-    size_t vertex_count = attrib.vertices.size() / 3;
-    mesh.vertices.reserve(vertex_count);
-    for (size_t i = 0; i < vertex_count; ++i) {
-        Vec3 v(attrib.vertices[3 * i], attrib.vertices[3 * i + 1], attrib.vertices[3 * i + 2]);
-        if (!is_finite(v)) {
-            throw MeshError(path + ": vertex " + std::to_string(i + 1) + " is not finite");
-        }
-        mesh.vertices.push_back(v);
-    }
-    for (const tinyobj::shape_t& shape : reader.GetShapes()) {
-        size_t offset = 0;
-        for (size_t f = 0; f < shape.mesh.num_face_vertices.size(); ++f) {
-            size_t n = shape.mesh.num_face_vertices[f];
-            std::vector<int> polygon;
-            for (size_t k = 0; k < n; ++k) {
-                int index = shape.mesh.indices[offset + k].vertex_index;
-                if (index < 0 || static_cast<size_t>(index) >= vertex_count) {
-                    std::string in = shape.name.empty() ? "" : " in '" + shape.name + "'";
-                    throw MeshError(path + ": a face" + in +
-                                    " refers to a vertex that does not exist (the file has " +
-                                    std::to_string(vertex_count) + " vertices)");
-                }
-                polygon.push_back(index);
+    mesh.source = name;
+    ObjLines lines(bytes, name);
+    std::string_view line;
+    std::vector<int> polygon;
+    while (lines.next(line)) {
+        auto words = split_words(line);
+        if (words.empty()) continue;
+        std::string_view keyword = words[0];
+        if (keyword == "v") {
+            // "v x y z", with an optional w or an optional RGB colour after it.
+            if (words.size() != 4 && words.size() != 5 && words.size() != 7) {
+                lines.fail("expected 'v x y z' (optionally followed by w or by r g b)");
             }
-            offset += n;
+            if (mesh.vertices.size() >= static_cast<size_t>(std::numeric_limits<int>::max())) {
+                lines.fail("too many vertices");
+            }
+            Vec3 v(obj_number(words[1], lines), obj_number(words[2], lines),
+                   obj_number(words[3], lines));
+            for (size_t k = 4; k < words.size(); ++k) obj_number(words[k], lines);
+            mesh.vertices.push_back(v);
+        } else if (keyword == "f") {
+            if (words.size() < 4) lines.fail("a face needs at least 3 vertices");
+            polygon.clear();
+            for (size_t k = 1; k < words.size(); ++k) {
+                polygon.push_back(obj_corner(words[k], mesh.vertices.size(), lines));
+            }
+            // A fan is exact for the convex polygons exporters write.
             for (size_t k = 2; k < polygon.size(); ++k) {
                 mesh.triangles.push_back({polygon[0], polygon[k - 1], polygon[k]});
             }
+        } else if (std::find(std::begin(kObjIgnored), std::end(kObjIgnored), keyword) ==
+                   std::end(kObjIgnored)) {
+            std::string shown(keyword.substr(0, 40));
+            for (char& c : shown) {
+                if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
+            }
+            lines.fail("unknown OBJ statement '" + shown + "'");
         }
     }
-    if (mesh.triangles.empty()) throw MeshError(path + ": the file contains no faces");
+    if (mesh.triangles.empty()) throw MeshError(name + ": the file contains no faces");
     return mesh;
 }
+
+MeshShape load_obj(const std::string& path) { return parse_obj(read_file_bytes(path), path); }
 
 MeshShape load_mesh(const std::string& path) {
     std::string ext = lower_extension(path);

@@ -1,5 +1,6 @@
-// Triangle-mesh files: Wavefront OBJ (through tinyobjloader) and PLY (our own reader: ascii,
-// binary_little_endian and binary_big_endian). Both return the file's own coordinates; the
+// Triangle-mesh files: Wavefront OBJ (v and f statements; texture, normal, grouping and
+// material statements are skipped) and PLY (ascii, binary_little_endian and binary_big_endian),
+// both our own strict readers. Both return the file's own coordinates; the
 // scene parser applies the scene's transform and decides what to do with degenerate triangles.
 #pragma once
 
@@ -24,6 +25,7 @@ MeshShape load_ply(const std::string& path);
 
 // `name` is used in messages only. `bytes` is the whole file.
 MeshShape parse_ply(const std::string& bytes, const std::string& name);
+MeshShape parse_obj(const std::string& bytes, const std::string& name);
 
 // Chooses the reader by the file extension (.obj or .ply, any case).
 MeshShape load_mesh(const std::string& path);

@@ -12,8 +12,10 @@
 #include <optional>
 #include <sstream>
 #include <string_view>
+#include <unordered_set>
 #include <vector>
 
+#include "io/input_limits.h"
 #include "io/mesh_io.h"
 
 namespace penumbra {
@@ -96,11 +98,13 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     bool null() override { return add(JsonValue::Kind::Null) != nullptr; }
     bool boolean(bool b) override {
         JsonValue* v = add(JsonValue::Kind::Bool);
+        if (!v) return false;
         v->boolean = b;
         return true;
     }
     bool number_integer(number_integer_t n) override {
         JsonValue* v = add(JsonValue::Kind::Number);
+        if (!v) return false;
         v->number = static_cast<double>(n);
         v->integer = n;
         if (n >= 0) v->unsigned_integer = static_cast<uint64_t>(n);
@@ -108,6 +112,7 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     }
     bool number_unsigned(number_unsigned_t n) override {
         JsonValue* v = add(JsonValue::Kind::Number);
+        if (!v) return false;
         v->number = static_cast<double>(n);
         v->unsigned_integer = n;
         if (n <= static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
@@ -116,29 +121,23 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
         return true;
     }
     bool number_float(number_float_t x, const string_t&) override {
-        add(JsonValue::Kind::Number)->number = x;
-        return true;
+        JsonValue* v = add(JsonValue::Kind::Number);
+        if (v) v->number = x;
+        return v != nullptr;
     }
     bool string(string_t& s) override {
-        add(JsonValue::Kind::String)->string = std::move(s);
-        return true;
+        JsonValue* v = add(JsonValue::Kind::String);
+        if (v) v->string = std::move(s);
+        return v != nullptr;
     }
     bool binary(binary_t&) override { return false; }  // never produced by the JSON reader
-    bool start_object(std::size_t) override {
-        std::string path = next_path();
-        stack_.push_back({add(JsonValue::Kind::Object), std::move(path)});
-        return true;
-    }
+    bool start_object(std::size_t) override { return open(JsonValue::Kind::Object); }
     bool end_object() override {
         last_end_ = consumed_;
         stack_.pop_back();
         return true;
     }
-    bool start_array(std::size_t) override {
-        std::string path = next_path();
-        stack_.push_back({add(JsonValue::Kind::Array), std::move(path)});
-        return true;
-    }
+    bool start_array(std::size_t) override { return open(JsonValue::Kind::Array); }
     bool end_array() override {
         last_end_ = consumed_;
         stack_.pop_back();
@@ -147,12 +146,9 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     bool key(string_t& k) override {
         size_t offset = token_start();
         last_end_ = consumed_;
-        JsonValue& object = *stack_.back().value;
-        for (const JsonMember& m : object.members) {
-            if (m.key == k) {
-                error_ = {offset, member_path(stack_.back().path, k), "duplicate key '" + k + "'"};
-                return false;
-            }
+        if (!stack_.back().keys.insert(k).second) {
+            error_ = {offset, member_path(path_of(stack_.size()), k), "duplicate key '" + k + "'"};
+            return false;
         }
         pending_key_ = std::move(k);
         pending_key_offset_ = offset;
@@ -191,10 +187,49 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     const std::optional<JsonSyntaxError>& error() const { return error_; }
 
   private:
+    // An open container keeps only its own step from its parent (a key or an index), not its
+    // whole key path: full paths made deep nesting quadratic in time and memory. Paths are
+    // built from the steps when a message needs one.
     struct Open {
         JsonValue* value;
-        std::string path;
+        bool is_member = false;  // reached by a key (else by an index, or the root)
+        std::string key;
+        size_t index = 0;
+        std::unordered_set<std::string> keys;  // an object's keys so far, for duplicates
     };
+
+    // The key path of the container `depth` levels down (0 = outside the root).
+    std::string path_of(size_t depth) const {
+        std::string path;
+        for (size_t i = 1; i < depth; ++i) {
+            const Open& o = stack_[i];
+            path = o.is_member ? member_path(path, o.key) : item_path(path, o.index);
+        }
+        return path;
+    }
+
+    bool open(JsonValue::Kind kind) {
+        if (stack_.size() >= static_cast<size_t>(kMaxJsonDepth)) {
+            error_ = {token_start(), next_path(),
+                      "arrays and objects are nested more than " + std::to_string(kMaxJsonDepth) +
+                          " deep (the limit)"};
+            return false;
+        }
+        Open o;
+        if (!stack_.empty()) {
+            const Open& top = stack_.back();
+            if (top.value->kind == JsonValue::Kind::Array) {
+                o.index = top.value->items.size();
+            } else {
+                o.is_member = true;
+                o.key = pending_key_;
+            }
+        }
+        o.value = add(kind);
+        if (!o.value) return false;
+        stack_.push_back(std::move(o));
+        return true;
+    }
 
     // The current token began at the first character after the previous event's last byte that
     // is not whitespace or a separator (the lexer's one-byte lookahead after a number is
@@ -211,15 +246,23 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     std::string next_path() const {
         if (stack_.empty()) return "";
         const Open& top = stack_.back();
+        std::string path = path_of(stack_.size());
         if (top.value->kind == JsonValue::Kind::Array) {
-            return item_path(top.path, top.value->items.size());
+            return item_path(path, top.value->items.size());
         }
         // Between members (e.g. a syntax error after a value) the object itself is the place.
-        return has_pending_key_ ? member_path(top.path, pending_key_) : top.path;
+        return has_pending_key_ ? member_path(path, pending_key_) : path;
     }
 
+    // Null (with the error set) past the value limit.
     JsonValue* add(JsonValue::Kind kind) {
         size_t offset = token_start();
+        if (++values_ > kMaxJsonValues) {
+            error_ = {offset, next_path(),
+                      "more than " + std::to_string(kMaxJsonValues) +
+                          " JSON values (the limit); put large meshes in OBJ or PLY files"};
+            return nullptr;
+        }
         last_end_ = consumed_;
         JsonValue* v = nullptr;
         if (stack_.empty()) {
@@ -248,6 +291,7 @@ class TreeBuilder : public nlohmann::json_sax<nlohmann::json> {
     std::string pending_key_;
     size_t pending_key_offset_ = 0;
     bool has_pending_key_ = false;
+    size_t values_ = 0;
     std::optional<JsonSyntaxError> error_;
 };
 
@@ -387,17 +431,41 @@ class Context {
         }
         return items;
     }
+    // Every vector (point, direction or scale) has components within +-kMaxCoordinate, the
+    // range Embree's single-precision intersection handles (docs/scene-format.md, "Limits").
     Vec3 vec3(const Field& f) const {
         if (f.value->kind != JsonValue::Kind::Array || f.value->items.size() != 3) {
             fail(f, "expected an array of 3 numbers, found " + describe(*f.value));
         }
         auto items = array(f);
-        return {number(items[0]), number(items[1]), number(items[2])};
+        Vec3 v;
+        for (int i = 0; i < 3; ++i) {
+            v[i] = number(items[i]);
+            if (!(std::abs(v[i]) <= kMaxCoordinate)) {
+                fail(items[i], "expected a coordinate in [-" + format_number(kMaxCoordinate) +
+                                   ", " + format_number(kMaxCoordinate) + "] (the limit), found " +
+                                   format_number(v[i]));
+            }
+        }
+        return v;
     }
     Vec3 nonzero_vec3(const Field& f) const {
         Vec3 v = vec3(f);
         if (v == Vec3(0)) fail(f, "expected a nonzero vector, found [0, 0, 0]");
+        if (!(length(v) >= kMinSize)) {
+            fail(f, "expected a vector of length at least " + format_number(kMinSize) +
+                        ", found length " + format_number(length(v)));
+        }
         return v;
+    }
+    // A radius or other length: in [kMinSize, kMaxCoordinate].
+    double size(const Field& f) const {
+        double x = positive(f);
+        if (!(x >= kMinSize && x <= kMaxCoordinate)) {
+            fail(f, "expected a size in [" + format_number(kMinSize) + ", " +
+                        format_number(kMaxCoordinate) + "] (the limit), found " + format_number(x));
+        }
+        return x;
     }
     // RGB with each component in [lo, hi]; errors point at the offending component.
     Rgb rgb(const Field& f, double lo, double hi) const {
@@ -519,8 +587,9 @@ class ObjectReader {
 // ---------------------------------------------------------------------------------------------
 // Scene sections
 
-constexpr double kDegenerateRatio = 1e-10;   // |cross| / longest edge^2 below this: no area
-constexpr double kCoplanarTolerance = 1e-5;  // relative to the quad's longest diagonal
+constexpr double kMinIor = 0.01, kMaxIor = 100;  // beyond these Fresnel is all reflection
+constexpr double kDegenerateRatio = 1e-10;       // |cross| / longest edge^2 below this: no area
+constexpr double kCoplanarTolerance = 1e-5;      // relative to the quad's longest diagonal
 
 bool triangle_is_degenerate(Vec3 a, Vec3 b, Vec3 c) {
     double longest =
@@ -568,7 +637,12 @@ Material read_material(const Context& ctx, const Field& f) {
         m.reflectance = ctx.rgb(obj.require("reflectance"), 0, 1);
     } else {
         m.type = MaterialType::Dielectric;
-        m.ior = ctx.positive(obj.require("ior"));
+        Field ior = obj.require("ior");
+        m.ior = ctx.positive(ior);
+        if (!(m.ior >= kMinIor && m.ior <= kMaxIor)) {
+            ctx.fail(ior, "expected an index of refraction in [" + format_number(kMinIor) + ", " +
+                              format_number(kMaxIor) + "], found " + format_number(m.ior));
+        }
         if (auto tint = obj.optional("tint")) m.tint = ctx.rgb(*tint, 0, 1);
     }
     return m;
@@ -579,8 +653,8 @@ Luminaire read_luminaire(const Context& ctx, const Field& f) {
     obj.type("luminaire", {"type"}, {{"sphere", {"center", "radius", "power"}}});
     SphereLuminaire s;
     s.center = ctx.vec3(obj.require("center"));
-    s.radius = ctx.positive(obj.require("radius"));
-    s.power = ctx.rgb(obj.require("power"), 0, INFINITY);
+    s.radius = ctx.size(obj.require("radius"));
+    s.power = ctx.rgb(obj.require("power"), 0, kMaxPower);
     return s;
 }
 
@@ -725,8 +799,17 @@ MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::stri
         Transform transform = read_transform(ctx, *t);
         for (Vec3& v : mesh.vertices) v = transform.apply(v);
     }
-    for (const Vec3& v : mesh.vertices) {
-        if (!is_finite(v)) ctx.fail(where, "a vertex is not finite after the transform");
+    // Files get the checks inline vertices get, after the transform that places them.
+    for (size_t i = 0; i < mesh.vertices.size(); ++i) {
+        const Vec3& v = mesh.vertices[i];
+        if (!(max_abs_component(v) <= kMaxCoordinate)) {
+            ctx.fail(where, "vertex " + std::to_string(i) + " (counting from 0) is at (" +
+                                format_number(v.x) + ", " + format_number(v.y) + ", " +
+                                format_number(v.z) +
+                                ") after the transform; every coordinate must be in [-" +
+                                format_number(kMaxCoordinate) + ", " +
+                                format_number(kMaxCoordinate) + "] (the limit)");
+        }
     }
     // Exported meshes often carry a few zero-area triangles; they add nothing, so drop them.
     std::erase_if(mesh.triangles, [&](const std::array<int, 3>& t) {
@@ -769,7 +852,7 @@ Shape read_shape(const Context& ctx, const Field& f, size_t index,
     if (type == "sphere") {
         SphereShape s;
         s.center = ctx.vec3(obj.require("center"));
-        s.radius = ctx.positive(obj.require("radius"));
+        s.radius = ctx.size(obj.require("radius"));
         shape.geometry = s;
     } else if (type == "quad") {
         shape.geometry = read_quad(ctx, obj.require("corners"));
@@ -785,15 +868,17 @@ Shape read_shape(const Context& ctx, const Field& f, size_t index,
         DiscShape d;
         d.center = ctx.vec3(obj.require("center"));
         d.normal = normalize(ctx.nonzero_vec3(obj.require("normal")));
-        d.radius = ctx.positive(obj.require("radius"));
+        d.radius = ctx.size(obj.require("radius"));
         shape.geometry = d;
     } else if (type == "cylinder") {
         CylinderShape c;
         c.base = ctx.vec3(obj.require("base"));
         Field top = obj.require("top");
         c.top = ctx.vec3(top);
-        if (c.top == c.base) ctx.fail(top, "top must differ from base");
-        c.radius = ctx.positive(obj.require("radius"));
+        if (!(length(c.top - c.base) >= kMinSize)) {
+            ctx.fail(top, "top must be at least " + format_number(kMinSize) + " from base");
+        }
+        c.radius = ctx.size(obj.require("radius"));
         if (auto caps = obj.optional("caps")) c.caps = ctx.boolean(*caps);
         shape.geometry = c;
     } else {
@@ -857,6 +942,11 @@ JsonValue parse_json(const std::string& text, const Context& ctx) {
 }  // namespace
 
 Scene parse_scene_string(const std::string& text, const std::string& virtual_path) {
+    if (text.size() > kMaxSceneFileBytes) {
+        throw SceneError(virtual_path + ": error: the scene is " +
+                         format_bytes(double(text.size())) + "; the limit is " +
+                         format_bytes(double(kMaxSceneFileBytes)));
+    }
     Context ctx(virtual_path, text);
     JsonValue root = parse_json(text, ctx);
     ObjectReader top(ctx, Field{&root, ""});
@@ -892,11 +982,11 @@ Scene parse_scene_string(const std::string& text, const std::string& virtual_pat
 }
 
 Scene load_scene(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw SceneError(path + ": error: cannot open scene file");
-    std::ostringstream text;
-    text << in.rdbuf();
-    return parse_scene_string(text.str(), path);
+    std::string text, error;
+    if (!read_file_limited(path, kMaxSceneFileBytes, text, error)) {
+        throw SceneError(path + ": error: cannot read scene file: " + error);
+    }
+    return parse_scene_string(text, path);
 }
 
 }  // namespace penumbra

@@ -408,7 +408,8 @@ TEST(SceneParserErrors, DiscNormalMustBeNonzero) {
 TEST(SceneParserErrors, CylinderEndsMustDifferAndCapsIsABool) {
     std::string e = error_of(scene_with_shape(
         R"({"type": "cylinder", "material": "white", "base": [0, 1, 0], "top": [0, 1, 0], "radius": 1})"));
-    EXPECT_CONTAINS(e, "scene.json:6:73: error: shapes[0].top: top must differ from base");
+    EXPECT_CONTAINS(e,
+                    "scene.json:6:73: error: shapes[0].top: top must be at least 1e-06 from base");
     e = error_of(scene_with_shape(
         R"({"type": "cylinder", "material": "white", "base": [0, 0, 0], "top": [0, 1, 0], "radius": 1, "caps": 1})"));
     EXPECT_CONTAINS(e, "shapes[0].caps: expected true or false, found a number");
@@ -477,9 +478,10 @@ TEST(SceneParserErrors, LuminaireValidation) {
     bad = text;
     bad.replace(bad.find("[100, 100, 100]"), 15, "[100, -1, 100]");
     e = error_of(bad);
-    EXPECT_CONTAINS(e,
-                    "scene.json:4:88: error: luminaires[0].power[1]: expected a value in [0, inf), "
-                    "found -1");
+    EXPECT_CONTAINS(
+        e,
+        "scene.json:4:88: error: luminaires[0].power[1]: expected a value in [0, 1e+12], "
+        "found -1");
 }
 
 TEST(SceneParserErrors, RenderValidation) {
@@ -720,7 +722,9 @@ TEST(SceneParserMesh, BadMeshFilesNameTheScenePositionAndTheFileProblem) {
 
     e = mesh_file_error("bad_index.obj");
     EXPECT_CONTAINS(e, "shapes[0].file: cannot load mesh 'bad_index.obj'");
-    EXPECT_CONTAINS(e, "refers to a vertex that does not exist (the file has 3 vertices)");
+    EXPECT_CONTAINS(e,
+                    "bad_index.obj:4: a face refers to vertex 9, which does not exist (there are 3 "
+                    "vertices so far)");
 
     e = mesh_file_error("flat.obj");
     EXPECT_CONTAINS(

@@ -10,6 +10,8 @@ namespace penumbra {
 std::string stats_to_json(const RenderStats& s, double total_seconds, long peak_rss_bytes) {
     nlohmann::ordered_json j;
     j["method"] = s.method;
+    j["complete"] = s.complete;
+    j["warnings"] = s.warnings;
     j["samples_per_pixel"] = s.samples_per_pixel;
     auto& rays = j["rays"];
     rays["camera"] = s.rays.camera;

@@ -32,7 +32,9 @@ struct Grid {
 // rows keeps cells roughly square at the equator.
 Grid grid_for(int64_t pencils) {
     Grid g;
-    g.nu = std::max(1, int(std::lround(std::sqrt(double(pencils) / 2))));
+    // render's limits keep pencils far below this; the clamp keeps nv = 2 nu an int regardless.
+    double nu = std::clamp(std::round(std::sqrt(double(pencils) / 2)), 1.0, double(kMaxGridRows));
+    g.nu = int(nu);
     g.nv = 2 * g.nu;
     return g;
 }
@@ -282,10 +284,12 @@ struct CellProbe {
 
 // The probe at every sampled cell's centre; its rays are counted in `rows`.
 std::vector<CellProbe> probe_cells(const PencilTracer& tracer, const Feeler& feeler, Grid grid,
-                                   const RenderSettings& options, std::vector<Tally>& rows) {
+                                   const RenderSettings& options, const Deadline& deadline,
+                                   std::vector<Tally>& rows) {
     std::vector<CellProbe> cells(size_t(grid.cells()));
     double cu = 1.0 / grid.nu, cv = 1.0 / grid.nv;
     parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
+        if (deadline.expired()) return;  // no refinement for rows not probed in time
         for (int j = 0; j < grid.nv; ++j) {
             if (!feeler.sampled(int(i), j)) continue;
             Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
@@ -383,8 +387,9 @@ std::vector<CellEvent> events_of(Grid grid, const std::vector<CellProbe>& cells,
 // the refinement field from them.
 void find_events(const PencilTracer& tracer, const Feeler& feeler, Grid grid,
                  const RenderSettings& options, const LightPassTuning& tuning,
-                 std::vector<Tally>& rows, RayCounts& corner_rays, RefinementField& field) {
-    std::vector<CellProbe> cells = probe_cells(tracer, feeler, grid, options, rows);
+                 const Deadline& deadline, std::vector<Tally>& rows, RayCounts& corner_rays,
+                 RefinementField& field) {
+    std::vector<CellProbe> cells = probe_cells(tracer, feeler, grid, options, deadline, rows);
     std::vector<PathSummary> corners = probe_corners(tracer, grid, cells, options.threads,
                                                      rows.front().by_surface.size(), corner_rays);
     mark_edges(grid, cells, corners, options, rows);
@@ -393,9 +398,20 @@ void find_events(const PencilTracer& tracer, const Feeler& feeler, Grid grid,
 
 }  // namespace
 
+int64_t light_pass_cells(int64_t light_rays) { return grid_for(light_rays).cells(); }
+
+double light_pass_grid_bytes(int64_t light_rays, bool record_spots) {
+    // find_events keeps, per initial cell: its CellProbe, a corner's PathSummary and the
+    // refinement field's levels, kinds and flags (8 bytes); spots add a sample.
+    double per_cell = double(sizeof(CellProbe) + sizeof(PathSummary)) + 8 +
+                      (record_spots ? double(sizeof(SpotSample)) : 0);
+    double nu = std::max(1.0, std::round(std::sqrt(double(light_rays) / 2)));
+    return 2 * nu * nu * per_cell;
+}
+
 LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                                const RenderSettings& options, const LightPassTuning& tuning,
-                               const ProgressFn& progress) {
+                               const ProgressFn& progress, const Deadline& deadline) {
     auto t0 = std::chrono::steady_clock::now();
     LightPassResult out;
     out.shadow_rays_by_surface.assign(scene.surfaces().size(), 0);
@@ -405,7 +421,16 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
     std::atomic<int64_t> rows_done{0};
     std::mutex progress_mutex;
 
+    std::atomic<int64_t> rows_skipped{0};
     for (size_t li = 0; li < lights.size(); ++li) {
+        if (deadline.expired()) {
+            // Out of time (or asked to stop) before this luminaire: it deposits nothing.
+            rows_skipped += grid.nu;
+            rows_done += grid.nu;
+            out.counts.cells += uint64_t(grid.cells());
+            out.spots.emplace_back();
+            continue;
+        }
         Feeler feeler(scene, lights[li], grid, options.feeler_block, options.feeler);
         out.rays.feeler += uint64_t(feeler.rays);
         // The feeler's view also sizes the interreflection kernels.
@@ -416,11 +441,19 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
         RefinementField field(grid, tuning.refine_grading, tuning.shadow_grading,
                               options.max_refine);
-        bool refine = options.adaptive && options.max_refine > 0;
-        if (refine) find_events(tracer, feeler, grid, options, tuning, rows, out.rays, field);
+        bool refine = options.adaptive && options.max_refine > 0 && !deadline.expired();
+        if (refine)
+            find_events(tracer, feeler, grid, options, tuning, deadline, rows, out.rays, field);
         AdaptiveSampler sampler(tracer, options, grid, li, refine ? &field : nullptr);
         parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
             Tally& t = rows[i];
+            // Rows are the unit a time limit or a stop request cuts at: a row not started
+            // deposits nothing (its directions cast no shadows and carry no caustics).
+            if (deadline.expired()) {
+                ++rows_skipped;
+                ++rows_done;
+                return;
+            }
             for (int j = 0; j < grid.nv; ++j) {
                 if (!feeler.sampled(int(i), j)) {
                     ++t.counts.skipped_cells;
@@ -444,6 +477,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         out.spots.push_back(std::move(sum.spots));
         out.counts.cells += uint64_t(grid.cells());
     }
+    out.rows_total = rows_total;
+    out.rows_skipped = rows_skipped;
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }

@@ -21,6 +21,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "core/interrupt.h"
 #include "core/progress.h"
 #include "core/stats.h"
 #include "geometry/traceable_scene.h"
@@ -112,15 +113,28 @@ struct LightPassResult {
     // Shadow rays (line segments) that reached each scene surface.
     std::vector<uint64_t> shadow_rays_by_surface;
     std::vector<std::vector<SpotSample>> spots;  // per luminaire, with RenderSettings::keep_spots
+    // Rows of direction cells over all luminaires, and those skipped because the deadline
+    // expired first (0 for a complete light pass).
+    int64_t rows_total = 0;
+    int64_t rows_skipped = 0;
     double seconds = 0;
+    bool complete() const { return rows_skipped == 0; }
 };
+
+// The direction grid has nu rows of 2 nu cells with nu <= kMaxGridRows, so 2 nu is an int.
+constexpr int kMaxGridRows = 1 << 29;
+// Cells of one luminaire's initial grid for `light_rays` pencils, and an estimate of the bytes
+// of per-cell state the light pass keeps for it (checked against the memory limit first).
+int64_t light_pass_cells(int64_t light_rays);
+double light_pass_grid_bytes(int64_t light_rays, bool record_spots);
 
 // Fills `maps` (their form must be options.shadow_form) from every luminaire of `scene`. Uses
 // the two-pass options of `options` (light_rays, kernel, confusion, caustics, bounces,
 // adaptive, max_refine, refine_texels, feeler, feeler_block), its threads and seed, and
-// keep_spots.
+// keep_spots. Rows of directions not started when `deadline` expires (a time limit or a stop
+// request) are skipped, and counted in rows_skipped.
 LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                                const RenderSettings& options, const LightPassTuning& tuning,
-                               const ProgressFn& progress);
+                               const ProgressFn& progress, const Deadline& deadline = {});
 
 }  // namespace penumbra

@@ -77,6 +77,13 @@ double estimated_bytes(const std::vector<SurfaceMap>& levels) {
     return bytes;
 }
 
+// The same with `sets` sets of texel power sharing the tables (estimated_bytes counts one).
+double estimated_bytes(const std::vector<SurfaceMap>& levels, int sets) {
+    double texels = 0;
+    for (const SurfaceMap& m : levels) texels += m.planned_texels;
+    return estimated_bytes(levels) + double(sets - 1) * texels * double(sizeof(TexelPower));
+}
+
 // Level 0 at resolution R, then R / 2^k (rounded up) while that is 4 texels or more and the
 // grid still shrinks to at most half the texels of the level above.
 std::vector<SurfaceMap> plan_pyramid(const Surface& s, int surface, int resolution, int log2) {
@@ -114,24 +121,37 @@ double nominal_texel_size(const SurfaceMap& m) {
                                  const MapSettings& settings) {
     const std::vector<SurfaceMap>* big = &plans[0];
     for (const auto& m : plans)
-        if (estimated_bytes(m) > estimated_bytes(*big)) big = &m;
+        if (estimated_bytes(m, settings.texel_sets) > estimated_bytes(*big, settings.texel_sets))
+            big = &m;
     const SurfaceMap& top = big->front();
-    char buf[512];
+    char buf[768];
     std::string size =
         top.too_large ? "more than 2^36 texels"
                       : std::to_string(top.width) + " x " + std::to_string(top.height) + " texels";
-    std::snprintf(buf, sizeof(buf),
-                  "illumination maps need %.1f MiB, over the memory cap of %.1f MiB; the largest "
-                  "is surface '%s' at resolution %d (%s, %.1f MiB with its coarser levels). %s",
-                  total / kMiB, double(settings.memory_cap_bytes) / kMiB,
-                  surfaces[size_t(top.surface)].name.c_str(), top.resolution, size.c_str(),
-                  estimated_bytes(*big) / kMiB,
-                  settings.map_density > 0 ? "Lower map_density or raise the memory cap."
-                                           : "Lower max_log2 or raise the memory cap.");
+    std::snprintf(
+        buf, sizeof(buf),
+        "illumination maps need %.1f MiB (%d map set%s), over the cap of %.1f MiB "
+        "(--map-memory, render.map_memory_mb); the largest is surface '%s' at "
+        "resolution %d (%s, %.1f MiB with its coarser levels). %s",
+        total / kMiB, settings.texel_sets, settings.texel_sets == 1 ? "" : "s",
+        double(settings.memory_cap_bytes) / kMiB, surfaces[size_t(top.surface)].name.c_str(),
+        top.resolution, size.c_str(), estimated_bytes(*big, settings.texel_sets) / kMiB,
+        settings.map_density > 0 ? "Lower --map-density (render.map_density) or raise --map-memory."
+                                 : "Raise --map-memory, or use fewer surfaces or triangles.");
     throw std::runtime_error(buf);
 }
 
 }  // namespace
+
+double min_mesh_map_bytes(size_t triangles, int texel_sets) {
+    // One texel and its gutter ring (3 x 3), its power in every set and its area, and the
+    // chart's own record with a triangle's corners and outline.
+    constexpr double kTexels = (1 + 2 * 1) * (1 + 2 * 1);
+    double per_chart = kTexels * (double(texel_sets) * sizeof(TexelPower) + sizeof(float)) +
+                       sizeof(PlanarChart) + 3 * sizeof(Vec2) + 2 * sizeof(int) +
+                       3 * sizeof(ChartBorder) + sizeof(int);
+    return double(triangles) * per_chart;
+}
 
 IlluminationMaps::IlluminationMaps()
     : layout_(std::make_shared<Layout>()), counters_(std::make_unique<Counters>()) {}
@@ -154,7 +174,7 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
     std::vector<int> reduced(plans.size(), 0);
     auto total_bytes = [&] {
         double t = 0;
-        for (const auto& m : plans) t += estimated_bytes(m);
+        for (const auto& m : plans) t += estimated_bytes(m, settings.texel_sets);
         return t;
     };
     // Over the cap: coarsen the largest view-dependent map one level at a time.
@@ -164,7 +184,8 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         int pick = -1;
         for (size_t k = 0; k < plans.size(); ++k)
             if (plans[k][0].log2_resolution > settings.min_log2 &&
-                (pick < 0 || estimated_bytes(plans[k]) > estimated_bytes(plans[size_t(pick)])))
+                (pick < 0 || estimated_bytes(plans[k], settings.texel_sets) >
+                                 estimated_bytes(plans[size_t(pick)], settings.texel_sets)))
                 pick = int(k);
         if (pick < 0) throw_over_cap(plans, surfaces, total, settings);
         std::vector<SurfaceMap>& m = plans[size_t(pick)];

@@ -66,6 +66,11 @@ struct MapImage {
                        // texel shows the irradiance of all levels summed at its centre.
 };
 
+// A lower bound on the map memory of a mesh of `triangles` whose triangles are each their own
+// chart (no two coplanar neighbours: scans and curved meshes), at the coarsest resolution, with
+// `texel_sets` map sets. Checked before any map is planned, since planning such a mesh is slow.
+double min_mesh_map_bytes(size_t triangles, int texel_sets);
+
 class IlluminationMaps {
   public:
     IlluminationMaps();

@@ -324,7 +324,7 @@ TEST(IlluminationMaps, AbsurdRequestsStopWithAClearError) {
     } catch (const std::runtime_error& e) {
         std::string what = e.what();
         EXPECT_NE(what.find("'sphere'"), std::string::npos) << what;
-        EXPECT_NE(what.find("memory cap"), std::string::npos) << what;
+        EXPECT_NE(what.find("(--map-memory, render.map_memory_mb)"), std::string::npos) << what;
     }
     // View-dependent: coarsened to fit, and reported.
     MapSettings view;

@@ -4,9 +4,26 @@
 
 namespace penumbra {
 
+namespace {
+MapSettings with_sets(MapSettings s, int sets) {
+    s.texel_sets = sets;
+    return s;
+}
+}  // namespace
+
+int MapSets::set_count(size_t luminaires, const MapSetOptions& options) {
+    bool ratio = options.form == ShadowForm::Ratio;
+    size_t lights = std::max<size_t>(1, luminaires);
+    int sets = ratio ? int(2 * lights) : 1;
+    if (ratio || options.separate_indirect) ++sets;
+    if (options.keep_parts) sets += 2;
+    return sets;
+}
+
 MapSets::MapSets(const TraceableScene& scene, const Camera& camera, const MapSettings& settings,
                  const MapSetOptions& options)
-    : options_(options), sides_(scene, camera, settings) {
+    : options_(options),
+      sides_(scene, camera, with_sets(settings, set_count(scene.luminaires().size(), options))) {
     bool ratio = options.form == ShadowForm::Ratio;
     size_t lights = std::max<size_t>(1, scene.luminaires().size());
     occluded_.push_back(0);

@@ -31,8 +31,12 @@ struct MapSetTotals {
 
 class MapSets {
   public:
+    // The memory cap of `settings` applies to all the sets together (texel_sets is set here).
     MapSets(const TraceableScene& scene, const Camera& camera, const MapSettings& settings,
             const MapSetOptions& options);
+
+    // How many sets share the layout for `luminaires` luminaires.
+    static int set_count(size_t luminaires, const MapSetOptions& options);
 
     const SidedMaps& sides() const { return sides_; }
     ShadowForm form() const { return options_.form; }

@@ -17,10 +17,13 @@ struct MapSettings {
     // Clamp for the view-dependent exponent n. (Ignored in density mode.)
     int min_log2 = 3;
     int max_log2 = 11;
-    // Layout tables plus one set of texel power. In view-dependent mode the largest maps are
-    // coarsened (n -= 1, reported in MapInfo::reduced_by) until the total fits; in density mode,
-    // or if even the coarsest maps do not fit, build() throws std::runtime_error.
+    // Layout tables plus `texel_sets` sets of texel power. In view-dependent mode the largest maps
+    // are coarsened (n -= 1, reported in MapInfo::reduced_by) until the total fits; in density
+    // mode, or if even the coarsest maps do not fit, build() throws std::runtime_error.
     size_t memory_cap_bytes = size_t(1) << 30;
+    // Map sets that will share the layout (each holds its own texel power): the cap is on the
+    // layout tables plus all of them, not on one set.
+    int texel_sets = 1;
     // Fixed-point scale of the texel power (see illumination_map.h): one quantum is
     // reference_power * 2^-50 and a texel holds up to +-8192 * reference_power per channel. Set
     // it to the total emitted power of the scene (largest RGB channel).

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <vector>
 
+#include "core/interrupt.h"
 #include "core/parallel.h"
 
 namespace penumbra {
@@ -21,6 +22,8 @@ PassResult run_passes(const PassSettings& s, const SplattingSampler& sample, boo
     int tiles_y = (s.height + kTile - 1) / kTile;
     size_t tiles = size_t(tiles_x) * size_t(tiles_y);
     std::vector<SampleCounts> tile_counts(tiles);
+    // Passes each tile has summed: all equal, unless a stop request cut the last pass short.
+    std::vector<int> tile_passes(tiles, 0);
     for (auto& c : tile_counts) c.per_surface.assign(s.surfaces, 0);
     size_t batch = splatting ? kSplatBatchTiles : tiles;
     std::vector<std::vector<PixelSplat>> tile_splats(std::min(batch, tiles));
@@ -32,10 +35,14 @@ PassResult run_passes(const PassSettings& s, const SplattingSampler& sample, boo
     for (int pass = 0; pass < s.spp; ++pass) {
         // Each tile owns its pixels, and each pixel sums its passes in pass order, so the
         // image does not depend on the schedule.
+        // After a stop request, tiles not yet started skip the pass (every tile keeps at least
+        // one pass), so the image so far comes back quickly. Light-tracing splats land in any
+        // tile, so a splatting method finishes the pass it is in.
         for (size_t first = 0; first < tiles; first += batch) {
             size_t count = std::min(batch, tiles - first);
             parallel_for(count, s.threads, [&](size_t k) {
                 size_t t = first + k;
+                if (!splatting && pass > 0 && stop_requested()) return;
                 int x0 = int(t % size_t(tiles_x)) * kTile, y0 = int(t / size_t(tiles_x)) * kTile;
                 SampleCounts& counts = tile_counts[t];
                 std::vector<PixelSplat>& splats = tile_splats[k];
@@ -47,6 +54,7 @@ PassResult run_passes(const PassSettings& s, const SplattingSampler& sample, boo
                         // A non-finite sample would poison the pixel for good: drop it.
                         if (is_finite(v)) sum.at(x, y) += v;
                     }
+                tile_passes[t] = pass + 1;
             });
             if (!splatting) continue;
             for (size_t k = 0; k < count; ++k) {
@@ -61,6 +69,10 @@ PassResult run_passes(const PassSettings& s, const SplattingSampler& sample, boo
             fraction = std::max(fraction, std::min(1.0, elapsed() / s.time_limit));
         if (progress) progress(s.phase, fraction);
         if (s.time_limit > 0 && elapsed() >= s.time_limit) break;
+        if (stop_requested()) {
+            out.interrupted = out.passes < s.spp;
+            break;
+        }
     }
     out.per_surface.assign(s.surfaces, 0);
     for (const auto& c : tile_counts) {
@@ -68,7 +80,11 @@ PassResult run_passes(const PassSettings& s, const SplattingSampler& sample, boo
         for (size_t i = 0; i < s.surfaces; ++i) out.per_surface[i] += c.per_surface[i];
     }
     out.image = Image(s.width, s.height);
-    for (size_t i = 0; i < sum.pixels.size(); ++i) out.image.pixels[i] = sum.pixels[i] / out.passes;
+    for (int y = 0; y < s.height; ++y)
+        for (int x = 0; x < s.width; ++x) {
+            size_t t = size_t(y / kTile) * size_t(tiles_x) + size_t(x / kTile);
+            out.image.at(x, y) = sum.at(x, y) / tile_passes[t];
+        }
     return out;
 }
 

@@ -1,6 +1,7 @@
 // Whole-image passes over tiles, accumulated in a fixed order: the loop both the path tracer
 // and the eye pass use. A pass adds one sample to every pixel; rendering stops after `spp`
-// passes or when the time limit has run out, whichever comes first (whole passes only).
+// passes or when the time limit has run out, whichever comes first (whole passes only). A stop
+// request (core/interrupt.h) ends it sooner: tiles not yet started skip the current pass.
 #pragma once
 
 #include <cstdint>
@@ -36,8 +37,9 @@ struct SampleCounts {
 using PixelSampler = std::function<Vec3(int x, int y, int pass, Rng& rng, SampleCounts& counts)>;
 
 struct PassResult {
-    Image image;  // mean over passes
-    int passes = 0;
+    Image image;               // mean over passes (each tile over the passes it completed)
+    int passes = 0;            // started; after a stop request some tiles may have one fewer
+    bool interrupted = false;  // a stop request ended it before `spp` passes
     RayCounts rays;
     std::vector<uint64_t> per_surface;
 };

@@ -1,7 +1,10 @@
 #include "render/render.h"
 
+#include <algorithm>
 #include <chrono>
+#include <optional>
 
+#include "core/interrupt.h"
 #include "eyepass/eye_pass.h"
 #include "geometry/camera.h"
 #include "geometry/traceable_scene.h"
@@ -10,6 +13,8 @@
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
 #include "render/render_bdpt.h"
+#include "render/enclosure.h"
+#include "render/limits.h"
 
 namespace penumbra {
 
@@ -20,12 +25,13 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 }
 
 PassSettings pass_settings(const Scene& scene, const RenderSettings& settings, uint64_t stream,
-                           const char* phase, size_t surfaces) {
+                           const char* phase, size_t surfaces, const Deadline& deadline) {
     PassSettings p;
     p.width = scene.camera.width;
     p.height = scene.camera.height;
     p.spp = settings.effective_spp();
-    p.time_limit = settings.time_limit;
+    // What is left of the render's time budget (at least one pass is always made).
+    p.time_limit = deadline.timed() ? std::max(deadline.remaining(), 1e-9) : 0;
     p.threads = settings.threads;
     p.seed = settings.seed;
     p.stream = stream;
@@ -49,13 +55,23 @@ struct Coverage {
     }
 };
 
+// Marks a result cut short by a stop request.
+void note_interrupted(RenderStats& stats, const PassResult& r, int spp) {
+    if (!r.interrupted) return;
+    stats.complete = false;
+    stats.warnings.push_back(
+        "interrupted: the image has " + std::to_string(r.passes) + " of " + std::to_string(spp) +
+        " passes" + (r.passes > 1 ? " (tiles not reached in the last have one fewer)" : ""));
+}
+
 RenderResult render_path(const Scene& scene, const TraceableScene& traceable,
-                         const RenderSettings& settings, const ProgressFn& progress) {
+                         const RenderSettings& settings, const ProgressFn& progress,
+                         const Deadline& deadline) {
     PinholeCamera camera(scene.camera);
     PathSettings ps;
     ps.max_depth = settings.max_depth;
     PassSettings pass = pass_settings(scene, settings, 0x7061746875ULL, "path tracing",
-                                      traceable.surfaces().size());
+                                      traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
     auto t0 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
@@ -75,6 +91,7 @@ RenderResult render_path(const Scene& scene, const TraceableScene& traceable,
     out.stats.method = "path";
     out.stats.rays = r.rays;
     out.stats.samples_per_pixel = r.passes;
+    note_interrupted(out.stats, r, pass.spp);
     out.stats.add_phase("path tracing", seconds_since(t0));
     out.stats.add_figure("shadow_rays_per_pixel",
                          double(r.rays.shadow) / (double(pass.width) * pass.height));
@@ -106,14 +123,15 @@ void add_twopass_figures(RenderStats& stats, const LightPassResult& lp, const Ma
 }
 
 RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
-                            const RenderSettings& settings, const ProgressFn& progress) {
+                            const RenderSettings& settings, const ProgressFn& progress,
+                            const Deadline& deadline) {
     RenderResult out;
     out.stats.method = "twopass";
 
     auto t0 = std::chrono::steady_clock::now();
     MapSettings ms;
     ms.map_density = settings.map_density;
-    ms.memory_cap_bytes = size_t(settings.map_memory_mb * 1024 * 1024);
+    ms.memory_cap_bytes = size_t(std::min(settings.map_memory_mb, 1e9) * 1024 * 1024);
     double total_power = 0;
     for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
     ms.reference_power = std::max(total_power, 1e-30);
@@ -121,13 +139,24 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
                  MapSetOptions{settings.shadow_form, false, settings.keep_maps});
     out.stats.add_phase("map layout", seconds_since(t0));
 
-    LightPassResult lp = run_light_pass(traceable, maps, settings, LightPassTuning{}, progress);
+    LightPassResult lp =
+        run_light_pass(traceable, maps, settings, LightPassTuning{}, progress, deadline);
     out.stats.add_phase("light pass", lp.seconds);
+    if (!lp.complete()) {
+        out.stats.complete = false;
+        out.stats.warnings.push_back(
+            std::string(stop_requested() ? "interrupted" : "time limit reached") +
+            " in the light pass: " + std::to_string(lp.rows_total - lp.rows_skipped) + " of " +
+            std::to_string(lp.rows_total) +
+            " rows of directions were sampled; the directions not sampled cast no shadows and "
+            "carry no caustics or interreflection, so the image shows too much direct light "
+            "there");
+    }
 
     EyePass eye(traceable, maps, settings.max_depth);
     PinholeCamera camera(scene.camera);
-    PassSettings pass =
-        pass_settings(scene, settings, 0x657965ULL, "eye pass", traceable.surfaces().size());
+    PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
+                                      traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
     auto t1 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
@@ -147,6 +176,7 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
 
     out.image = std::move(r.image);
     out.stats.samples_per_pixel = r.passes;
+    note_interrupted(out.stats, r, pass.spp);
     out.stats.rays = lp.rays;
     out.stats.rays += r.rays;
     add_twopass_figures(out.stats, lp, maps, r, pass.width * pass.height);
@@ -177,13 +207,33 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
 RenderResult render(const Scene& scene, const RenderSettings& settings,
                     const ProgressFn& progress) {
     auto t0 = std::chrono::steady_clock::now();
-    TraceableScene traceable(scene);
+    // The time limit covers the whole render, the light pass included.
+    Deadline deadline = Deadline::after(settings.time_limit);
+    std::vector<std::string> warnings = check_limits(scene, settings);
+    auto traceable = std::make_unique<TraceableScene>(scene);
+    // Luminaires shut inside an opaque closed surface light nothing the camera sees.
+    std::optional<Scene> pruned;
+    auto enclosed = enclosed_luminaires(*traceable, scene.camera);
+    if (!enclosed.empty()) {
+        pruned = scene;
+        for (auto it = enclosed.rbegin(); it != enclosed.rend(); ++it) {
+            warnings.push_back("luminaires[" + std::to_string(it->luminaire) +
+                               "] is enclosed by '" + it->enclosure +
+                               "' (closed and opaque, with the camera outside): no light gets "
+                               "out, so it is left out");
+            pruned->luminaires.erase(pruned->luminaires.begin() + it->luminaire);
+        }
+        traceable.reset();
+        traceable = std::make_unique<TraceableScene>(*pruned);
+    }
+    const Scene& used = pruned ? *pruned : scene;
     double build = seconds_since(t0);
     RenderResult out =
-        settings.method == Method::Path   ? render_path(scene, traceable, settings, progress)
-        : settings.method == Method::Bdpt ? render_bdpt(scene, traceable, settings, progress)
-                                          : render_twopass(scene, traceable, settings, progress);
+        settings.method == Method::Path   ? render_path(used, *traceable, settings, progress, deadline)
+        : settings.method == Method::Bdpt ? render_bdpt(used, *traceable, settings, progress)
+                                          : render_twopass(used, *traceable, settings, progress, deadline);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
+    out.stats.warnings.insert(out.stats.warnings.begin(), warnings.begin(), warnings.end());
     return out;
 }
 

@@ -82,7 +82,8 @@ inline constexpr OptionRange at_least(double lo) {
     X(spp, int, 0, "--spp", at_least(1),                                                          \
       "Eye samples per pixel (default 4 for twopass, 64 for path and bdpt)")                      \
     X(time_limit, double, 0, "--time-limit", at_least(0),                                         \
-      "Stop after this many seconds (whole passes); with --spp, whichever comes first; 0 = none") \
+      "Stop after this many seconds, the light pass included (its rows not started are skipped "  \
+      "and the image is marked incomplete); with --spp, whichever comes first; 0 = none")        \
     X(threads, int, 0, "--threads", at_least(0),                                                  \
       "Threads, 0 = all cores; the image is identical for every count")                           \
     X(seed, uint64_t, 1, "--seed", at_least(0),                                                   \
@@ -119,7 +120,11 @@ inline constexpr OptionRange at_least(double lo) {
     X(map_density, double, 0, "--map-density", at_least(0),                                      \
       "Illumination-map texels per unit length; 0 = from the view (a texel at most half a pixel)") \
     X(map_memory_mb, double, 2048, "--map-memory", at_least(1),                                   \
-      "Cap on all illumination maps together, MiB; too large a request is coarsened or refused")
+      "Cap on all illumination maps together (every map set included), MiB; too large a "        \
+      "request is coarsened or refused")                                                          \
+    X(memory_limit_mb, double, 8192, "--memory-limit", at_least(1),                               \
+      "Cap on the estimated memory of the image, the light-pass grid and the meshes, MiB; over "  \
+      "it the render is refused before it starts")
 // clang-format on
 
 // Defaults for the command-line flags; a scene's "render" block may set any of them and the

@@ -1,0 +1,123 @@
+#include "render/limits.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <variant>
+
+#include "lightpass/light_pass.h"
+#include "maps/illumination_map.h"
+#include "maps/map_sets.h"
+
+namespace penumbra {
+
+namespace {
+
+constexpr double kMiB = 1024.0 * 1024.0;
+
+std::string bytes_text(double bytes) {
+    char buf[64];
+    if (bytes >= 1e4 * 1024 * kMiB)
+        std::snprintf(buf, sizeof buf, "%.3g GiB", bytes / (1024 * kMiB));
+    else if (bytes >= 1024 * kMiB)
+        std::snprintf(buf, sizeof buf, "%.1f GiB", bytes / (1024 * kMiB));
+    else
+        std::snprintf(buf, sizeof buf, "%.1f MiB", bytes / kMiB);
+    return buf;
+}
+
+std::string number_text(double x) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, x < 1e15 ? "%.0f" : "%.3g", x);
+    return buf;
+}
+
+const char* kMemoryFlag = "--memory-limit, render.memory_limit_mb";
+
+}  // namespace
+
+int map_sets_for(const Scene& scene, const RenderSettings& settings) {
+    return MapSets::set_count(scene.luminaires.size(),
+                              MapSetOptions{settings.shadow_form, false, settings.keep_maps});
+}
+
+ResourceEstimate estimate_resources(const Scene& scene, const RenderSettings& settings) {
+    ResourceEstimate e;
+    double pixels = double(scene.camera.width) * double(scene.camera.height);
+    e.image_bytes = pixels * kImageBytesPerPixel;
+    double triangles = 0, map_triangles = 0;
+    for (const Shape& shape : scene.shapes) {
+        if (const auto* mesh = std::get_if<MeshShape>(&shape.geometry)) {
+            triangles += double(mesh->triangles.size());
+            if (scene.materials[size_t(shape.material)].type == MaterialType::Diffuse)
+                map_triangles += double(mesh->triangles.size());
+        }
+    }
+    e.scene_bytes = triangles * kSceneBytesPerTriangle;
+    if (settings.method == Method::TwoPass) {
+        e.grid_bytes = light_pass_grid_bytes(settings.light_rays, settings.keep_spots);
+        e.pencils = double(scene.luminaires.size()) * double(settings.light_rays);
+        e.map_sets = map_sets_for(scene, settings);
+        e.min_map_bytes = min_mesh_map_bytes(size_t(map_triangles), e.map_sets);
+    }
+    return e;
+}
+
+std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& settings) {
+    std::vector<std::string> warnings;
+    if (scene.luminaires.size() > size_t(kMaxLuminaires)) {
+        throw LimitError("the scene has " + std::to_string(scene.luminaires.size()) +
+                         " luminaires; the limit is " + std::to_string(kMaxLuminaires) +
+                         " (each costs a light pass and, in the ratio form, two map sets)");
+    }
+    ResourceEstimate e = estimate_resources(scene, settings);
+    double limit = std::max(1.0, settings.memory_limit_mb) * kMiB;
+    const Camera& c = scene.camera;
+    if (e.image_bytes > limit) {
+        throw LimitError("camera.width x camera.height = " + std::to_string(c.width) + " x " +
+                         std::to_string(c.height) + " = " +
+                         number_text(double(c.width) * double(c.height)) + " pixels need about " +
+                         bytes_text(e.image_bytes) + " (" + number_text(kImageBytesPerPixel) +
+                         " bytes a pixel), over the memory limit of " + bytes_text(limit) + " (" +
+                         kMemoryFlag + "); lower camera.width or camera.height");
+    }
+    if (e.grid_bytes > limit) {
+        throw LimitError("--light-rays " + std::to_string(settings.light_rays) +
+                         " (render.light_rays): the light pass's direction grid of " +
+                         number_text(double(light_pass_cells(settings.light_rays))) +
+                         " cells needs about " + bytes_text(e.grid_bytes) +
+                         ", over the memory limit of " + bytes_text(limit) + " (" + kMemoryFlag +
+                         "); lower --light-rays");
+    }
+    if (e.scene_bytes > limit) {
+        throw LimitError("the meshes' " + number_text(e.scene_bytes / kSceneBytesPerTriangle) +
+                         " triangles need about " + bytes_text(e.scene_bytes) +
+                         " to trace, over the memory limit of " + bytes_text(limit) + " (" +
+                         kMemoryFlag + ")");
+    }
+    if (e.total_bytes() > limit) {
+        throw LimitError("the image (" + bytes_text(e.image_bytes) + "), the light pass's grid (" +
+                         bytes_text(e.grid_bytes) + ") and the meshes (" +
+                         bytes_text(e.scene_bytes) + ") need about " + bytes_text(e.total_bytes()) +
+                         ", over the memory limit of " + bytes_text(limit) + " (" + kMemoryFlag +
+                         ")");
+    }
+    double map_cap = std::min(settings.map_memory_mb, 1e9) * kMiB;
+    if (settings.method == Method::TwoPass && e.min_map_bytes > map_cap) {
+        throw LimitError("illumination maps of the diffuse meshes need at least " +
+                         bytes_text(e.min_map_bytes) + " (" + std::to_string(e.map_sets) +
+                         " map set" + (e.map_sets == 1 ? "" : "s") +
+                         ", a chart per triangle at the coarsest resolution), over the cap of " +
+                         bytes_text(map_cap) +
+                         " (--map-memory, render.map_memory_mb); raise it, use fewer triangles, "
+                         "or --shadow-form negative (one map set)");
+    }
+    if (e.pencils > kLongLightPassPencils) {
+        warnings.push_back("the light pass will trace about " + number_text(e.pencils) +
+                           " pencils (" + std::to_string(scene.luminaires.size()) +
+                           " luminaires x --light-rays " + std::to_string(settings.light_rays) +
+                           "); expect it to take long (lower --light-rays, or set --time-limit)");
+    }
+    return warnings;
+}
+
+}  // namespace penumbra

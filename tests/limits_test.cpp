@@ -1,0 +1,348 @@
+// Impossible requests, stopping early, and a luminaire shut in (issue 15): each test is a
+// finding of the hardening audit, and each fails on the code before the fix (a bare
+// std::bad_alloc after minutes, no bound, a lost render, or a silent wrong answer).
+#include "render/limits.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "core/interrupt.h"
+#include "geometry/traceable_scene.h"
+#include "io/input_limits.h"
+#include "io/mesh_io.h"
+#include "io/scene_parser.h"
+#include "lightpass/light_pass.h"
+#include "maps/illumination_map.h"
+#include "render/enclosure.h"
+#include "render/progressive.h"
+#include "render/render.h"
+
+namespace penumbra {
+namespace {
+
+namespace fs = std::filesystem;
+const std::string kData = std::string(PENUMBRA_SOURCE_DIR) + "/tests/data";
+
+#define EXPECT_CONTAINS(text, part) \
+    EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
+
+// A small scene around one shape, for the parser's magnitude checks and for renders.
+std::string scene_text(const std::string& shapes, const std::string& luminaire_center = "[0, 3, 0]",
+                       int width = 16, int height = 12) {
+    return R"({
+  "camera": {"position": [0, 2.4, 5.2], "look_at": [0, 0.45, -0.3], "up": [0, 1, 0], "fov": 42,
+             "width": )" +
+           std::to_string(width) + R"(, "height": )" + std::to_string(height) + R"(},
+  "materials": [{"name": "white", "type": "diffuse", "reflectance": [0.75, 0.75, 0.72]}],
+  "luminaires": [{"type": "sphere", "center": )" +
+           luminaire_center + R"(, "radius": 0.2, "power": [500, 480, 440]}],
+  "shapes": [
+    {"name": "floor", "type": "quad", "material": "white",
+     "corners": [[-4, 0, -3], [-4, 0, 3], [4, 0, 3], [4, 0, -3]]})" +
+           (shapes.empty() ? "" : ",\n    " + shapes) + R"(
+  ]
+})";
+}
+
+// --- Limits before the work -------------------------------------------------------------------
+
+Scene parsed(const std::string& text) { return parse_scene_string(text, kData + "/scene.json"); }
+
+std::string limit_error(const Scene& scene, const RenderSettings& s) {
+    try {
+        check_limits(scene, s);
+    } catch (const LimitError& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "expected a LimitError";
+    return "";
+}
+
+TEST(HardeningLimits, AnAbsurdCameraIsRefusedBeforeAnythingIsAllocated) {
+    Scene scene = parsed(scene_text(""));
+    scene.camera.width = scene.camera.height = 1000000000;
+    for (Method m : {Method::TwoPass, Method::Path}) {
+        RenderSettings s = scene.render;
+        s.method = m;
+        std::string e = limit_error(scene, s);
+        EXPECT_CONTAINS(e, "camera.width x camera.height = 1000000000 x 1000000000");
+        EXPECT_CONTAINS(e, "over the memory limit of 8.0 GiB (--memory-limit");
+        // render() refuses too (it printed a bare std::bad_alloc, after minutes for two-pass).
+        EXPECT_THROW(render(scene, s), LimitError);
+    }
+}
+
+TEST(HardeningLimits, LightRaysAreBoundedAndTheGridCannotOverflow) {
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.light_rays = 1000000000000;
+    EXPECT_CONTAINS(limit_error(scene, s), "--light-rays 1000000000000 (render.light_rays)");
+    // nv = 2 nu stays an int however many pencils are asked for.
+    int64_t cells = light_pass_cells(std::numeric_limits<int64_t>::max());
+    EXPECT_EQ(cells, int64_t(kMaxGridRows) * 2 * kMaxGridRows);
+    EXPECT_EQ(light_pass_cells(1 << 20), int64_t(724) * 1448);
+}
+
+TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
+    // 20,000 triangles in strips: each its own chart.
+    MeshShape mesh;
+    for (int i = 0; i <= 10000; ++i) {
+        mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
+        mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
+    }
+    for (int i = 0; i < 10000; ++i) {
+        mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
+        mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
+    }
+    Scene scene = parsed(scene_text(""));
+    scene.shapes.push_back(Shape{mesh, 0, "strip"});
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    s.memory_limit_mb = 4;
+    EXPECT_CONTAINS(limit_error(scene, s), "the meshes' 20000 triangles need about 6.1 MiB");
+    s.memory_limit_mb = 8192;
+    s.map_memory_mb = 1;
+    // 3 map sets in the ratio form (occluded, unoccluded, indirect), 1 in the negative form.
+    EXPECT_CONTAINS(limit_error(scene, s), "(3 map sets, a chart per triangle");
+    s.shadow_form = ShadowForm::Negative;
+    EXPECT_CONTAINS(limit_error(scene, s), "(1 map set, a chart per triangle");
+    EXPECT_CONTAINS(limit_error(scene, s), "over the cap of 1.0 MiB (--map-memory");
+}
+
+TEST(HardeningLimits, LuminaireCountIsCappedAndALongLightPassIsWarnedOf) {
+    Scene scene = parsed(scene_text(""));
+    scene.luminaires.assign(10000, scene.luminaires[0]);
+    EXPECT_CONTAINS(limit_error(scene, scene.render), "10000 luminaires; the limit is 1024");
+    scene.luminaires.resize(1024);
+    RenderSettings s = scene.render;
+    EXPECT_TRUE(check_limits(scene, s).empty());  // 2^30 pencils: long, but not yet warned of
+    s.light_rays = 2 << 20;
+    auto warnings = check_limits(scene, s);
+    ASSERT_EQ(warnings.size(), 1u);
+    EXPECT_CONTAINS(warnings[0], "1024 luminaires x --light-rays 2097152");
+}
+
+TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
+    // A cap per set let 3.3 GiB of maps through a 2048 MiB cap.
+    Scene scene = parsed(scene_text(""));
+    TraceableScene traceable(scene);
+    MapSettings ms;
+    ms.memory_cap_bytes = 4 << 20;
+    ms.min_log2 = 3;
+    Camera close = scene.camera;
+    close.position = Vec3(0, 0.05, 0);  // right above the floor: asks for a fine map
+    std::vector<bool> wants(traceable.surfaces().size(), true);
+    IlluminationMaps one, nine;
+    one.build(traceable.surfaces(), wants, close, ms);
+    ms.texel_sets = 9;
+    nine.build(traceable.surfaces(), wants, close, ms);
+    auto total = [](const IlluminationMaps& m, int sets) {
+        double texels = 0;
+        for (const MapInfo& i : m.info()) texels += double(i.pyramid_texels);
+        return double(m.memory_bytes()) + (sets - 1) * texels * sizeof(TexelPower);
+    };
+    EXPECT_LE(total(one, 1), double(ms.memory_cap_bytes));
+    EXPECT_LE(total(nine, 9), double(ms.memory_cap_bytes));
+    EXPECT_GT(nine.info()[0].reduced_by, one.info()[0].reduced_by);
+}
+
+// --- Stopping -----------------------------------------------------------------------------------
+
+struct StopGuard {
+    ~StopGuard() { clear_stop(); }
+};
+
+TEST(HardeningStop, AStopRequestEndsThePassesAfterTheCurrentOne) {
+    StopGuard guard;
+    PassSettings p;
+    p.width = 40;
+    p.height = 40;
+    p.spp = 1000;
+    int calls = 0;
+    PassResult r = render_passes(p,
+                                 [&](int, int, int pass, Rng&, SampleCounts&) {
+                                     if (pass == 2) request_stop();
+                                     ++calls;
+                                     return Vec3(double(pass));
+                                 },
+                                 {});
+    EXPECT_TRUE(r.interrupted);
+    EXPECT_EQ(r.passes, 3);
+    // Every pixel has whole passes: its value is the mean of 0, 1 (and 2 where reached).
+    for (const Vec3& v : r.image.pixels) EXPECT_TRUE(v.x == 0.5 || v.x == 1.0) << v.x;
+    EXPECT_LT(calls, 3 * 40 * 40 + 1);
+}
+
+TEST(HardeningStop, AnInterruptedTwoPassStillReturnsAnImageMarkedIncomplete) {
+    StopGuard guard;
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    request_stop();
+    RenderResult r = render(scene, s);
+    EXPECT_FALSE(r.stats.complete);
+    EXPECT_EQ(r.stats.samples_per_pixel, 1);
+    ASSERT_FALSE(r.stats.warnings.empty());
+    EXPECT_CONTAINS(r.stats.warnings[0], "interrupted in the light pass: 0 of 45 rows");
+    EXPECT_EQ(r.image.width, 16);
+}
+
+TEST(HardeningStop, TheTimeLimitCoversTheLightPass) {
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    s.spp = 64;
+    s.time_limit = 1e-9;  // gone before the light pass starts
+    RenderResult r = render(scene, s);
+    EXPECT_FALSE(r.stats.complete);
+    EXPECT_EQ(r.stats.samples_per_pixel, 1);  // the eye pass still makes its one pass
+    ASSERT_FALSE(r.stats.warnings.empty());
+    EXPECT_CONTAINS(r.stats.warnings[0], "time limit reached in the light pass: 0 of 45 rows");
+    s.time_limit = 0;
+    RenderResult full = render(scene, s);
+    EXPECT_TRUE(full.stats.complete);
+    EXPECT_TRUE(full.stats.warnings.empty());
+}
+
+// --- A luminaire shut in -----------------------------------------------------------------------
+
+TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
+    // Two-pass leaked a mean of 0.005 here (the path tracer gives 0) and was 40x slower.
+    for (
+        const char* shell :
+        {R"({"name": "shell", "type": "sphere", "material": "white", "center": [0.3, 1.5, 0.2], "radius": 0.6})",
+         R"({"name": "can", "type": "cylinder", "material": "white", "base": [0.3, 0.8, 0.2], "top": [0.3, 2.2, 0.2], "radius": 0.6, "caps": true})"}) {
+        Scene scene = parsed(scene_text(shell, "[0.3, 1.5, 0.2]"));
+        for (Method m : {Method::TwoPass, Method::Path}) {
+            RenderSettings s = scene.render;
+            s.method = m;
+            s.light_rays = 16384;
+            s.spp = 4;
+            RenderResult r = render(scene, s);
+            double sum = 0;
+            for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
+            EXPECT_EQ(sum, 0.0) << shell;
+            ASSERT_EQ(r.stats.warnings.size(), 1u);
+            EXPECT_CONTAINS(r.stats.warnings[0], "luminaires[0] is enclosed by '");
+            EXPECT_CONTAINS(r.stats.warnings[0], std::string(shell).substr(10, 3));
+        }
+    }
+    // Poking out of the shell, or with the camera inside it, it is not enclosed.
+    Scene poking = parsed(scene_text(
+        R"({"name": "shell", "type": "sphere", "material": "white", "center": [0.3, 1.5, 0.2], "radius": 0.6})",
+        "[0.3, 2.05, 0.2]"));
+    TraceableScene t(poking);
+    EXPECT_TRUE(enclosed_luminaires(t, poking.camera).empty());
+    Scene inside = parsed(scene_text(
+        R"({"name": "shell", "type": "sphere", "material": "white", "center": [0.3, 1.5, 0.2], "radius": 0.6})",
+        "[0.3, 1.5, 0.2]"));
+    inside.camera.position = Vec3(0.3, 1.2, 0.2);
+    TraceableScene ti(inside);
+    EXPECT_TRUE(enclosed_luminaires(ti, inside.camera).empty());
+    inside.camera.position = Vec3(0.3, 3, 3);
+    EXPECT_EQ(enclosed_luminaires(ti, inside.camera).size(), 1u);
+}
+
+// --- The command line ----------------------------------------------------------------------------
+
+class HardeningCli : public ::testing::Test {
+  protected:
+    fs::path dir;
+    void SetUp() override {
+        dir = fs::temp_directory_path() /
+              ("penumbra-hardening-" +
+               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+        fs::remove_all(dir);
+        fs::create_directories(dir);
+    }
+    void TearDown() override { fs::remove_all(dir); }
+    std::string write(const std::string& name, const std::string& text) {
+        std::ofstream(dir / name) << text;
+        return (dir / name).string();
+    }
+    // Runs penumbra with `args`; if `signal_after` > 0, sends `signals` SIGINTs that many
+    // seconds after the start. Returns the exit status (128 + signal if killed) and output.
+    std::pair<int, std::string> run(std::vector<std::string> args, double signal_after = 0,
+                                    int signals = 1, double gap = 0.1) {
+        std::string log = (dir / "log.txt").string();
+        pid_t pid = fork();
+        if (pid == 0) {
+            FILE* f = std::freopen(log.c_str(), "w", stderr);
+            (void)f;
+            std::vector<char*> argv{const_cast<char*>(PENUMBRA_BINARY)};
+            for (auto& a : args) argv.push_back(a.data());
+            argv.push_back(nullptr);
+            execv(PENUMBRA_BINARY, argv.data());
+            _exit(127);
+        }
+        if (signal_after > 0) {
+            usleep(useconds_t(signal_after * 1e6));
+            for (int i = 0; i < signals; ++i) {
+                if (i > 0) usleep(useconds_t(gap * 1e6));
+                kill(pid, SIGINT);
+            }
+        }
+        int status = 0;
+        waitpid(pid, &status, 0);
+        std::ifstream in(log);
+        std::string out((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        return {code, out};
+    }
+    bool any_partial() const {
+        for (const auto& e : fs::directory_iterator(dir))
+            if (e.path().string().find(".partial") != std::string::npos) return true;
+        return false;
+    }
+};
+
+TEST_F(HardeningCli, AnAbsurdCameraIsRefusedWithTheWidthNamed) {
+    std::string scene = write("huge.json", scene_text("", "[0, 3, 0]", 1000000000, 1000000000));
+    std::string out = (dir / "o.exr").string();
+    auto [code, text] = run({"render", scene, "-o", out});
+    EXPECT_EQ(code, 1);
+    EXPECT_CONTAINS(text, "penumbra: camera.width x camera.height = 1000000000 x 1000000000");
+    EXPECT_EQ(text.find("bad_alloc"), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(HardeningCli, SigintWritesTheImageSoFarMarkedIncomplete) {
+    std::string scene = write("s.json", scene_text("", "[0, 3, 0]", 64, 48));
+    std::string out = (dir / "o.exr").string(), stats = (dir / "s.json.out").string();
+    auto [code, text] = run({"render", scene, "-o", out, "--method", "path", "--spp", "100000000",
+                             "--stats", stats, "--quiet"},
+                            2);
+    EXPECT_EQ(code, 128 + SIGINT) << text;
+    EXPECT_CONTAINS(text, "penumbra: interrupted: finishing the current pass unit");
+    EXPECT_CONTAINS(text, "the image is INCOMPLETE");
+    EXPECT_TRUE(fs::exists(out));
+    std::ifstream in(stats);
+    std::string json((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_CONTAINS(json, "\"complete\": false");
+    EXPECT_FALSE(any_partial());
+}
+
+TEST_F(HardeningCli, ASecondSignalAbortsAtOnceLeavingNothing) {
+    // Large enough that the first pass (which a first signal lets finish) takes well over the
+    // 0.1 s between the signals: floor and ceiling make the paths long.
+    std::string scene = write("s.json", scene_text(R"({"type": "quad", "material": "white",
+            "corners": [[-4, 4, -3], [4, 4, -3], [4, 4, 3], [-4, 4, 3]]})",
+                                                   "[0, 3, 0]", 1200, 1200));
+    std::string out = (dir / "o.exr").string();
+    auto [code, text] = run({"render", scene, "-o", out, "--method", "path", "--spp", "100000000",
+                             "--max-depth", "64", "--quiet"},
+                            0.5, 2);
+    EXPECT_EQ(code, 128 + SIGINT) << text;
+    EXPECT_CONTAINS(text, "penumbra: aborted");
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(any_partial());
+}
+
+}  // namespace
+}  // namespace penumbra
