@@ -8,6 +8,7 @@
 #include <string>
 
 #include "io/image_io.h"
+#include "tests/temp_dir_test.h"
 
 namespace {
 
@@ -30,21 +31,8 @@ Outcome run(const std::string& args) {
     return r;
 }
 
-class Cli : public ::testing::Test {
+class Cli : public penumbra::testing::TempDirTest {
   protected:
-    fs::path dir;
-    void SetUp() override {
-        dir = fs::temp_directory_path() /
-              ("penumbra-cli-" +
-               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-        fs::remove_all(dir);
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
-    std::string write(const std::string& name, const std::string& text) {
-        std::ofstream(dir / name) << text;
-        return (dir / name).string();
-    }
     std::string scene(const std::string& extra_render = "") {
         return write("scene.json", R"({
   "camera": {"position": [0, 3, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov": 40,

@@ -22,6 +22,8 @@
 #include "render/enclosure.h"
 #include "render/progressive.h"
 #include "render/render.h"
+#include "tests/scene_text.h"
+#include "tests/temp_dir_test.h"
 
 namespace penumbra {
 namespace {
@@ -32,23 +34,7 @@ const std::string kData = std::string(PENUMBRA_SOURCE_DIR) + "/tests/data";
 #define EXPECT_CONTAINS(text, part) \
     EXPECT_NE(std::string(text).find(part), std::string::npos) << "in: " << (text)
 
-// A small scene around one shape, for the parser's magnitude checks and for renders.
-std::string scene_text(const std::string& shapes, const std::string& luminaire_center = "[0, 3, 0]",
-                       int width = 16, int height = 12) {
-    return R"({
-  "camera": {"position": [0, 2.4, 5.2], "look_at": [0, 0.45, -0.3], "up": [0, 1, 0], "fov": 42,
-             "width": )" +
-           std::to_string(width) + R"(, "height": )" + std::to_string(height) + R"(},
-  "materials": [{"name": "white", "type": "diffuse", "reflectance": [0.75, 0.75, 0.72]}],
-  "luminaires": [{"type": "sphere", "center": )" +
-           luminaire_center + R"(, "radius": 0.2, "power": [500, 480, 440]}],
-  "shapes": [
-    {"name": "floor", "type": "quad", "material": "white",
-     "corners": [[-4, 0, -3], [-4, 0, 3], [4, 0, 3], [4, 0, -3]]})" +
-           (shapes.empty() ? "" : ",\n    " + shapes) + R"(
-  ]
-})";
-}
+using testing::scene_text;
 
 // --- Limits before the work -------------------------------------------------------------------
 
@@ -251,21 +237,8 @@ TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
 
 // --- The command line ----------------------------------------------------------------------------
 
-class HardeningCli : public ::testing::Test {
+class HardeningCli : public testing::TempDirTest {
   protected:
-    fs::path dir;
-    void SetUp() override {
-        dir = fs::temp_directory_path() /
-              ("penumbra-hardening-" +
-               std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-        fs::remove_all(dir);
-        fs::create_directories(dir);
-    }
-    void TearDown() override { fs::remove_all(dir); }
-    std::string write(const std::string& name, const std::string& text) {
-        std::ofstream(dir / name) << text;
-        return (dir / name).string();
-    }
     // Runs penumbra with `args`; if `signal_after` > 0, sends `signals` SIGINTs that many
     // seconds after the start. Returns the exit status (128 + signal if killed) and output.
     std::pair<int, std::string> run(std::vector<std::string> args, double signal_after = 0,
@@ -329,15 +302,16 @@ TEST_F(HardeningCli, SigintWritesTheImageSoFarMarkedIncomplete) {
 }
 
 TEST_F(HardeningCli, ASecondSignalAbortsAtOnceLeavingNothing) {
-    // Large enough that the first pass (which a first signal lets finish) takes well over the
-    // 0.1 s between the signals: floor and ceiling make the paths long.
+    // Large enough that the first pass (which a first signal lets finish) takes far longer
+    // than the 0.01 s between the signals, however fast the machine: floor and ceiling make
+    // the paths long. (At 0.1 s apart and 1200 x 1200 the pass sometimes won the race.)
     std::string scene = write("s.json", scene_text(R"({"type": "quad", "material": "white",
             "corners": [[-4, 4, -3], [4, 4, -3], [4, 4, 3], [-4, 4, 3]]})",
-                                                   "[0, 3, 0]", 1200, 1200));
+                                                   "[0, 3, 0]", 2400, 2400));
     std::string out = (dir / "o.exr").string();
     auto [code, text] = run({"render", scene, "-o", out, "--method", "path", "--spp", "100000000",
                              "--max-depth", "64", "--quiet"},
-                            0.5, 2);
+                            0.5, 2, 0.01);
     EXPECT_EQ(code, 128 + SIGINT) << text;
     EXPECT_CONTAINS(text, "penumbra: aborted");
     EXPECT_FALSE(fs::exists(out));

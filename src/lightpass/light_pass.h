@@ -44,7 +44,7 @@ struct LightPassTuning {
     // hardened at contacts (pencil_tracer.cpp); off, the last crossing (the exit), the rule
     // before issue 12, kept for measuring the two against each other.
     bool chord_midpoint = true;
-    double min_weight = 1e-3;      // caustic branches carrying less of the cell are dropped
+    double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;

@@ -12,9 +12,9 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
-#include "render/render_bdpt.h"
 #include "render/enclosure.h"
 #include "render/limits.h"
+#include "render/render_bdpt.h"
 
 namespace penumbra {
 
@@ -228,10 +228,11 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     }
     const Scene& used = pruned ? *pruned : scene;
     double build = seconds_since(t0);
-    RenderResult out =
-        settings.method == Method::Path   ? render_path(used, *traceable, settings, progress, deadline)
-        : settings.method == Method::Bdpt ? render_bdpt(used, *traceable, settings, progress)
-                                          : render_twopass(used, *traceable, settings, progress, deadline);
+    RenderResult out = settings.method == Method::Path
+                           ? render_path(used, *traceable, settings, progress, deadline)
+                       : settings.method == Method::Bdpt
+                           ? render_bdpt(used, *traceable, settings, progress)
+                           : render_twopass(used, *traceable, settings, progress, deadline);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
     out.stats.warnings.insert(out.stats.warnings.begin(), warnings.begin(), warnings.end());
     return out;
