@@ -52,4 +52,15 @@ DielectricSplit split_dielectric(const Material& m, Vec3 d, Vec3 ng) {
     return out;
 }
 
+SpecularBranch sample_specular(const Material& m, Vec3 d, Vec3 ng, double u) {
+    if (m.type == MaterialType::Mirror) {
+        Vec3 n = dot(ng, d) < 0 ? ng : -ng;
+        return {reflect(d, n), m.reflectance, false};
+    }
+    DielectricSplit split = split_dielectric(m, d, ng);
+    double pr = split.transmitted ? split.reflected.weight.x : 1.0;
+    if (u < pr) return {split.reflected.direction, split.reflected.weight / pr, false};
+    return {split.transmitted->direction, split.transmitted->weight / (1 - pr), true};
+}
+
 }  // namespace penumbra

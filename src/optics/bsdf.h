@@ -43,4 +43,9 @@ struct DielectricSplit {
 };
 DielectricSplit split_dielectric(const Material& m, Vec3 d, Vec3 ng);
 
+// One branch of a mirror or dielectric, for the Monte Carlo integrators: a mirror reflects;
+// a dielectric picks reflection with probability F (`u` uniform in [0, 1)), so the weight is
+// the branch's own divided by its probability.
+SpecularBranch sample_specular(const Material& m, Vec3 d, Vec3 ng, double u);
+
 }  // namespace penumbra

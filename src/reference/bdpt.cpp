@@ -235,26 +235,16 @@ void random_walk(const Context& c, std::vector<Vertex>& path, Ray ray, Rgb beta,
                 beta *= m.reflectance;  // f cos / pdf = (rho / pi) cos / (cos / pi)
                 break;
             }
-            case MaterialType::Mirror: {
-                Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
-                dir = reflect(ray.direction, n);
-                beta *= m.reflectance;
-                break;
-            }
+            case MaterialType::Mirror:
             case MaterialType::Dielectric: {
-                DielectricSplit split = split_dielectric(m, ray.direction, hit.ng);
-                double pr = split.transmitted ? split.reflected.weight.x : 1.0;
-                if (rng.uniform() < pr) {
-                    dir = split.reflected.direction;
-                    beta *= split.reflected.weight / pr;
-                } else {
-                    dir = split.transmitted->direction;
-                    beta *= split.transmitted->weight / (1 - pr);
-                    // Radiance is not invariant across refraction: L / n^2 is.
-                    if (radiance) {
-                        double eta = dot(ray.direction, hit.ng) < 0 ? 1 / m.ior : m.ior;
-                        beta *= eta * eta;
-                    }
+                double u = m.type == MaterialType::Dielectric ? rng.uniform() : 0.0;
+                SpecularBranch b = sample_specular(m, ray.direction, hit.ng, u);
+                dir = b.direction;
+                beta *= b.weight;
+                // Radiance is not invariant across refraction: L / n^2 is.
+                if (b.transmitted && radiance) {
+                    double eta = dot(ray.direction, hit.ng) < 0 ? 1 / m.ior : m.ior;
+                    beta *= eta * eta;
                 }
                 break;
             }

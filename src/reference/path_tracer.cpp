@@ -76,23 +76,12 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng, con
                 prev_point = hit.p;
                 break;
             }
-            case MaterialType::Mirror: {
-                Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
-                dir = reflect(ray.direction, n);
-                beta *= m.reflectance;
-                specular = true;
-                break;
-            }
+            case MaterialType::Mirror:
             case MaterialType::Dielectric: {
-                DielectricSplit split = split_dielectric(m, ray.direction, hit.ng);
-                double pr = split.transmitted ? split.reflected.weight.x : 1.0;
-                if (rng.uniform() < pr) {
-                    dir = split.reflected.direction;
-                    beta *= split.reflected.weight / pr;
-                } else {
-                    dir = split.transmitted->direction;
-                    beta *= split.transmitted->weight / (1 - pr);
-                }
+                double u = m.type == MaterialType::Dielectric ? rng.uniform() : 0.0;
+                SpecularBranch b = sample_specular(m, ray.direction, hit.ng, u);
+                dir = b.direction;
+                beta *= b.weight;
                 specular = true;
                 break;
             }
