@@ -27,8 +27,13 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
                 e += analytic;
                 continue;
             }
-            // The visible fraction 1 - O / U, per channel, where any line arrived.
+            // The visible fraction 1 - O / U, per channel, where any line arrived. Where O is
+            // zero nothing is hidden, and U is not read (nor kept there: MapSets::fold).
             Rgb o = maps_.occluded(i).irradiance(map, p, prim);
+            if (o[0] == 0 && o[1] == 0 && o[2] == 0) {
+                e += analytic;
+                continue;
+            }
             Rgb u = maps_.unoccluded(i)->irradiance(map, p, prim);
             for (int c = 0; c < 3; ++c) {
                 double visible = u[c] > 0 ? std::clamp(1 - o[c] / u[c], 0.0, 1.0) : 1.0;

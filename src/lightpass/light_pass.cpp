@@ -477,6 +477,11 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         out.spots.push_back(std::move(sum.spots));
         out.counts.cells += uint64_t(grid.cells());
     }
+    // The eye pass reads one folded level per map instead of summing the pyramid.
+    auto t_fold = std::chrono::steady_clock::now();
+    maps.fold();
+    out.fold_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_fold).count();
     out.rows_total = rows_total;
     out.rows_skipped = rows_skipped;
     out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

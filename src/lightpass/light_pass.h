@@ -117,7 +117,8 @@ struct LightPassResult {
     // expired first (0 for a complete light pass).
     int64_t rows_total = 0;
     int64_t rows_skipped = 0;
-    double seconds = 0;
+    double seconds = 0;       // the whole pass, the fold included
+    double fold_seconds = 0;  // folding the map pyramids for the eye pass (MapSets::fold)
     bool complete() const { return rows_skipped == 0; }
 };
 

@@ -15,15 +15,19 @@ struct IlluminationMaps::Pyramid {
     std::vector<SurfaceMap> levels;
     std::vector<const SurfaceMap*> level_ptrs;
     std::vector<size_t> offset;
-    size_t first_flag = 0;  // index of level 0's flag in touched_
+    size_t first_flag = 0;       // index of level 0's flag in touched_
+    size_t fold_offset = 0;      // first texel in the folded map (room for level 0's texels)
+    size_t fold_row_offset = 0;  // first row in the folded map's row flags
 };
 
 struct IlluminationMaps::Layout {
     std::vector<Pyramid> maps;
     std::vector<int> surface_map;  // surface -> index into maps, or -1
     std::vector<MapInfo> info;
-    size_t texels = 0;  // all levels of all maps
-    size_t levels = 0;  // all levels of all maps
+    size_t texels = 0;       // all levels of all maps
+    size_t fold_texels = 0;  // level 0 of all maps
+    size_t fold_rows = 0;    // level 0's rows of all maps
+    size_t levels = 0;       // all levels of all maps
     size_t table_bytes = 0;
     double quanta_per_watt = 1;
 };
@@ -55,6 +59,11 @@ struct IlluminationMaps::Counters {
 };
 
 namespace {
+
+size_t page_count(size_t texels) {
+    return (texels * sizeof(TexelPower) + (size_t(1) << PageMarks::kShift) - 1) >>
+           PageMarks::kShift;
+}
 
 constexpr double kMiB = 1024.0 * 1024.0;
 
@@ -204,6 +213,10 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         Pyramid& p = layout->maps[k];
         p.levels = std::move(plans[k]);
         p.first_flag = layout->levels;
+        p.fold_offset = layout->fold_texels;
+        layout->fold_texels += p.levels[0].texel_count();
+        p.fold_row_offset = layout->fold_rows;
+        layout->fold_rows += size_t(p.levels[0].height);
         layout->levels += p.levels.size();
         const SurfaceMap& m = p.levels[0];
         layout->surface_map[size_t(m.surface)] = int(k);
@@ -235,6 +248,7 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
     layout_ = std::move(layout);
     power_.assign_zero(layout_->texels);
     touched_.assign(layout_->levels, 0);
+    written_pages_.assign(page_count(layout_->texels), 0);
     counters_->reset();
 }
 
@@ -243,12 +257,15 @@ IlluminationMaps IlluminationMaps::empty_copy() const {
     copy.layout_ = layout_;
     copy.power_.assign_zero(layout_->texels);
     copy.touched_.assign(layout_->levels, 0);
+    copy.written_pages_.assign(page_count(layout_->texels), 0);
     return copy;
 }
 
 void IlluminationMaps::clear() {
+    unfold();
     power_.clear();
     std::fill(touched_.begin(), touched_.end(), 0);
+    std::fill(written_pages_.begin(), written_pages_.end(), 0);
     counters_->reset();
 }
 
@@ -291,6 +308,7 @@ bool IlluminationMaps::touched(const Pyramid& p, int level) const {
 }
 
 void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level) {
+    assert(folded_.size() == 0 && "splat after fold(): call unfold first (clear() does)");
     Counters::Shard& c = counters_->mine();
     const Pyramid* p = pyramid(s.surface);
     int written = 0;
@@ -298,8 +316,9 @@ void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level)
     if (p) {
         std::array<TexelPower*, kMaxLevels> texels;
         for (size_t k = 0; k < p->levels.size(); ++k) texels[k] = texels_of(*p, int(k));
+        PageMarks marks = page_marks();
         written = splat_into(p->level_ptrs, std::span(texels.data(), p->levels.size()),
-                             layout_->quanta_per_watt, s, kernel, level, &used);
+                             layout_->quanta_per_watt, s, kernel, level, &used, &marks);
     }
     if (written == 0) {
         c.dropped.fetch_add(1, std::memory_order_relaxed);
@@ -322,6 +341,13 @@ void IlluminationMaps::splat_at_level(const Splat& s, SplatKernel kernel, int le
     splat_impl(s, kernel, level);
 }
 
+PageMarks IlluminationMaps::page_marks() { return {power_.data(), written_pages_.data()}; }
+
+bool IlluminationMaps::maybe_written(const Pyramid& p, int level, size_t index) const {
+    PageMarks m{power_.data(), nullptr};
+    return written_pages_[m.page_of(texels_of(p, level) + index)] != 0;
+}
+
 Vec3 IlluminationMaps::texel_irradiance(const Pyramid& p, int level, int chart,
                                         size_t index) const {
     const int64_t* t = texels_of(p, level)[index].rgb;
@@ -342,6 +368,32 @@ Vec3 IlluminationMaps::irradiance(int surface, Vec3 p, int prim) const {
     if (!py) return Vec3(0.0);
     const SurfaceMap& fine = py->levels[0];
     MapCoord c = to_map(fine, p, prim);
+    Taps taps;
+    bool folded = folded_.size() > 0;
+    if (folded) {
+        int f = fold_level_[size_t(py - layout_->maps.data())];
+        if (f < 0) return Vec3(0.0);  // nothing was deposited on any level
+        taps = f == 0
+                   ? bilinear_taps(fine, c)
+                   : bilinear_taps(py->levels[size_t(f)], to_level(fine, py->levels[size_t(f)], c));
+        // Fewer than four taps (a point by a polygon's slanted edge, its other taps off the
+        // surface) renormalise: that extrapolates the coarse levels' share, so sum them.
+        const uint8_t* edge = fold_edge_.data() + py->fold_offset;
+        folded = taps.count == 4;
+        for (int k = 0; k < taps.count; ++k) folded = folded && !edge[taps.index[size_t(k)]];
+    }
+    if (folded) {
+        const float* base = folded_.data() + 3 * py->fold_offset;
+        double r = 0, g = 0, b = 0;
+        for (int k = 0; k < taps.count; ++k) {
+            const float* t = base + 3 * taps.index[size_t(k)];
+            double w = taps.weight[size_t(k)];
+            r += double(t[0]) * w;
+            g += double(t[1]) * w;
+            b += double(t[2]) * w;
+        }
+        return {r, g, b};
+    }
     Vec3 e(0.0);
     for (int k = 0; k < int(py->levels.size()); ++k)
         if (touched(*py, k))
@@ -413,15 +465,220 @@ std::vector<MapImage> IlluminationMaps::layout_images(TexelFn texel) const {
     return out;
 }
 
+Vec3 IlluminationMaps::texel_sum(const Pyramid& p, int c, int i, int j, size_t idx) const {
+    const SurfaceMap& m = p.levels[0];
+    Vec3 e = touched(p, 0) ? texel_irradiance(p, 0, c, idx) : Vec3(0.0);
+    MapCoord centre{c, i + 0.5, j + 0.5};
+    for (int l = 1; l < int(p.levels.size()); ++l)
+        if (touched(p, l)) e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
+    return e;
+}
+
 std::vector<MapImage> IlluminationMaps::images() const {
     return layout_images([&](const Pyramid& p, int c, int i, int j, size_t idx) {
-        const SurfaceMap& m = p.levels[0];
-        Vec3 e = touched(p, 0) ? texel_irradiance(p, 0, c, idx) : Vec3(0.0);
-        MapCoord centre{c, i + 0.5, j + 0.5};
-        for (int l = 1; l < int(p.levels.size()); ++l)
-            if (touched(p, l)) e += lookup(p, l, to_level(m, p.levels[size_t(l)], centre));
-        return e;
+        return texel_sum(p, c, i, j, idx);
     });
+}
+
+namespace {
+
+// Every (chart, row) of a map: the tasks of a pass over its texels.
+std::vector<std::array<int, 2>> rows_of(const SurfaceMap& m) {
+    int charts = m.kind == MapKind::Planar ? int(m.charts.size()) : m.kind == MapKind::Cube ? 6 : 1;
+    std::vector<std::array<int, 2>> rows;
+    for (int c = 0; c < charts; ++c)
+        for (int j = 0; j < m.chart_rect(c).h; ++j) rows.push_back({c, j});
+    return rows;
+}
+
+}  // namespace
+
+void IlluminationMaps::fold(const IlluminationMaps* support) {
+    unfold();
+    assert(!support || (support->layout_ == layout_ && support->is_folded()));
+    std::vector<uint8_t> fold_rows(layout_->fold_rows, 0);
+    // Zero pages until written: rows left zero (shadow maps away from their shadows) cost
+    // neither the time to clear them nor memory.
+    ZeroedArray<float> folded;
+    folded.assign_zero(3 * layout_->fold_texels);
+    ZeroedArray<uint8_t> edges;
+    edges.assign_zero(layout_->fold_texels);
+    // Each texel of the finest level written takes its own irradiance plus, for every coarser
+    // level, that level's bilinear lookup at the texel's centre: the sum a lookup would make
+    // there. Coarser levels are first turned into irradiance (floats) once per texel; a level
+    // whose rows near a row are all zero is skipped for that row (shadow maps are zero away
+    // from the shadows).
+    struct Level {
+        const SurfaceMap* m = nullptr;
+        ZeroedArray<float> e;       // irradiance, 3 per texel
+        std::vector<uint8_t> rows;  // storage rows holding anything non-zero
+    };
+    std::vector<int8_t> fold_level(layout_->maps.size(), -1);
+    for (const Pyramid& p : layout_->maps) {
+        // The finest level anything reached: the fold is kept at its resolution (fields that
+        // only coarse kernels reached, such as most interreflection, stay coarse).
+        int f = 0;
+        while (f < int(p.levels.size()) && !touched(p, f)) ++f;
+        if (f == int(p.levels.size())) continue;  // nothing deposited: the lookups read zero
+        size_t pi = size_t(&p - layout_->maps.data());
+        fold_level[pi] = int8_t(f);
+        // With a support set folded on the same level: only texels next to its non-zero ones.
+        const IlluminationMaps* need = support && support->fold_level_[pi] == f ? support : nullptr;
+        std::vector<Level> coarse;
+        for (int l = f + 1; l < int(p.levels.size()); ++l) {
+            if (!touched(p, l)) continue;
+            Level lv;
+            lv.m = &p.levels[size_t(l)];
+            const SurfaceMap& m = *lv.m;
+            lv.e.assign_zero(3 * m.texel_count());
+            lv.rows.assign(size_t(m.height), 0);
+            std::vector<std::array<int, 2>> chart_rows = rows_of(m);
+            parallel_for(chart_rows.size(), 0, [&](size_t k) {
+                auto [c, j] = chart_rows[k];
+                GridRect r = m.chart_rect(c);
+                bool any = false;
+                for (int i = 0; i < r.w; ++i) {
+                    size_t idx = m.texel_index(c, i, j);
+                    if (!maybe_written(p, l, idx) || !(m.texel_area(c, idx) > 0)) continue;
+                    Vec3 e = texel_irradiance(p, l, c, idx);
+                    if (e[0] == 0 && e[1] == 0 && e[2] == 0) continue;
+                    for (int q = 0; q < 3; ++q) lv.e.data()[3 * idx + size_t(q)] = float(e[q]);
+                    any = true;
+                }
+                // Mesh charts packed side by side share storage rows.
+                if (any)
+                    std::atomic_ref<uint8_t>(lv.rows[size_t(r.y0 + j)])
+                        .store(1, std::memory_order_relaxed);
+            });
+            coarse.push_back(std::move(lv));
+        }
+        const SurfaceMap& m = p.levels[size_t(f)];
+        float* out = folded.data() + 3 * p.fold_offset;
+        uint8_t* edge = edges.data() + p.fold_offset;
+        std::vector<std::array<int, 2>> rows = rows_of(m);
+        parallel_for(rows.size(), 0, [&](size_t r) {
+            auto [c, j] = rows[r];
+            GridRect rect = m.chart_rect(c);
+            const size_t first = m.texel_index(c, 0, j);  // the row's texels are consecutive
+            std::vector<uint8_t> on(size_t(rect.w));
+            if (need) {
+                // The support's texels in rows j - 1 .. j + 1 that are non-zero or sum the levels
+                // (edges): a bilinear lookup where the support is non-zero has all its taps in
+                // their 3 x 3 neighbourhoods. Rows flagged all zero are not read.
+                const float* sv = need->folded_.data() + 3 * p.fold_offset;
+                const uint8_t* se = need->fold_edge_.data() + p.fold_offset;
+                bool any = false;
+                for (int jj = std::max(0, j - 1); jj <= std::min(rect.h - 1, j + 1); ++jj) {
+                    if (!need->fold_rows_[p.fold_row_offset + size_t(rect.y0 + jj)]) continue;
+                    size_t base = m.texel_index(c, 0, jj);
+                    for (int i = 0; i < rect.w; ++i) {
+                        size_t t = base + size_t(i);
+                        if (se[t] || sv[3 * t] != 0 || sv[3 * t + 1] != 0 || sv[3 * t + 2] != 0) {
+                            for (int ii = std::max(0, i - 1); ii <= std::min(rect.w - 1, i + 1);
+                                 ++ii)
+                                on[size_t(ii)] = 1;
+                            any = true;
+                        }
+                    }
+                }
+                if (!any) return;
+            } else {
+                std::fill(on.begin(), on.end(), uint8_t(1));
+            }
+            std::vector<double> row(3 * size_t(rect.w), 0.0);
+            for (int i = 0; i < rect.w; ++i) {
+                on[size_t(i)] = on[size_t(i)] && m.texel_area(c, first + size_t(i)) > 0;
+                if (!on[size_t(i)] || !maybe_written(p, f, first + size_t(i))) continue;
+                Vec3 e = texel_irradiance(p, f, c, first + size_t(i));
+                for (int q = 0; q < 3; ++q) row[3 * size_t(i) + size_t(q)] = e[q];
+            }
+            std::vector<float> line;  // a coarse level interpolated to this row's height
+            std::vector<uint8_t> line_on;
+            for (const Level& lv : coarse) {
+                const SurfaceMap& cm = *lv.m;
+                GridRect crect = cm.chart_rect(c);
+                // to_level is affine along each axis: x' = x0 + sx i along the row, y' fixed.
+                MapCoord at = to_level(m, cm, {c, 0.5, j + 0.5});
+                MapCoord next = to_level(m, cm, {c, 1.5, j + 0.5});
+                int cj = int(std::floor(at.y - 0.5));
+                double fy = at.y - 0.5 - cj;
+                // Skip the level where its rows around this one are all zero; charts of meshes
+                // and cube faces look past their edges, so those rows are always done.
+                bool needed = cj < 0 || cj + 1 >= crect.h;
+                for (int jj = cj - 1; jj <= cj + 2 && !needed; ++jj)
+                    needed = jj >= 0 && jj < crect.h && lv.rows[size_t(crect.y0 + jj)];
+                if (!needed) continue;
+                // Interior rows: interpolate the two coarse rows in y once, then each texel
+                // in x; a column whose two taps are not both on the surface is marked off and
+                // the texels that need it take the general lookup.
+                bool rows_in = cj >= 0 && cj + 1 < crect.h;
+                if (rows_in) {
+                    line.assign(3 * size_t(crect.w), 0.0f);
+                    line_on.assign(size_t(crect.w), 0);
+                    const float* area = cm.kind == MapKind::Planar ? cm.area_rel.data() : nullptr;
+                    size_t t0 = cm.texel_index(c, 0, cj), t1 = cm.texel_index(c, 0, cj + 1);
+                    for (int ci = 0; ci < crect.w; ++ci) {
+                        size_t a = t0 + size_t(ci), b = t1 + size_t(ci);
+                        // Partly covered texels (and their neighbours, whose effective
+                        // areas they share) make the interpolant bend sharply: those lookups
+                        // sum the levels too.
+                        if (area && !(area[a] == 1.0f && area[b] == 1.0f)) continue;
+                        line_on[size_t(ci)] = 1;
+                        for (int q = 0; q < 3; ++q)
+                            line[3 * size_t(ci) + size_t(q)] =
+                                float((1 - fy) * lv.e.data()[3 * a + size_t(q)] +
+                                      fy * lv.e.data()[3 * b + size_t(q)]);
+                    }
+                }
+                double sx = next.x - at.x;
+                for (int i = 0; i < rect.w; ++i) {
+                    if (!on[size_t(i)]) continue;
+                    double x = at.x + sx * i;
+                    int ci = int(std::floor(x - 0.5));
+                    double fx = x - 0.5 - ci;
+                    double* o = &row[3 * size_t(i)];
+                    if (rows_in && ci >= 0 && ci + 1 < crect.w && line_on[size_t(ci)] &&
+                        line_on[size_t(ci) + 1]) {
+                        const float* a = &line[3 * size_t(ci)];
+                        for (int q = 0; q < 3; ++q) o[q] += (1 - fx) * a[q] + fx * a[3 + q];
+                    } else {
+                        // Taps off the chart or the face (renormalised, or across a seam), or
+                        // on partly covered texels. The coarse interpolant may bend inside
+                        // this texel, so lookups near it sum the levels instead (irradiance()).
+                        edge[first + size_t(i)] = 1;
+                        Taps t = bilinear_taps(cm, {c, x, at.y});
+                        for (int k = 0; k < t.count; ++k) {
+                            const float* a = lv.e.data() + 3 * t.index[size_t(k)];
+                            for (int q = 0; q < 3; ++q) o[q] += t.weight[size_t(k)] * a[q];
+                        }
+                    }
+                }
+            }
+            // Zeros are not written, so the pages they would fill stay unmapped.
+            bool any = false;
+            for (size_t k = 0; k < row.size(); k += 3)
+                if (row[k] != 0 || row[k + 1] != 0 || row[k + 2] != 0) {
+                    for (size_t q = 0; q < 3; ++q) out[3 * first + k + q] = float(row[k + q]);
+                    any = true;
+                }
+            for (int i = 0; i < rect.w && !any; ++i) any = edge[first + size_t(i)] != 0;
+            // Mesh charts packed side by side share storage rows.
+            if (any)
+                std::atomic_ref<uint8_t>(fold_rows[p.fold_row_offset + size_t(rect.y0 + j)])
+                    .store(1, std::memory_order_relaxed);
+        });
+    }
+    folded_ = std::move(folded);
+    fold_edge_ = std::move(edges);
+    fold_level_ = std::move(fold_level);
+    fold_rows_ = std::move(fold_rows);
+}
+
+void IlluminationMaps::unfold() {
+    folded_.assign_zero(0);
+    fold_edge_.assign_zero(0);
+    fold_level_.clear();
+    fold_rows_.clear();
 }
 
 std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
@@ -453,8 +710,12 @@ uint64_t IlluminationMaps::texel_updates() const {
 
 void IlluminationMaps::add_texel_power(int surface, int level, size_t texel, Vec3 power) {
     assert(map(surface, level) && texel < map(surface, level)->texel_count());
+    assert(folded_.size() == 0 && "add_texel_power after fold()");
     const Pyramid& p = *pyramid(surface);
     int64_t* t = texels_of(p, level)[texel].rgb;
+    PageMarks marks = page_marks();
+    std::atomic_ref<uint8_t>(written_pages_[marks.page_of(texels_of(p, level) + texel)])
+        .store(1, std::memory_order_relaxed);
     for (int c = 0; c < 3; ++c) {
         double q = power[c] * layout_->quanta_per_watt;
         std::atomic_ref<int64_t>(t[c]).fetch_add(int64_t(q + (q >= 0 ? 0.5 : -0.5)),

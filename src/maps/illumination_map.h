@@ -16,7 +16,8 @@
 // (splat.h), so the light pass's wide interreflection and caustic kernels cost a few hundred
 // texel writes instead of (6 sigma)^2. Each level is a complete map in its own right (E =
 // power / that level's effective texel area), and a lookup adds the bilinear lookups of all
-// levels. Levels stop where the grid would be under 4 texels across (R / 2^k < 4) or would no
+// levels; after the light pass, fold() sums the levels once per texel so that the eye pass's
+// lookups read one level. Levels stop where the grid would be under 4 texels across (R / 2^k < 4) or would no
 // longer shrink to at most half the texels (a mesh whose charts are a texel or two each: its
 // kernels are bounded by their charts anyway).
 //
@@ -94,8 +95,26 @@ class IlluminationMaps {
     void splat(std::span<const Splat> splats, SplatKernel kernel);
 
     // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle), all
-    // pyramid levels summed; zero on surfaces without a map.
+    // pyramid levels summed; zero on surfaces without a map. After fold(), one bilinear
+    // lookup of the folded map.
     Vec3 irradiance(int surface, Vec3 p, int prim = 0) const;
+
+    // Folds every pyramid for the eye pass: each texel of its finest written level (level 0,
+    // unless only coarser kernels reached the surface) takes the sum of all levels'
+    // irradiance at its centre, kept as three floats per texel. A lookup then costs one
+    // bilinear interpolation instead of one per level. The folded field differs
+    // from the direct sum of the levels only where a coarser level's interpolant bends inside
+    // a level-0 texel; near chart borders and cube seams, where that bend can reach 0.5%,
+    // lookups still sum the levels (illumination_map_test measures both). Splatting again
+    // drops the fold (clear() does); fold() again after.
+    //
+    // With `support` (another set on the same layout, folded already), texels are folded only
+    // next to the support's non-zero ones and read zero elsewhere: the ratio form's U is read
+    // only where O is non-zero (EyePass), so U's wide field of unoccluded lines need not be
+    // kept where no shadow is.
+    void fold(const IlluminationMaps* support = nullptr);
+    bool is_folded() const { return folded_.size() > 0; }
+    size_t folded_bytes() const { return folded_.size() * sizeof(float) + fold_edge_.size(); }
 
     // Sum of the power deposited on a surface, or on all of them.
     Vec3 surface_power(int surface) const;
@@ -140,6 +159,18 @@ class IlluminationMaps {
     // Per level of every pyramid: whether anything was deposited there (lookups skip the
     // levels that are still empty). Set with relaxed atomic stores; only ever 0 -> 1.
     std::vector<uint8_t> touched_;
+    // Per 4 KiB page of power_: whether a splat wrote it (PageMarks, splat.h).
+    std::vector<uint8_t> written_pages_;
+    // fold(): level 0 of every pyramid, RGB irradiance per texel; empty when not folded.
+    ZeroedArray<float> folded_;
+    // Per folded texel: 1 where a coarser level's taps left the chart or crossed a seam, so
+    // that its interpolant may bend inside the texel; lookups touching one sum the levels.
+    ZeroedArray<uint8_t> fold_edge_;
+    // Per pyramid: the level folded into (the finest one written), or -1 if none was.
+    std::vector<int8_t> fold_level_;
+    // Per level-0 storage row of every pyramid (the fold level's rows): whether the folded
+    // row holds anything non-zero or an edge texel.
+    std::vector<uint8_t> fold_rows_;
     std::unique_ptr<Counters> counters_;
 
     const Pyramid* pyramid(int surface) const;
@@ -152,6 +183,12 @@ class IlluminationMaps {
     std::vector<MapImage> layout_images(TexelFn texel) const;
     Vec3 lookup(const Pyramid& p, int level, MapCoord c) const;
     Vec3 texel_irradiance(const Pyramid& p, int level, int chart, size_t index) const;
+    // False if the texel's page was never written (so it is zero), without reading it.
+    bool maybe_written(const Pyramid& p, int level, size_t index) const;
+    PageMarks page_marks();
+    // All levels' irradiance at the centre of level-0 texel (i, j) of a chart, index its index.
+    Vec3 texel_sum(const Pyramid& p, int chart, int i, int j, size_t index) const;
+    void unfold();
 };
 
 }  // namespace penumbra

@@ -130,6 +130,162 @@ TEST(IlluminationMaps, MixedFineAndCoarseSplatsReadBackUniform) {
     }
 }
 
+// Folding the pyramids (for the eye pass) keeps what a lookup reads. Splats of mixed sizes and
+// positions, on levels 0 to 3 of every kind of map, with a non-uniform power so that the field
+// has structure at every scale: at level-0 texel centres the folded map is the level sum (up
+// to float rounding), and at random points it differs only by the interpolation of the coarse
+// levels inside a fine texel. A fold that dropped a level, misplaced one by a texel or lost a
+// chart's edge would be off by the level's share, several percent.
+TEST(IlluminationMaps, FoldedMapsReadWhatTheLevelsSum) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps maps = build_maps(surfaces, 7);
+    const std::vector<double> sigmas{0.3, 2.0, 3.5, 7.0, 14.0};
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        const SurfaceMap& m = *maps.map(si);
+        double h = map_extent(s) / m.resolution;
+        auto samples = area_samples(s, 120);
+        for (size_t k = 0; k < sigmas.size(); ++k)
+            for (size_t q = 0; q < samples.size(); ++q) {
+                const AreaSample& at = samples[q];
+                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+                Splat sp;
+                sp.surface = si;
+                sp.prim = at.prim;
+                sp.p = at.p;
+                sp.power = Vec3(at.area * (1 + 0.9 * std::sin(0.37 * double(q * (k + 1)))),
+                                at.area * double(k + 1), at.area * (q % 3));
+                sp.a = f.e1 * (sigmas[k] * h);
+                sp.b = f.e2 * (sigmas[k] * h * 0.7);
+                maps.splat(sp, SplatKernel::Elliptical);
+            }
+    }
+    auto points = [&](int si) { return random_points(surfaces[size_t(si)], 1500, 41); };
+    std::vector<std::vector<Vec3>> before(surfaces.size());
+    for (int si = 0; si < int(surfaces.size()); ++si)
+        for (const AreaSample& at : points(si))
+            before[size_t(si)].push_back(maps.irradiance(si, at.p, at.prim));
+    std::vector<MapImage> level_sum = maps.images();
+    maps.fold();
+    ASSERT_TRUE(maps.is_folded());
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        double peak = 0;
+        for (const Vec3& e : before[size_t(si)]) peak = std::max(peak, max_component(e));
+        ASSERT_GT(peak, 0) << s.name;
+        double worst = 0;
+        auto pts = points(si);
+        for (size_t k = 0; k < pts.size(); ++k) {
+            Vec3 d = maps.irradiance(si, pts[k].p, pts[k].prim) - before[size_t(si)][k];
+            worst = std::max({worst, std::abs(d.x), std::abs(d.y), std::abs(d.z)});
+        }
+        RecordProperty("folded_worst_" + s.name, std::to_string(worst / peak));
+        EXPECT_LT(worst, 2e-3 * peak) << s.name;
+    }
+    // At level-0 texel centres, the images (drawn from the levels before the fold) and the
+    // folded texels agree to float precision.
+    std::vector<MapImage> folded = maps.images(
+        [&](int surface, Vec3 p, int prim, Vec3) { return maps.irradiance(surface, p, prim); });
+    ASSERT_EQ(folded.size(), level_sum.size());
+    for (size_t k = 0; k < folded.size(); ++k) {
+        const Image& a = level_sum[k].irradiance;
+        const Image& b = folded[k].irradiance;
+        double worst = 0, peak = 0;
+        for (size_t t = 0; t < a.pixels.size(); ++t) {
+            peak = std::max(peak, max_component(a.pixels[t]));
+            worst = std::max(worst, max_abs_component(a.pixels[t] - b.pixels[t]));
+        }
+        EXPECT_LT(worst, 1e-5 * peak) << level_sum[k].name;
+    }
+    // Splatting again needs a new fold: clear() drops it.
+    maps.clear();
+    EXPECT_FALSE(maps.is_folded());
+}
+
+// A fold keeps the finest level written: kernels that reached only level 2 and coarser fold
+// there, and read back as their level sum. And a set folded with a support (the ratio form's U
+// with its O) reads the same as without it wherever the support is non-zero, and zero away
+// from it.
+TEST(IlluminationMaps, FoldsKeepTheFinestLevelWrittenAndFollowTheirSupport) {
+    auto surfaces = all_surfaces();
+    IlluminationMaps wide = build_maps(surfaces, 7);
+    IlluminationMaps local = wide.empty_copy(), plain = wide.empty_copy();
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        const SurfaceMap& m = *wide.map(si);
+        double h = map_extent(s) / m.resolution;
+        auto samples = area_samples(s, 150);
+        for (size_t q = 0; q < samples.size(); ++q) {
+            const AreaSample& at = samples[q];
+            TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+            Splat sp;
+            sp.surface = si;
+            sp.prim = at.prim;
+            sp.p = at.p;
+            sp.power = Vec3(at.area * (1 + 0.5 * std::cos(0.21 * double(q))));
+            sp.a = f.e1 * (12 * h);
+            sp.b = f.e2 * (9 * h);
+            wide.splat(sp, SplatKernel::Elliptical);
+            plain.splat(sp, SplatKernel::Elliptical);
+            // A few point deposits, so that the set folds on level 0 as its support does.
+            if (q % 10 == 5) {
+                Splat point = sp;
+                point.a = point.b = Vec3(0.0);
+                point.power *= 0.01;
+                wide.splat(point, SplatKernel::Elliptical);
+            }
+            // The support: narrow kernels in a patch around one sample.
+            if (length(at.p - samples[samples.size() / 3].p) < 0.2 * map_extent(s) && q % 7 == 0) {
+                sp.a = f.e1 * (1.5 * h);
+                sp.b = f.e2 * (1.5 * h);
+                local.splat(sp, SplatKernel::Elliptical);
+            }
+        }
+    }
+    std::vector<std::vector<Vec3>> before(surfaces.size()), before_plain(surfaces.size());
+    auto points = [&](int si) { return random_points(surfaces[size_t(si)], 1500, 43); };
+    for (int si = 0; si < int(surfaces.size()); ++si)
+        for (const AreaSample& at : points(si)) {
+            before[size_t(si)].push_back(wide.irradiance(si, at.p, at.prim));
+            before_plain[size_t(si)].push_back(plain.irradiance(si, at.p, at.prim));
+        }
+    local.fold();
+    wide.fold(&local);
+    plain.fold();
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const Surface& s = surfaces[size_t(si)];
+        for (int l = 0; l < 2; ++l)
+            for (size_t t = 0; t < plain.map(si, l)->texel_count(); ++t)
+                ASSERT_EQ(plain.texel_power(si, l, t), Vec3(0.0)) << s.name;
+        double peak = 0, worst_plain = 0, worst_support = 0;
+        int in_support = 0, outside = 0;
+        auto pts = points(si);
+        for (size_t k = 0; k < pts.size(); ++k) {
+            Vec3 b = before[size_t(si)][k];
+            peak = std::max(peak, b.x);
+            worst_plain = std::max(worst_plain,
+                                   max_abs_component(plain.irradiance(si, pts[k].p, pts[k].prim) -
+                                                     before_plain[size_t(si)][k]));
+            Vec3 w = wide.irradiance(si, pts[k].p, pts[k].prim);
+            if (local.irradiance(si, pts[k].p, pts[k].prim).x != 0) {
+                ++in_support;
+                worst_support = std::max(worst_support, max_abs_component(w - b));
+            } else if (w.x == 0) {
+                ++outside;
+            }
+        }
+        ASSERT_GT(peak, 0) << s.name;
+        // Folded onto level 2, a kernel of sigma 9 texels there is one of 1.1 to 1.5 texels
+        // on level 3, and level 3's interpolant bends inside level 2's texels: 0.46% of the
+        // peak on the pyramid's base chart, whose levels' grids do not nest (gutters), and
+        // under 0.2% elsewhere.
+        EXPECT_LT(worst_plain, (s.kind == SurfaceKind::Mesh ? 6e-3 : 2e-3) * peak) << s.name;
+        EXPECT_LT(worst_support, 2e-3 * peak) << s.name;
+        EXPECT_GT(in_support, 30) << s.name;
+        EXPECT_GT(outside, 30) << s.name;  // away from the support nothing was kept
+    }
+}
+
 // Up to the border: the part of a kernel that falls across a straight border is folded back
 // (splat.h), so a uniform field of splats of sigma 2, 4 and 8 texels (levels 0, 1 and 2 of the
 // pyramid) reads back uniform right up to a quad's edges and corners and the band's ends, and

@@ -48,12 +48,22 @@ MapSetTotals MapSets::totals() const {
     t.memory_bytes = sides_.maps().layout_bytes();
     for (size_t k = 0; k <= extra_.size(); ++k) {
         const IlluminationMaps& m = set(int(k));
-        t.memory_bytes += m.texel_bytes();
+        t.memory_bytes += m.texel_bytes() + m.folded_bytes();
         t.splats += m.splats();
         t.dropped_splats += m.dropped_splats();
         t.texel_updates += m.texel_updates();
     }
     return t;
+}
+
+void MapSets::fold() {
+    // Each U is folded only where its O is non-zero: the eye pass reads U nowhere else.
+    std::vector<bool> is_u(extra_.size() + 1, false);
+    for (int u : unoccluded_) is_u[size_t(u)] = true;
+    for (size_t k = 0; k <= extra_.size(); ++k)
+        if (!is_u[k]) set(int(k)).fold();
+    for (size_t light = 0; light < unoccluded_.size(); ++light)
+        set(unoccluded_[light]).fold(&set(occluded_[light]));
 }
 
 }  // namespace penumbra

@@ -25,7 +25,7 @@ struct MapSetOptions {
 
 // Statistics of every set together, the shared layout counted once.
 struct MapSetTotals {
-    size_t memory_bytes = 0;
+    size_t memory_bytes = 0;  // layout, texel power, and the folded maps
     uint64_t splats = 0, dropped_splats = 0, texel_updates = 0;
 };
 
@@ -65,6 +65,9 @@ class MapSets {
     }
 
     MapSetTotals totals() const;
+
+    // Folds every set's pyramids for the eye pass (IlluminationMaps::fold).
+    void fold();
 
   private:
     IlluminationMaps& set(int k) { return k == 0 ? sides_.maps() : extra_[size_t(k - 1)]; }

@@ -52,7 +52,7 @@ double weight_sum(const Scratch& s) {
 // Adds total * weight / sum(weights) quanta to each texel. Rounding every share would lose or
 // gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
 // weight: the texels receive exactly `total`, whatever the kernel.
-int commit(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
+int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
     double sum = 0;
     size_t best = 0;
     for (size_t k = 0; k < s.weight.size(); ++k) {
@@ -63,8 +63,17 @@ int commit(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
     double f[3];
     int64_t acc[3] = {0, 0, 0};
     for (int c = 0; c < 3; ++c) f[c] = double(total[c]) / sum;
+    size_t last_page = SIZE_MAX;
     for (size_t k = 0; k < s.weight.size(); ++k) {
         int64_t* t = texels[s.index[k]].rgb;
+        if (marks) {
+            size_t page = marks->page_of(&texels[s.index[k]]);
+            if (page != last_page) {
+                std::atomic_ref<uint8_t> f(marks->flags[page]);
+                if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
+                last_page = page;
+            }
+        }
         double w = s.weight[k];
         for (int c = 0; c < 3; ++c) {
             int64_t v = round_to_int(f[c] * w);
@@ -72,6 +81,7 @@ int commit(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
             acc[c] += v;
         }
     }
+    // The residual goes to a texel already written above (its page is marked).
     for (int c = 0; c < 3; ++c)
         if (total[c] != acc[c]) atomic_add(texels[s.index[best]].rgb[c], total[c] - acc[c]);
     return int(s.weight.size());
@@ -352,6 +362,22 @@ void disc_gaussian(const SurfaceMap& m, Vec3 p, const KernelShape& k, const Tang
         }
 }
 
+// theta / sin(theta) for the angle theta with sine s and cosine c: the factor that turns a
+// chord's tangential part into the geodesic distance on the unit sphere. Kernels on sphere
+// maps cover a few degrees, so the series of asin(s) / s (eight terms, relative error under
+// 1.1e-7 up to theta = 0.5) stands in for atan2, which took 12% of a light pass on a scene
+// with a diffuse ball.
+inline double geodesic_factor(double s, double c) {
+    if (!(c > 0.8775825618903728) || !(s > 1e-12)) return s > 1e-12 ? std::atan2(s, c) / s : 1;
+    double x = s * s;
+    // c_k = (2k)! / (4^k (k!)^2 (2k + 1)), k = 0..7, by Horner's rule.
+    return 1 + x * (1.0 / 6 +
+                    x * (3.0 / 40 +
+                         x * (5.0 / 112 +
+                              x * (35.0 / 1152 + x * (63.0 / 2816 + x * (231.0 / 13312 +
+                                                                         x * (143.0 / 10240)))))));
+}
+
 // Spheres: the kernel lives on the sphere; each texel's offset from the splat point is its
 // geodesic (azimuthal-equidistant) tangent vector, so kernels run across cube faces unchanged.
 // Weights include each texel's area: the cube map is not area preserving.
@@ -406,7 +432,7 @@ void cube_gaussian(const SurfaceMap& m, const KernelShape& k, const TangentFrame
                 if (cos_t < cos_alpha) continue;
                 Vec3 w = q - n * cos_t;
                 double sin_t = length(w);
-                double scale = sin_t > 1e-12 ? r * std::atan2(sin_t, cos_t) / sin_t : r;
+                double scale = r * geodesic_factor(sin_t, cos_t);
                 double d1 = dot(w, f.e1) * scale, d2 = dot(w, f.e2) * scale;
                 double mq = pw.xx * d1 * d1 + 2 * pw.xy * d1 * d2 + pw.yy * d2 * d2;
                 if (mq >= kTruncation2) continue;
@@ -786,7 +812,8 @@ int splat_into(const SurfaceMap& m, TexelPower* texels, double scale, const Spla
 }
 
 int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
-               double scale, const Splat& sp, SplatKernel kernel, int level, unsigned* used) {
+               double scale, const Splat& sp, SplatKernel kernel, int level, unsigned* used,
+               const PageMarks* marks) {
     assert(!levels.empty() && levels.size() == texels.size());
     const SurfaceMap& fine = *levels[0];
     MapCoord c = to_map(fine, sp.p, sp.prim);
@@ -840,16 +867,16 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
                 part_a[q] = total[q] - part_b[q];
             }
             if (used) *used = 3u << level;
-            return commit(texels[size_t(level)], a, part_a) +
-                   commit(texels[size_t(level + 1)], b, part_b);
+            return commit(texels[size_t(level)], a, part_a, marks) +
+                   commit(texels[size_t(level + 1)], b, part_b, marks);
         }
         if (on_b) {
             if (used) *used = 2u << level;
-            return commit(texels[size_t(level + 1)], b, total);
+            return commit(texels[size_t(level + 1)], b, total, marks);
         }
     }
     if (used) *used = 1u << level;
-    return commit(texels[size_t(level)], a, total);
+    return commit(texels[size_t(level)], a, total, marks);
 }
 
 }  // namespace penumbra

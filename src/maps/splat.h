@@ -89,8 +89,20 @@ int splat_into(const SurfaceMap& map, TexelPower* texels, double quanta_per_watt
 // parts add up to the splat's power exactly. `level` >= 0 forces one level instead. Bit k of
 // *used is set if level k was written.
 constexpr double kLevelSigma = 4.0;
+// Which 4 KiB pages of a texel array were written: page k of the bytes from `base` is marked
+// in flags[k] (relaxed stores). Readers then skip the pages never written, which are zero,
+// without touching them (on some systems a read maps a fresh page).
+struct PageMarks {
+    const TexelPower* base = nullptr;
+    uint8_t* flags = nullptr;
+    static constexpr int kShift = 12;
+    size_t page_of(const TexelPower* t) const {
+        return size_t(reinterpret_cast<const char*>(t) - reinterpret_cast<const char*>(base)) >>
+               kShift;
+    }
+};
 int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
                double quanta_per_watt, const Splat& splat, SplatKernel kernel, int level = -1,
-               unsigned* used = nullptr);
+               unsigned* used = nullptr, const PageMarks* marks = nullptr);
 
 }  // namespace penumbra

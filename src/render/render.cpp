@@ -141,7 +141,8 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
 
     LightPassResult lp =
         run_light_pass(traceable, maps, settings, LightPassTuning{}, progress, deadline);
-    out.stats.add_phase("light pass", lp.seconds);
+    out.stats.add_phase("light pass", lp.seconds - lp.fold_seconds);
+    out.stats.add_phase("map fold", lp.fold_seconds);
     if (!lp.complete()) {
         out.stats.complete = false;
         out.stats.warnings.push_back(
