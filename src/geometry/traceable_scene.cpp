@@ -231,6 +231,7 @@ RTCRay to_embree(const Ray& r) {
 }  // namespace
 
 Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
+    if (log_) log_->rays.push_back({ray, q, false});
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
@@ -277,6 +278,7 @@ Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
 }
 
 bool TraceableScene::occluded(const Ray& ray, RayQuery q) const {
+    if (log_) log_->rays.push_back({ray, q, true});
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
@@ -284,6 +286,29 @@ bool TraceableScene::occluded(const Ray& ray, RayQuery q) const {
     RTCRay r = to_embree(ray);
     rtcOccluded1(accel_->scene, &ctx.embree, &r);
     return r.tfar < 0;
+}
+
+size_t TraceableScene::cast_raw(const RayLog& log) const {
+    size_t hits = 0;
+    for (const RayLog::Entry& e : log.rays) {
+        QueryContext ctx;
+        rtcInitIntersectContext(&ctx.embree);
+        ctx.ray = &e.ray;
+        ctx.query = e.query;
+        if (e.any_hit) {
+            RTCRay r = to_embree(e.ray);
+            rtcOccluded1(accel_->scene, &ctx.embree, &r);
+            hits += r.tfar < 0;
+        } else {
+            RTCRayHit rh{};
+            rh.ray = to_embree(e.ray);
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+            rtcIntersect1(accel_->scene, &ctx.embree, &rh);
+            hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+        }
+    }
+    return hits;
 }
 
 double TraceableScene::offset_scale(Vec3 p) const {

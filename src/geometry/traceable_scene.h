@@ -16,6 +16,17 @@ struct RayQuery {
     bool ignore_luminaires = false;
 };
 
+// The rays a pass casts, kept for the benchmarks that compare a pass with Embree casting the
+// same rays alone (bench/passes_bench.cpp).
+struct RayLog {
+    struct Entry {
+        Ray ray;
+        RayQuery query;
+        bool any_hit = false;  // occluded() rather than intersect()
+    };
+    std::vector<Entry> rays;
+};
+
 class TraceableScene {
   public:
     explicit TraceableScene(const Scene& scene);
@@ -27,6 +38,13 @@ class TraceableScene {
     Hit intersect(const Ray& ray, RayQuery q = {}) const;
     // Any hit with t in (0, ray.tmax).
     bool occluded(const Ray& ray, RayQuery q = {}) const;
+
+    // Benchmarks only, and only with one thread casting: while a log is set, every ray cast
+    // through intersect() and occluded() is appended to it. nullptr stops it.
+    void set_ray_log(RayLog* log) const { log_ = log; }
+    // Casts the logged rays through Embree (the shapes' own intersection routines included)
+    // and nothing else: no hit record, no normals. Returns the number of rays that hit.
+    size_t cast_raw(const RayLog& log) const;
 
     // A ray leaving hit point `h` in direction `dir`, its origin nudged off the surface to the
     // side `dir` points to, by an amount relative to the coordinates' magnitude so that it is
@@ -54,6 +72,7 @@ class TraceableScene {
     std::vector<SphereLuminaire> luminaires_;
     Vec3 bmin_, bmax_;
     std::unique_ptr<Accel> accel_;
+    mutable RayLog* log_ = nullptr;
 };
 
 }  // namespace penumbra

@@ -461,11 +461,21 @@ constexpr double kDiscCut = 4;       // kernels end 4 sigma past the rim: Phi(-4
 // smoothed by at least the 0.5 texel floor and the read-back's tent, about 5% of the radius
 // (a 1% wider variance), and a splat costs about pi (12 + 2)^2 texel writes at most.
 constexpr double kDiscLevelTexels = 12;
+// A kernel whose support would cover more than this many texels on the level its minor axis
+// picks (a long thin pencil footprint on a receiver at a grazing angle, a caustic near a line
+// focus, such a Gaussian convolved with a confusion disc) goes coarser until it covers about
+// this many, but never so coarse that its minor axis falls under kMinMinorTexels (a Gaussian's
+// sigma) or kDiscMinTexels (a disc's minor semi-axis). With the minor axis alone deciding, the
+// demo's light pass made 1.3e9 texel writes, 2700 a splat, and took 115 s.
+constexpr double kTexelBudget = 1500;
+constexpr double kMinMinorTexels = 1;
+constexpr double kDiscMinTexels = 4;
 // A disc under this multiple of the Gaussian's minor sigma is folded into it as the Gaussian
-// of its variance (a quarter of its semi-axes squared). Measured on the exactness tests
-// (tests/exactness_test.cpp): at 0.5, penumbrae under small luminaires (R/d = 0.02, discs of a
-// few texels next to refined pencils) got 2-3x the old error and light in the umbra, as the
-// disc kernels of O no longer matched U's pencil kernels where refinement grades; at 2 those
+// of its variance (a quarter of its semi-axes squared), as is one that the Gaussian reaches
+// past (disc_spread). Measured on the
+// exactness tests (tests/exactness_test.cpp): at 0.5, penumbrae under small luminaires (R/d = 0.02,
+// discs of a few texels next to refined pencils) got 2-3x the old error and light in the umbra, as
+// the disc kernels of O no longer matched U's pencil kernels where refinement grades; at 2 those
 // cases are back to within 0.3% of the Gaussian's and the wide ones keep the disc.
 constexpr double kDiscFold = 2;
 
@@ -508,6 +518,25 @@ DiscTexels disc_texels(const TangentFrame& f, Vec3 da, Vec3 db) {
     d.major = std::sqrt(m + r);
     d.minor = std::sqrt(std::max(0.0, m - r));
     return d;
+}
+
+// The Gaussian's largest spread in the disc's own coordinates (where it is the unit disc):
+// sqrt of the larger eigenvalue of E^-1 S E^-T. Above 1 the Gaussian reaches past the disc in
+// some direction, where the disc no longer shapes the kernel; and there grid_disc's profile,
+// which takes the Gaussian's spread along each radius alone, would spread an elongated
+// Gaussian over two wide lobes instead of its thin ellipse (a splat of a sigma 0.8 x 89 texel
+// pencil with a 7 x 23 texel disc covered 640,000 texels). Such discs are folded into the
+// Gaussian. (Folding from 1 / kDiscFold instead raised the exactness test's error at
+// h = 1.0, R/d = 0.02 from 0.94% to 1.03%.)
+double disc_spread(const DiscTexels& d, const KernelShape& k) {
+    double det = d.e00 * d.e11 - d.e01 * d.e10;
+    if (!(std::abs(det) > 0)) return INFINITY;
+    double i00 = d.e11 / det, i01 = -d.e01 / det, i10 = -d.e10 / det, i11 = d.e00 / det;
+    double t00 = i00 * k.sxx + i01 * k.sxy, t01 = i00 * k.sxy + i01 * k.syy;
+    double t10 = i10 * k.sxx + i11 * k.sxy, t11 = i10 * k.sxy + i11 * k.syy;
+    double pxx = t00 * i00 + t01 * i01, pxy = t00 * i10 + t01 * i11, pyy = t10 * i10 + t11 * i11;
+    double pm = 0.5 * (pxx + pyy);
+    return std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
 }
 
 // Planar charts and bands: the disc kernel's weights, and its mirror images across borders.
@@ -707,7 +736,7 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
         KernelShape raw{c.xx * j1 * j1, c.xy * j1 * j2, c.yy * j2 * j2, false};
         bool grid = m.kind == MapKind::Planar || m.kind == MapKind::Band;
         if (kernel == SplatKernel::Circular || !grid ||
-            lk.disc.major < kDiscFold * minor_sigma(raw)) {
+            lk.disc.major < kDiscFold * minor_sigma(raw) || disc_spread(lk.disc, raw) > 1) {
             c.add(f, sp.da * 0.5);  // a uniform disc of radius rho has sigma rho / 2
             c.add(f, sp.db * 0.5);
         } else {
@@ -799,6 +828,11 @@ double disc_coverage(double r, double a) {
            wa * ((1 - wr) * row1[ir] + wr * row1[ir + 1]);
 }
 
+double major_sigma(const KernelShape& k) {
+    double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
+    return std::sqrt(std::max(m + std::sqrt(d * d + k.sxy * k.sxy), 0.0));
+}
+
 double minor_sigma(const KernelShape& k) {
     double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
     return std::sqrt(std::max(m - std::sqrt(d * d + k.sxy * k.sxy), 0.0));
@@ -833,6 +867,16 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
             double sigma = minor_sigma(k), r0 = fine.resolution;
             if (lk.has_disc)
                 sigma = std::max(sigma, lk.disc.minor * (0.5 * kLevelSigma / kDiscLevelTexels));
+            // The cost bound: the support's area in level-0 texels, and the coarsening (as a
+            // scale s, level-0 texels per texel) that brings it to the budget, limited by the
+            // minor axis's floor.
+            double g_minor = minor_sigma(k), g_major = major_sigma(k);
+            double area = lk.has_disc ? kPi * (lk.disc.major + kDiscCut * g_major) *
+                                            (lk.disc.minor + kDiscCut * g_minor)
+                                      : kPi * kTruncation2 * g_major * g_minor;
+            double by_area = std::sqrt(area / kTexelBudget);
+            double floor = lk.has_disc ? lk.disc.minor / kDiscMinTexels : g_minor / kMinMinorTexels;
+            sigma = std::max(sigma, 0.5 * kLevelSigma * std::min(by_area, floor));
             // Cube texels shrink towards the face corners (to 0.44 of the centre's side);
             // choosing by the local size would blend a field of equal kernels differently
             // across a face, so the nominal size 2 r / R decides.

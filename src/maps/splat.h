@@ -70,6 +70,7 @@ KernelShape kernel_shape(const TangentFrame& frame, Vec3 a, Vec3 b, SplatKernel 
 
 // The kernel's minor-axis sigma (texels): the square root of the smaller eigenvalue.
 double minor_sigma(const KernelShape& k);
+double major_sigma(const KernelShape& k);  // the larger eigenvalue's square root
 
 // Deposits `splat` into the map's texels (`texels` points at the map's first texel) with
 // `quanta_per_watt` fixed-point scale. Safe to call from many threads at once. Returns the

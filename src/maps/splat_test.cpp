@@ -460,5 +460,61 @@ TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
     }
 }
 
+// A long thin pencil footprint (sigma 40 x 0.8 texels) with a confusion disc across it
+// (semi-axes 7 along the pencil, 23 across): the Gaussian reaches far past the disc along its
+// length, so the disc is folded into it (disc_spread in splat.cpp). The deposit has the second
+// moments of the convolution, var = sigma^2 + rho^2 / 4 per axis, and costs at most the texel
+// budget's few thousand writes. Taking the Gaussian's spread along each radius alone instead,
+// such a splat spread over two wide lobes: 640,000 texel writes, and a moment across the
+// pencil of about 40^2 instead of 0.8^2 + 23^2 / 4.
+TEST(SplatDisc, ElongatedPencilsWithADiscKeepTheirShapeAndCost) {
+    auto surfaces = std::vector<Surface>{make_quad()};
+    IlluminationMaps maps = build_maps(surfaces, 9);
+    const SurfaceMap& m = *maps.map(0);
+    Vec3 p = surfaces[0].polygon[0] * 0.5 + surfaces[0].polygon[2] * 0.5;
+    TangentFrame f = tangent_frame(m, p, to_map(m, p, 0));
+    double h = 1 / f.texels_per_unit1;
+    for (double angle : {0.0, 0.6}) {
+        maps.clear();
+        Vec3 d1 = f.e1 * std::cos(angle) + f.e2 * std::sin(angle);
+        Vec3 d2 = f.e2 * std::cos(angle) - f.e1 * std::sin(angle);
+        Splat sp;
+        sp.surface = 0;
+        sp.p = p;
+        sp.power = Vec3(1.0);
+        sp.a = d1 * (40 * h);
+        sp.b = d2 * (0.8 * h);
+        sp.da = d1 * (7 * h);
+        sp.db = d2 * (23 * h);
+        maps.splat(sp, SplatKernel::Elliptical);
+        EXPECT_LT(maps.texel_updates(), 5000u) << angle;
+        RecordProperty("texel_updates", std::to_string(maps.texel_updates()));
+        // Second moments along and across the pencil, over all levels (texel centres).
+        double m0 = 0, along = 0, across = 0;
+        for (int l = 0; l < maps.levels(0); ++l) {
+            const SurfaceMap& ml = *maps.map(0, l);
+            GridRect r = ml.chart_rect(0);
+            for (int j = 0; j < r.h; ++j)
+                for (int i = 0; i < r.w; ++i) {
+                    size_t idx = ml.texel_index(0, i, j);
+                    double w = maps.texel_power(0, l, idx).x;
+                    if (w == 0) continue;
+                    Vec3 x = from_map(ml, {0, i + 0.5, j + 0.5}) - p;
+                    m0 += w;
+                    along += w * dot(x, d1) * dot(x, d1);
+                    across += w * dot(x, d2) * dot(x, d2);
+                }
+        }
+        ASSERT_NEAR(m0, 1.0, 1e-9);
+        // Folded, the kernel is one Gaussian of the summed variance, whose truncation keeps
+        // 0.880 of its second moment (splat.h); the coarser levels' texels add their own
+        // spread. Within 12% of that.
+        double want_along = 0.88 * (40 * 40 + 7 * 7 / 4.0) * h * h;
+        double want_across = 0.88 * (0.8 * 0.8 + 23 * 23 / 4.0) * h * h;
+        EXPECT_NEAR(along / m0, want_along, 0.12 * want_along) << angle;
+        EXPECT_NEAR(across / m0, want_across, 0.12 * want_across) << angle;
+    }
+}
+
 }  // namespace
 }  // namespace penumbra
