@@ -17,9 +17,11 @@ Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
 Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
     const auto& lights = scene_.luminaires();
     Rgb e(0.0);
+    // Located once for every set: they share one layout.
+    MapPoint at = map >= 0 ? maps_.occluded(0).locate(map, p, prim) : MapPoint{};
     if (maps_.form() == ShadowForm::Negative) {
         for (const SphereLuminaire& l : lights) e += unoccluded_irradiance(l, p, n);
-        if (map >= 0) e += maps_.occluded(0).irradiance(map, p, prim);
+        if (map >= 0) e += maps_.occluded(0).irradiance(at);
     } else {
         for (size_t i = 0; i < lights.size(); ++i) {
             Rgb analytic = unoccluded_irradiance(lights[i], p, n);
@@ -29,12 +31,12 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
             }
             // The visible fraction 1 - O / U, per channel, where any line arrived. Where O is
             // zero nothing is hidden, and U is not read (nor kept there: MapSets::fold).
-            Rgb o = maps_.occluded(i).irradiance(map, p, prim);
+            Rgb o = maps_.occluded(i).irradiance(at);
             if (o[0] == 0 && o[1] == 0 && o[2] == 0) {
                 e += analytic;
                 continue;
             }
-            Rgb u = maps_.unoccluded(i)->irradiance(map, p, prim);
+            Rgb u = maps_.unoccluded(i)->irradiance(at);
             for (int c = 0; c < 3; ++c) {
                 double visible = u[c] > 0 ? std::clamp(1 - o[c] / u[c], 0.0, 1.0) : 1.0;
                 e[c] += analytic[c] * visible;
@@ -42,7 +44,7 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
         }
     }
     // Caustics and interreflection, when kept apart from the shadow deposits.
-    if (map >= 0 && maps_.indirect_apart()) e += maps_.indirect().irradiance(map, p, prim);
+    if (map >= 0 && maps_.indirect_apart()) e += maps_.indirect().irradiance(at);
     // Negative-power deposits can undershoot an umbra by their kernel's blur.
     return max(e, Rgb(0.0));
 }

@@ -224,7 +224,6 @@ void complete_hit(const Surface& s, const Ray& ray, double t, int prim, Hit& hit
     hit.prim = prim;
     hit.ng = surface_normal(s, hit.p, prim);
     hit.ns = hit.ng;
-    hit.uv = surface_uv(s, hit.p, prim);
 }
 
 }  // namespace penumbra

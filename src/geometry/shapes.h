@@ -23,7 +23,7 @@ std::optional<double> intersect_analytic(const Surface& s, const Ray& ray, doubl
 std::optional<double> intersect_sphere(Vec3 center, double radius, const Ray& ray, double tmin,
                                        double tmax);
 
-// Fills p, normals and uv of a hit at parameter t on surface `s` (primitive `prim`).
+// Fills p and the normals of a hit at parameter t on surface `s` (primitive `prim`).
 void complete_hit(const Surface& s, const Ray& ray, double t, int prim, Hit& hit);
 
 // Geometric normal of surface `s` at point p (primitive `prim` for meshes and polygons).

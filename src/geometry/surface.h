@@ -48,13 +48,8 @@ struct Surface {
 // surfaces, the winding/disc normal for planar ones, outward radial for bands); callers flip
 // it to the side they need. `ns` is the shading normal (same as ng for these analytic shapes
 // and flat meshes).
-//
-// `uv` is the surface's own parameter pair:
-//   Sphere:        (phi in [0, 2pi), z = cos theta in [-1, 1]) about the world z axis
-//   Polygon, Disc: planar coordinates (dot(p - o, frame.s), dot(p - o, frame.t)),
-//                  o = polygon[0] for polygons, the centre for discs
-//   CylinderBand:  (phi in [0, 2pi) from frame.s towards frame.t, height along the axis)
-//   Mesh:          barycentric (b1, b2) within triangle `prim`
+// The surface's own parameters of a hit are surface_uv(surface, p, prim), below; no pass needs
+// them, so a hit does not carry them (computing them took an atan2 per sphere hit).
 struct Hit {
     double t = INFINITY;
     Vec3 p;
@@ -63,14 +58,17 @@ struct Hit {
     int surface = -1;    // index into TraceableScene::surfaces(), or -1
     int luminaire = -1;  // set instead of `surface` when the ray hit a luminaire's sphere
     int prim = 0;        // triangle index for meshes (and for a polygon's fan triangles), else 0
-    Vec2 uv;
     bool hit_surface() const { return surface >= 0; }
     bool hit_luminaire() const { return luminaire >= 0; }
     bool hit_anything() const { return surface >= 0 || luminaire >= 0; }
 };
 
-// Parameters of a point on a surface from its world position (the inverse of the hit's uv
-// rule above; for meshes `prim` selects the triangle).
+// The surface's own parameter pair at a point on it (for meshes `prim` selects the triangle):
+//   Sphere:        (phi in [0, 2pi), z = cos theta in [-1, 1]) about the world z axis
+//   Polygon, Disc: planar coordinates (dot(p - o, frame.s), dot(p - o, frame.t)),
+//                  o = polygon[0] for polygons, the centre for discs
+//   CylinderBand:  (phi in [0, 2pi) from frame.s towards frame.t, height along the axis)
+//   Mesh:          barycentric (b1, b2) within triangle `prim`
 Vec2 surface_uv(const Surface& s, Vec3 p, int prim);
 
 }  // namespace penumbra

@@ -10,6 +10,10 @@
 namespace penumbra {
 namespace {
 
+Vec2 uv_of(const TraceableScene& scene, const Hit& h) {
+    return surface_uv(scene.surface(h.surface), h.p, h.prim);
+}
+
 Scene one_shape(ShapeGeometry g) {
     Scene s;
     s.materials.push_back(testing::diffuse("m", 0.5));
@@ -25,7 +29,7 @@ TEST(Intersect, Sphere) {
     ASSERT_TRUE(h.hit_surface());
     EXPECT_NEAR(h.t, 7.5, 1e-12);
     EXPECT_NEAR(h.ng.z, -1, 1e-12);
-    EXPECT_NEAR(h.uv.y, -1, 1e-12);  // z = cos theta at the -z pole
+    EXPECT_NEAR(uv_of(ts, h).y, -1, 1e-12);  // z = cos theta at the -z pole
     EXPECT_FALSE(ts.intersect(ray({1, 2.6, -5}, {0, 0, 1})).hit_anything());
     // From inside, the far wall.
     Hit in = ts.intersect(ray({1, 2, 3}, {1, 0, 0}));
@@ -48,8 +52,8 @@ TEST(Intersect, QuadAndTriangle) {
     ASSERT_TRUE(t.hit_surface());
     EXPECT_NEAR(t.t, 3, 1e-12);
     EXPECT_NEAR(t.ng.z, 1, 1e-12);
-    EXPECT_NEAR(t.uv.x, 0.2, 1e-12);
-    EXPECT_NEAR(t.uv.y, 0.2, 1e-12);
+    EXPECT_NEAR(uv_of(tri, t).x, 0.2, 1e-12);
+    EXPECT_NEAR(uv_of(tri, t).y, 0.2, 1e-12);
     EXPECT_FALSE(tri.intersect(ray({0.6, 0.6, 3}, {0, 0, -1})).hit_anything());
 }
 
@@ -58,7 +62,7 @@ TEST(Intersect, Disc) {
     Hit h = ts.intersect(ray({1.5, 1, -4}, {0, 0, 1}));
     ASSERT_TRUE(h.hit_surface());
     EXPECT_NEAR(h.t, 4, 1e-12);
-    EXPECT_NEAR(std::hypot(h.uv.x, h.uv.y), 1.5, 1e-12);
+    EXPECT_NEAR(std::hypot(uv_of(ts, h).x, uv_of(ts, h).y), 1.5, 1e-12);
     EXPECT_FALSE(ts.intersect(ray({1.5, 2.5, -4}, {0, 0, 1})).hit_anything());
 }
 
@@ -70,7 +74,7 @@ TEST(Intersect, CylinderBandAndCaps) {
     ASSERT_TRUE(h.hit_surface());
     EXPECT_NEAR(h.t, 4, 1e-12);
     EXPECT_NEAR(h.ng.x, -1, 1e-12);
-    EXPECT_NEAR(h.uv.y, 1, 1e-12);
+    EXPECT_NEAR(uv_of(band, h).y, 1, 1e-12);
     // Looking down the open band's axis: no hit.
     EXPECT_FALSE(band.intersect(ray({0.5, 5, 0}, {0, -1, 0})).hit_anything());
     // From inside, the band's far side.

@@ -364,40 +364,58 @@ Vec3 IlluminationMaps::lookup(const Pyramid& p, int level, MapCoord c) const {
 }
 
 Vec3 IlluminationMaps::irradiance(int surface, Vec3 p, int prim) const {
+    MapPoint at = locate(surface, p, prim);
+    return irradiance(at);
+}
+
+MapPoint IlluminationMaps::locate(int surface, Vec3 p, int prim) const {
+    MapPoint at;
     const Pyramid* py = pyramid(surface);
+    if (!py) return at;
+    at.surface = surface;
+    at.c = to_map(py->levels[0], p, prim);
+    at.layout = layout_.get();
+    return at;
+}
+
+Vec3 IlluminationMaps::irradiance(MapPoint& at) const {
+    const Pyramid* py = pyramid(at.surface);
     if (!py) return Vec3(0.0);
+    assert(at.layout == layout_.get() && "a MapPoint is read on the layout it was located on");
     const SurfaceMap& fine = py->levels[0];
-    MapCoord c = to_map(fine, p, prim);
-    Taps taps;
     bool folded = folded_.size() > 0;
     if (folded) {
         int f = fold_level_[size_t(py - layout_->maps.data())];
         if (f < 0) return Vec3(0.0);  // nothing was deposited on any level
-        taps = f == 0
-                   ? bilinear_taps(fine, c)
-                   : bilinear_taps(py->levels[size_t(f)], to_level(fine, py->levels[size_t(f)], c));
+        if (at.level != f) {
+            at.taps = f == 0 ? bilinear_taps(fine, at.c)
+                             : bilinear_taps(py->levels[size_t(f)],
+                                             to_level(fine, py->levels[size_t(f)], at.c));
+            at.level = f;
+        }
+        const Taps& taps = at.taps;
         // Fewer than four taps (a point by a polygon's slanted edge, its other taps off the
         // surface) renormalise: that extrapolates the coarse levels' share, so sum them.
         const uint8_t* edge = fold_edge_.data() + py->fold_offset;
         folded = taps.count == 4;
         for (int k = 0; k < taps.count; ++k) folded = folded && !edge[taps.index[size_t(k)]];
-    }
-    if (folded) {
-        const float* base = folded_.data() + 3 * py->fold_offset;
-        double r = 0, g = 0, b = 0;
-        for (int k = 0; k < taps.count; ++k) {
-            const float* t = base + 3 * taps.index[size_t(k)];
-            double w = taps.weight[size_t(k)];
-            r += double(t[0]) * w;
-            g += double(t[1]) * w;
-            b += double(t[2]) * w;
+        if (folded) {
+            const float* base = folded_.data() + 3 * py->fold_offset;
+            double r = 0, g = 0, b = 0;
+            for (int k = 0; k < taps.count; ++k) {
+                const float* t = base + 3 * taps.index[size_t(k)];
+                double w = taps.weight[size_t(k)];
+                r += double(t[0]) * w;
+                g += double(t[1]) * w;
+                b += double(t[2]) * w;
+            }
+            return {r, g, b};
         }
-        return {r, g, b};
     }
     Vec3 e(0.0);
     for (int k = 0; k < int(py->levels.size()); ++k)
         if (touched(*py, k))
-            e += lookup(*py, k, k == 0 ? c : to_level(fine, py->levels[size_t(k)], c));
+            e += lookup(*py, k, k == 0 ? at.c : to_level(fine, py->levels[size_t(k)], at.c));
     return e;
 }
 

@@ -17,9 +17,9 @@
 // texel writes instead of (6 sigma)^2. Each level is a complete map in its own right (E =
 // power / that level's effective texel area), and a lookup adds the bilinear lookups of all
 // levels; after the light pass, fold() sums the levels once per texel so that the eye pass's
-// lookups read one level. Levels stop where the grid would be under 4 texels across (R / 2^k < 4) or would no
-// longer shrink to at most half the texels (a mesh whose charts are a texel or two each: its
-// kernels are bounded by their charts anyway).
+// lookups read one level. Levels stop where the grid would be under 4 texels across (R / 2^k < 4)
+// or would no longer shrink to at most half the texels (a mesh whose charts are a texel or two
+// each: its kernels are bounded by their charts anyway).
 //
 // Layout (the parameterisations, parameterisation.h) is immutable after build() and shared:
 // empty_copy() makes a second map set on the same layout, e.g. the "unoccluded" map U kept
@@ -72,6 +72,17 @@ struct MapImage {
 // `texel_sets` map sets. Checked before any map is planned, since planning such a mesh is slow.
 double min_mesh_map_bytes(size_t triangles, int texel_sets);
 
+// A point located on a map, for reading several sets on the same layout (the eye pass reads
+// O, U and the indirect set at each point): the coordinates are found once, and the bilinear
+// taps of the level last read are kept.
+struct MapPoint {
+    int surface = -1;
+    MapCoord c;      // on level 0
+    int level = -1;  // the level `taps` belong to, or -1
+    Taps taps;
+    const void* layout = nullptr;  // the layout it was located on (checked in debug builds)
+};
+
 class IlluminationMaps {
   public:
     IlluminationMaps();
@@ -98,6 +109,10 @@ class IlluminationMaps {
     // pyramid levels summed; zero on surfaces without a map. After fold(), one bilinear
     // lookup of the folded map.
     Vec3 irradiance(int surface, Vec3 p, int prim = 0) const;
+    // The same in two steps: locate() once, then irradiance() of this set or of any set made
+    // from it by empty_copy() (they share the layout).
+    MapPoint locate(int surface, Vec3 p, int prim = 0) const;
+    Vec3 irradiance(MapPoint& at) const;
 
     // Folds every pyramid for the eye pass: each texel of its finest written level (level 0,
     // unless only coarser kernels reached the surface) takes the sum of all levels'
