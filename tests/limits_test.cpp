@@ -235,6 +235,94 @@ TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
     EXPECT_EQ(enclosed_luminaires(ti, inside.camera).size(), 1u);
 }
 
+// Six quads as a box (or a room): centre c, half size h. The wall at +x is of `material`;
+// `gap` lowers the top edge of the wall at -x, leaving a slit that wide under the top wall.
+std::string quad_box(Vec3 c, double h, const std::string& prefix, double gap = 0,
+                     const std::string& material = "white") {
+    Vec3 lo = c - Vec3(h), hi = c + Vec3(h);
+    const int faces[6][4][3] = {
+        {{0, 0, 0}, {1, 0, 0}, {1, 0, 1}, {0, 0, 1}}, {{0, 1, 0}, {0, 1, 1}, {1, 1, 1}, {1, 1, 0}},
+        {{0, 0, 0}, {0, 0, 1}, {0, 1, 1}, {0, 1, 0}}, {{1, 0, 0}, {1, 1, 0}, {1, 1, 1}, {1, 0, 1}},
+        {{0, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}}};
+    std::string out;
+    for (int f = 0; f < 6; ++f) {
+        std::string corners;
+        for (int k = 0; k < 4; ++k) {
+            const int* v = faces[f][k];
+            double y = v[1] ? hi.y - (f == 2 ? gap : 0) : lo.y;
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "%s[%.9g, %.9g, %.9g]", k ? ", " : "",
+                          v[0] ? hi.x : lo.x, y, v[2] ? hi.z : lo.z);
+            corners += buf;
+        }
+        out += std::string(f ? ",\n    " : "") + R"({"name": ")" + prefix + std::to_string(f) +
+               R"(", "type": "quad", "material": ")" + (f == 3 ? material : "white") +
+               R"(", "corners": [)" + corners + "]}";
+    }
+    return out;
+}
+
+double image_sum(const RenderResult& r) {
+    double sum = 0;
+    for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
+    return sum;
+}
+
+TEST(HardeningEnclosure, ABoxOfSixQuadsShutsItsLuminaireInForBothMethods) {
+    // The two-pass leaked a mean of 0.017 here (48 x 36 pixels, 65,536 light rays; the path
+    // tracer gives 0): every shadow line stops in a wall close to the luminaire, whose wide
+    // confusion discs do not cancel the analytic term on the floor outside.
+    Scene scene = parsed(scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall"), "[0.3, 1.5, 0.2]"));
+    for (Method m : {Method::TwoPass, Method::Path}) {
+        RenderSettings s = scene.render;
+        s.method = m;
+        s.light_rays = 16384;
+        s.spp = 4;
+        RenderResult r = render(scene, s);
+        EXPECT_EQ(image_sum(r), 0.0);
+        ASSERT_EQ(r.stats.warnings.size(), 1u);
+        EXPECT_CONTAINS(r.stats.warnings[0],
+                        "luminaires[0] is enclosed by opaque surfaces all round it, with the "
+                        "camera outside ('wall0', 'wall1', 'wall2', 'wall3', 'wall4', 'wall5')");
+    }
+    // The same box with the camera inside it is a room: its luminaire lights it.
+    Scene inside = scene;
+    inside.camera.position = Vec3(0.5, 1.3, 0.6);
+    TraceableScene ti(inside);
+    EXPECT_TRUE(enclosed_luminaires(ti, inside.camera).empty());
+}
+
+TEST(HardeningEnclosure, ARoomOfQuadsWithTheCameraInsideIsNotShutIn) {
+    // Walls, floor and ceiling of quads around the camera and the luminaire.
+    Scene room = parsed(scene_text(quad_box({0, 2, 0}, 6, "room"), "[0, 3, 0]"));
+    TraceableScene t(room);
+    EXPECT_TRUE(enclosed_luminaires(t, room.camera).empty());
+    RenderSettings s = room.render;
+    s.light_rays = 4096;
+    s.spp = 1;
+    RenderResult r = render(room, s);
+    EXPECT_TRUE(r.stats.warnings.empty());
+    EXPECT_GT(image_sum(r), 0.0);
+}
+
+TEST(HardeningEnclosure, AnOpeningOrAGlassWallLetsTheLightOut) {
+    // A slit of 1 mm under the top of a 1.2 m box: the flood fill finds it (the path tracer
+    // sees light through it), as it finds a wall of glass.
+    for (auto [gap, material] : {std::pair{0.001, "white"}, std::pair{0.0, "glass"}}) {
+        std::string text =
+            scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall", gap, material), "[0.3, 1.5, 0.2]");
+        text.replace(text.find(R"("materials": [)"), 14,
+                     R"("materials": [{"name": "glass", "type": "dielectric", "ior": 1.5}, )");
+        Scene scene = parsed(text);
+        TraceableScene t(scene);
+        EXPECT_TRUE(enclosed_luminaires(t, scene.camera).empty()) << gap << " " << material;
+    }
+    // A luminaire that a wall cuts is not shut in either: part of it is outside.
+    Scene cut = parsed(scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall"), "[0.3, 1.5, 0.75]"));
+    TraceableScene tc(cut);
+    EXPECT_TRUE(enclosed_luminaires(tc, cut.camera).empty());
+}
+
 // --- The command line ----------------------------------------------------------------------------
 
 class HardeningCli : public testing::TempDirTest {

@@ -1,12 +1,22 @@
 #include "render/enclosure.h"
 
+#include <algorithm>
+#include <atomic>
 #include <map>
+#include <optional>
+#include <set>
 
+#include "core/parallel.h"
+#include "core/rng.h"
+#include "lightpass/pencil.h"
 #include "maps/resolution.h"
+#include "optics/bsdf.h"
 
 namespace penumbra {
 
 namespace {
+
+constexpr RayQuery kSurfacesOnly{true};
 
 // Crossings of shape `shape` along a ray from x, by parity: inside when odd. Three directions
 // vote, so a ray grazing an edge of a mesh does not decide alone.
@@ -19,7 +29,7 @@ bool inside_shape(const TraceableScene& scene, int shape, Vec3 x) {
         Ray ray{x, d, INFINITY};
         int crossings = 0;
         for (int guard = 0; guard < 10000; ++guard) {
-            Hit h = scene.intersect(ray, RayQuery{true});
+            Hit h = scene.intersect(ray, kSurfacesOnly);
             if (!h.hit_anything()) break;
             if (scene.surface(h.surface).shape == shape) ++crossings;
             ray = scene.spawn_ray(h, ray.direction);
@@ -29,11 +39,19 @@ bool inside_shape(const TraceableScene& scene, int shape, Vec3 x) {
     return votes >= 2;
 }
 
-}  // namespace
+// The shape a surface belongs to, by name: a capped cylinder's "can.band" is "can".
+std::string shape_name(const TraceableScene& scene, int surface) {
+    const Surface& s = scene.surface(surface);
+    for (size_t i = 0; i < scene.surfaces().size(); ++i) {
+        if (int(i) != surface && scene.surface(int(i)).shape == s.shape)
+            return s.name.substr(0, s.name.rfind('.'));
+    }
+    return s.name;
+}
 
-std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
-                                                   const Camera& camera) {
-    // Shapes whose surfaces are all closed and opaque.
+// The closed opaque shape that holds luminaire `l` with the camera outside, or -1.
+int enclosing_closed_shape(const TraceableScene& scene, const SphereLuminaire& l,
+                           const Camera& camera) {
     std::map<int, std::vector<int>> shapes;
     std::map<int, bool> candidate;
     for (size_t i = 0; i < scene.surfaces().size(); ++i) {
@@ -43,25 +61,101 @@ std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
         auto [it, inserted] = candidate.emplace(s.shape, ok);
         if (!inserted) it->second = it->second && ok;
     }
+    for (const auto& [shape, surfaces] : shapes) {
+        if (!candidate[shape]) continue;
+        double clearance = INFINITY;
+        for (int s : surfaces)
+            clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
+        if (!(clearance > l.radius)) continue;
+        if (!inside_shape(scene, shape, l.center)) continue;
+        if (inside_shape(scene, shape, camera.position)) continue;
+        return surfaces.front();
+    }
+    return -1;
+}
+
+// The flood fill of enclosure.h: the surfaces met, or nothing when light gets out (a walk
+// escaped or met glass), the camera is in the same space, or a surface cuts the luminaire.
+constexpr int kWalkGrid = 128;  // kWalkGrid^2 walks, one per stratum of directions
+constexpr int kWalkBounces = 12;
+
+std::optional<std::vector<int>> sealed_by(const TraceableScene& scene, const SphereLuminaire& l,
+                                          const Camera& camera, int threads) {
+    const size_t walks = size_t(kWalkGrid) * kWalkGrid;
+    std::atomic<bool> open{false};
+    std::vector<std::vector<int>> met(walks);
+    parallel_for(walks, threads, [&](size_t w) {
+        if (open.load(std::memory_order_relaxed)) return;
+        Rng rng(0x656e636c6f736564ULL, w);
+        Vec2 j = rng.uniform2();
+        double u = (double(w / kWalkGrid) + j.x) / kWalkGrid;
+        double v = (double(w % kWalkGrid) + j.y) / kWalkGrid;
+        Ray ray{l.center, sphere_direction(u, v), INFINITY};
+        for (int bounce = 0; bounce <= kWalkBounces; ++bounce) {
+            Hit h = scene.intersect(ray, kSurfacesOnly);
+            if (!h.hit_surface() || scene.material_of(h.surface).type == MaterialType::Dielectric ||
+                (bounce == 0 && !(h.t > l.radius))) {
+                open.store(true, std::memory_order_relaxed);
+                return;
+            }
+            met[w].push_back(h.surface);
+            // The side the walk arrived on; the camera counts only if it is on that side.
+            Vec3 n = dot(ray.direction, h.ng) < 0 ? h.ng : -h.ng;
+            if (dot(camera.position - h.p, n) > 0 &&
+                !scene.occluded(scene.spawn_segment(h, camera.position), kSurfacesOnly)) {
+                open.store(true, std::memory_order_relaxed);
+                return;
+            }
+            ray = scene.spawn_ray(h, sample_cosine_hemisphere(n, rng.uniform2()));
+        }
+    });
+    if (open.load()) return std::nullopt;
+    std::set<int> surfaces;
+    for (const auto& m : met) surfaces.insert(m.begin(), m.end());
+    for (int s : surfaces)
+        if (!(nearest_distance(scene.surface(s), l.center) > l.radius)) return std::nullopt;
+    return std::vector<int>(surfaces.begin(), surfaces.end());
+}
+
+}  // namespace
+
+std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
+                                                   const Camera& camera, int threads) {
     std::vector<EnclosedLuminaire> out;
     const auto& lights = scene.luminaires();
     for (size_t li = 0; li < lights.size(); ++li) {
         const SphereLuminaire& l = lights[li];
-        for (const auto& [shape, surfaces] : shapes) {
-            if (!candidate[shape]) continue;
-            double clearance = INFINITY;
-            for (int s : surfaces)
-                clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
-            if (!(clearance > l.radius)) continue;
-            if (!inside_shape(scene, shape, l.center)) continue;
-            if (inside_shape(scene, shape, camera.position)) continue;
-            std::string name = scene.surface(surfaces.front()).name;
-            if (surfaces.size() > 1) name = name.substr(0, name.rfind('.'));  // drop ".band"
-            out.push_back({int(li), name});
-            break;
+        if (int s = enclosing_closed_shape(scene, l, camera); s >= 0) {
+            out.push_back({int(li), {shape_name(scene, s)}, true});
+            continue;
+        }
+        if (auto surfaces = sealed_by(scene, l, camera, threads)) {
+            EnclosedLuminaire e{int(li), {}, false};
+            for (int s : *surfaces) {
+                std::string name = shape_name(scene, s);
+                if (std::find(e.enclosure.begin(), e.enclosure.end(), name) == e.enclosure.end())
+                    e.enclosure.push_back(name);
+            }
+            out.push_back(std::move(e));
         }
     }
     return out;
+}
+
+std::string enclosure_warning(const EnclosedLuminaire& e) {
+    std::string text = "luminaires[" + std::to_string(e.luminaire) + "] is enclosed by ";
+    if (e.closed_shape) {
+        text += "'" + e.enclosure.front() + "' (closed and opaque, with the camera outside)";
+    } else {
+        constexpr size_t kNamed = 6;
+        text += "opaque surfaces all round it, with the camera outside (";
+        for (size_t i = 0; i < e.enclosure.size() && i < kNamed; ++i)
+            text += (i ? ", '" : "'") + e.enclosure[i] + "'";
+        if (e.enclosure.size() > kNamed)
+            text += " and " + std::to_string(e.enclosure.size() - kNamed) + " more";
+        text += ")";
+    }
+    return text + ": no light gets out, so it is left out";
 }
 
 }  // namespace penumbra

@@ -1,7 +1,17 @@
-// Luminaires shut inside a closed opaque surface that the camera is outside of: no light they
-// emit can reach anything the camera sees, so both methods leave them out (with a warning),
-// instead of the light pass spending its time inside the enclosure and its shadow deposits
-// failing to cancel the analytic direct term outside (issue: a luminaire in a closed occluder).
+// Luminaires shut in by opaque geometry that the camera is outside of: no light they emit can
+// reach anything the camera sees, so both methods leave them out (with a warning), instead of
+// the light pass spending its time inside the enclosure and its shadow deposits failing to
+// cancel the analytic direct term outside.
+//
+// Why the two-pass cannot get such a scene right by itself: every shadow line from an enclosed
+// luminaire is stopped by a wall close to it, where the luminaire subtends a wide cone, so the
+// confusion disc behind the wall (ALGORITHM.md 3.6) is metres wide on the floor outside, and its
+// width changes by metres across it. A per-line disc of varying radius does not reproduce a
+// uniform field: the occluded map O over the unoccluded map U is not 1 across the umbra (under
+// a box of six quads, O / U measured 1.24 near the box and 0.77 towards the floor's edge, a
+// visible fraction of up to 0.23 where the exact one is 0). Without the confusion disc the
+// same light pass gives 0 exactly. Ordinary occluders, farther from the luminaire and with
+// light around them, see little of this; an enclosure is its extreme.
 #pragma once
 
 #include <string>
@@ -13,15 +23,29 @@
 namespace penumbra {
 
 struct EnclosedLuminaire {
-    int luminaire = 0;      // index into the scene's luminaires
-    std::string enclosure;  // the shape's name
+    int luminaire = 0;  // index into the scene's luminaires
+    // A closed shape's name, or the names of the open surfaces found all round the luminaire.
+    std::vector<std::string> enclosure;
+    bool closed_shape = false;  // shut in one closed shape (else by open surfaces together)
 };
 
-// A luminaire counts as enclosed by a shape when every surface of the shape is closed, its
-// material is not a dielectric, the luminaire's whole sphere is inside it (the centre by the
-// parity of crossings along rays, and clear of the surface by more than the radius), and the
-// camera is outside it.
+// A luminaire counts as enclosed when either
+// - a closed shape holds it: every surface of the shape is closed, its material is not a
+//   dielectric, the luminaire's whole sphere is inside it (the centre by the parity of
+//   crossings along rays, and clear of the surface by more than the radius), and the camera
+//   is outside it; or
+// - opaque surfaces seal it in together (six quads as a box): random walks from its centre,
+//   2^14 of them, 12 bounces each on the side they arrive on, always meet an opaque surface
+//   (none escapes, none meets glass), none of the points they reach sees the camera, and every
+//   surface they meet is clear of the luminaire's sphere. This is a flood fill of the space
+//   around the luminaire: an opening that a walk of the fill finds, however it is shaped,
+//   makes the luminaire count as not enclosed; one too small for any walk to find (below about
+//   1e-4 of the walls' area) would be missed.
+// `threads` as RenderSettings::threads; the answer does not depend on it.
 std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
-                                                   const Camera& camera);
+                                                   const Camera& camera, int threads = 0);
+
+// "luminaires[2] is enclosed by 'box' (closed and opaque, ...": the render's warning.
+std::string enclosure_warning(const EnclosedLuminaire& e);
 
 }  // namespace penumbra

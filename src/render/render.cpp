@@ -212,18 +212,14 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     Deadline deadline = Deadline::after(settings.time_limit);
     std::vector<std::string> warnings = check_limits(scene, settings);
     auto traceable = std::make_unique<TraceableScene>(scene);
-    // Luminaires shut inside an opaque closed surface light nothing the camera sees.
+    // Luminaires shut in by opaque geometry light nothing the camera sees.
     std::optional<Scene> pruned;
-    auto enclosed = enclosed_luminaires(*traceable, scene.camera);
+    auto enclosed = enclosed_luminaires(*traceable, scene.camera, settings.threads);
     if (!enclosed.empty()) {
         pruned = scene;
-        for (auto it = enclosed.rbegin(); it != enclosed.rend(); ++it) {
-            warnings.push_back("luminaires[" + std::to_string(it->luminaire) +
-                               "] is enclosed by '" + it->enclosure +
-                               "' (closed and opaque, with the camera outside): no light gets "
-                               "out, so it is left out");
+        for (const EnclosedLuminaire& e : enclosed) warnings.push_back(enclosure_warning(e));
+        for (auto it = enclosed.rbegin(); it != enclosed.rend(); ++it)
             pruned->luminaires.erase(pruned->luminaires.begin() + it->luminaire);
-        }
         traceable.reset();
         traceable = std::make_unique<TraceableScene>(*pruned);
     }
