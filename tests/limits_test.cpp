@@ -91,7 +91,9 @@ TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
     RenderSettings s = scene.render;
     s.light_rays = 4096;
     s.memory_limit_mb = 4;
-    EXPECT_CONTAINS(limit_error(scene, s), "the meshes' 20000 triangles need about 6.1 MiB");
+    EXPECT_CONTAINS(limit_error(scene, s),
+                    "the meshes' 20000 triangles (the largest: 'strip', 20000 triangles) need "
+                    "about 6.1 MiB");
     s.memory_limit_mb = 8192;
     s.map_memory_mb = 1;
     // 3 map sets in the ratio form (occluded, unoccluded, indirect), 1 in the negative form.
@@ -136,6 +138,91 @@ TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
     EXPECT_LE(total(one, 1), double(ms.memory_cap_bytes));
     EXPECT_LE(total(nine, 9), double(ms.memory_cap_bytes));
     EXPECT_GT(nine.info()[0].reduced_by, one.info()[0].reduced_by);
+}
+
+// Mesh files are counted before they are read: a PLY file by its header, an OBJ file by a scan
+// of its v and f lines that keeps nothing.
+TEST(HardeningLimits, MeshFilesAreCountedAsTheReadersReadThem) {
+    for (const char* name : {"square.obj", "flat.obj"}) {
+        MeshFileCounts c = count_mesh_file(kData + "/" + name);
+        MeshShape m = load_mesh(kData + "/" + name);
+        EXPECT_EQ(c.vertices, m.vertices.size()) << name;
+        EXPECT_EQ(c.triangles, m.triangles.size()) << name;
+    }
+    // A PLY header gives the faces: a lower bound on the triangles (here one quad, two).
+    MeshFileCounts ply = count_mesh_file(kData + "/square_ascii.ply");
+    EXPECT_EQ(ply.vertices, 4u);
+    EXPECT_EQ(ply.triangles, 1u);
+    EXPECT_EQ(load_mesh(kData + "/square_ascii.ply").triangles.size(), 2u);
+    // Tabs, CRLF, comments (also after a face's corners), statements that start with v but are
+    // not v, corner forms with slashes, negative indices, and no final newline.
+    const std::string obj =
+        "# v 9 9 9\r\nv 0 0 0\r\n\tv 1 0 0 # three\nv 1 1 0 1\nvt 0 0\nvn 0 0 1\nv 0 1 0\n"
+        "f 1/1/1 2//1 3 4 # f 1 2 3\n  f\t-4 -3 -2\nvp 0.5 0.5\nf 2 3 4";
+    MeshFileCounts c = count_obj(obj);
+    MeshShape m = parse_obj(obj, "mixed.obj");
+    EXPECT_EQ(c.vertices, 4u);
+    EXPECT_EQ(c.vertices, m.vertices.size());
+    EXPECT_EQ(c.triangles, 4u);
+    EXPECT_EQ(c.triangles, m.triangles.size());
+}
+
+class HardeningMeshFiles : public testing::TempDirTest {};
+
+TEST_F(HardeningMeshFiles, AMeshTooLargeIsRefusedBeforeItsFileIsRead) {
+    // Each file holds 5,000 faces that the reader would reject only at the end (an index out
+    // of range, a face of binary zeros): a refusal that names the limit proves the limits saw
+    // the counts before the reader ran. 5,000 triangles need about 1.5 MiB against 1 MiB.
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    for (int i = 0; i < 5000; ++i) obj += "f 1 2 3\n";
+    obj += "f 1 2 99\n";
+    write("big.obj", obj);
+    std::string ply =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 5000\n"
+        "property list uchar int vertex_indices\nend_header\n";
+    ply += std::string(3 * 12 + 5000 * 13, '\0');
+    write("big.ply", ply);
+    for (const char* file : {"big.obj", "big.ply"}) {
+        std::string text = scene_text(
+            std::string(R"({"name": "big", "type": "mesh", "material": "white", "file": ")") +
+            file + R"("})");
+        std::string path = write("scene.json", text);
+        RenderSettings s;
+        s.method = Method::Path;
+        s.memory_limit_mb = 1;
+        try {
+            load_scene(path, [&](const Scene& counted) { check_limits(counted, s); });
+            ADD_FAILURE() << file << ": expected a LimitError";
+        } catch (const LimitError& e) {
+            EXPECT_CONTAINS(e.what(), std::string("the largest: 'big' (") + file);
+            EXPECT_CONTAINS(e.what(), "counted in the file before reading it");
+            EXPECT_CONTAINS(e.what(), "over the memory limit of 1.0 MiB (--memory-limit");
+        }
+        // Within the limit, the file is read, and the reader finds what is wrong with it.
+        s.memory_limit_mb = 8192;
+        try {
+            load_scene(path, [&](const Scene& counted) { check_limits(counted, s); });
+            ADD_FAILURE() << file << ": expected a SceneError";
+        } catch (const SceneError& e) {
+            EXPECT_CONTAINS(e.what(), "cannot load mesh");
+        }
+    }
+    // A mesh that fits is counted, then read, and renders as before.
+    std::string path =
+        write("square.json", scene_text(R"({"type": "mesh", "material": "white", "file": ")" +
+                                        kData + R"(/square.obj"})"));
+    int calls = 0;
+    Scene scene = load_scene(path, [&](const Scene& counted) {
+        ++calls;
+        const auto& mesh = std::get<MeshShape>(counted.shapes[1].geometry);
+        EXPECT_TRUE(mesh.vertices.empty());
+        EXPECT_EQ(mesh.counted_triangles, 3u);
+    });
+    EXPECT_EQ(calls, 1);
+    const auto& mesh = std::get<MeshShape>(scene.shapes[1].geometry);
+    EXPECT_EQ(mesh.triangles.size(), 2u);  // the zero-area face dropped
+    EXPECT_EQ(mesh.counted_triangles, 0u);
 }
 
 // --- Stopping -----------------------------------------------------------------------------------
@@ -370,6 +457,24 @@ TEST_F(HardeningCli, AnAbsurdCameraIsRefusedWithTheWidthNamed) {
     EXPECT_EQ(code, 1);
     EXPECT_CONTAINS(text, "penumbra: camera.width x camera.height = 1000000000 x 1000000000");
     EXPECT_EQ(text.find("bad_alloc"), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(HardeningCli, AMeshTooLargeIsRefusedBeforeItIsRead) {
+    // 5,000 faces, the last of them bad: the refusal comes before the reader would find it.
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    for (int i = 0; i < 5000; ++i) obj += "f 1 2 3\n";
+    write("big.obj", obj + "f 1 2 99\n");
+    std::string scene =
+        write("s.json", scene_text(R"({"type": "mesh", "material": "white", "file": "big.obj"})"));
+    std::string out = (dir / "o.exr").string();
+    auto [code, text] =
+        run({"render", scene, "-o", out, "--method", "path", "--memory-limit", "1"});
+    EXPECT_EQ(code, 1);
+    EXPECT_CONTAINS(text,
+                    "penumbra: the meshes' 5001 triangles (the largest: 'shapes[1]' "
+                    "(big.obj), 5001 triangles, counted in the file before reading it)");
+    EXPECT_CONTAINS(text, "(--memory-limit, render.memory_limit_mb)");
     EXPECT_FALSE(fs::exists(out));
 }
 

@@ -208,7 +208,10 @@ int run_render(const RenderArgs& a) {
                                      ec.message() + ")");
     }
 
-    Scene scene = load_scene(a.scene);
+    // The limits are checked once before any mesh file is read, from what the files announce
+    // (a PLY header, an OBJ file's lines), and again on what they hold.
+    Scene scene = load_scene(
+        a.scene, [&](const Scene& counted) { check_limits(counted, settings_from(counted, a)); });
     RenderSettings s = settings_from(scene, a);
 
     // Refused before any work, and warned about before it starts.

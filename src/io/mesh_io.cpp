@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -282,7 +283,10 @@ struct PlyHeader {
     int data_line = 1;  // line number of the first data line (ascii)
 };
 
-PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
+// With `ran_out`, bytes that end before 'end_header' (the start of a file) set it and give an
+// empty header instead of an error.
+PlyHeader parse_ply_header(const std::string& bytes, const std::string& name,
+                           bool* ran_out = nullptr) {
     PlyHeader header;
     size_t pos = 0;
     int line_number = 0;
@@ -292,6 +296,10 @@ PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
     };
     while (true) {
         if (pos >= bytes.size()) {
+            if (ran_out) {
+                *ran_out = true;
+                return {};
+            }
             ++line_number;
             fail("unexpected end of file in the header; expected 'end_header'");
         }
@@ -372,50 +380,54 @@ PlyHeader parse_ply_header(const std::string& bytes, const std::string& name) {
     }
 }
 
-// Walks every element in file order (data for unknown elements and properties must still be
-// consumed to reach what follows), keeping vertex positions and face index lists.
-template <typename Source>
-MeshShape read_ply_body(const PlyHeader& header, Source& source, uint64_t bytes_after_header,
-                        const std::string& name) {
+// Where the vertex positions and face indices are in a header's elements, after checking that
+// the header's counts fit in the bytes after it.
+struct PlyLayout {
     const PlyElement* vertex = nullptr;
     const PlyElement* face = nullptr;
     int xyz[3] = {-1, -1, -1};
     int index_property = -1;
+};
+
+PlyLayout ply_layout(const PlyHeader& header, uint64_t bytes_after_header,
+                     const std::string& name) {
+    PlyLayout layout;
     for (const PlyElement& element : header.elements) {
         if (element.name == "vertex") {
-            vertex = &element;
+            layout.vertex = &element;
             for (size_t p = 0; p < element.properties.size(); ++p) {
                 const PlyProperty& prop = element.properties[p];
                 for (int axis = 0; axis < 3; ++axis) {
                     if (!prop.is_list && prop.name == std::string(1, char('x' + axis))) {
-                        xyz[axis] = static_cast<int>(p);
+                        layout.xyz[axis] = static_cast<int>(p);
                     }
                 }
             }
         } else if (element.name == "face") {
-            face = &element;
+            layout.face = &element;
             for (size_t p = 0; p < element.properties.size(); ++p) {
                 const PlyProperty& prop = element.properties[p];
                 if (prop.is_list &&
                     (prop.name == "vertex_indices" || prop.name == "vertex_index")) {
-                    index_property = static_cast<int>(p);
+                    layout.index_property = static_cast<int>(p);
                 }
             }
         }
     }
-    if (!vertex) throw MeshError(name + ": no 'vertex' element in the header");
+    if (!layout.vertex) throw MeshError(name + ": no 'vertex' element in the header");
     for (int axis = 0; axis < 3; ++axis) {
-        if (xyz[axis] < 0) {
+        if (layout.xyz[axis] < 0) {
             throw MeshError(name + ": the 'vertex' element has no scalar property '" +
                             std::string(1, char('x' + axis)) + "'");
         }
     }
-    if (!face) throw MeshError(name + ": no 'face' element in the header");
-    if (index_property < 0) {
+    if (!layout.face) throw MeshError(name + ": no 'face' element in the header");
+    if (layout.index_property < 0) {
         throw MeshError(name + ": the 'face' element has no list property 'vertex_indices'");
     }
-    if (vertex->count > static_cast<uint64_t>(std::numeric_limits<int>::max())) {
-        throw MeshError(name + ": too many vertices (" + std::to_string(vertex->count) + ")");
+    if (layout.vertex->count > static_cast<uint64_t>(std::numeric_limits<int>::max())) {
+        throw MeshError(name + ": too many vertices (" + std::to_string(layout.vertex->count) +
+                        ")");
     }
 
     // Every element with properties takes some bytes per instance: the counts in the header
@@ -433,6 +445,19 @@ MeshShape read_ply_body(const PlyHeader& header, Source& source, uint64_t bytes_
         if (each > 0) data_bytes -= element.count * each;
     }
 
+    return layout;
+}
+
+// Walks every element in file order (data for unknown elements and properties must still be
+// consumed to reach what follows), keeping vertex positions and face index lists.
+template <typename Source>
+MeshShape read_ply_body(const PlyHeader& header, Source& source, uint64_t bytes_after_header,
+                        const std::string& name) {
+    const PlyLayout layout = ply_layout(header, bytes_after_header, name);
+    const PlyElement* vertex = layout.vertex;
+    const PlyElement* face = layout.face;
+    const int* xyz = layout.xyz;
+    const int index_property = layout.index_property;
     MeshShape mesh;
     mesh.source = name;
     std::vector<int> polygon;
@@ -568,6 +593,160 @@ int obj_corner(std::string_view word, size_t vertex_count, const ObjLines& lines
     return static_cast<int>(zero_based);
 }
 
+// The counting scan of count_mesh_file: a state per byte, so lines may span reads; lines
+// that are neither v nor f are skipped with memchr.
+class ObjCounter {
+  public:
+    void feed(const char* p, size_t n) {
+        const char* end = p + n;
+        while (p < end) {
+            if (state_ == State::Skip) {
+                const char* eol = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
+                if (!eol) return;
+                p = eol + 1;
+                state_ = State::Start;
+                continue;
+            }
+            if (state_ == State::Face) {
+                // The bulk of a mesh file: its face lines. Word starts are counted over the
+                // line up to its end or a comment, in a loop without branches.
+                const char* eol = static_cast<const char*>(std::memchr(p, '\n', size_t(end - p)));
+                const char* stop = eol ? eol : end;
+                if (const void* hash = std::memchr(p, '#', size_t(stop - p)))
+                    stop = static_cast<const char*>(hash);
+                if (p < stop) {
+                    uint64_t starts = !is_blank(*p) && !in_word_;
+                    for (const char* q = p + 1; q < stop; ++q)
+                        starts += uint64_t(!is_blank(q[0]) & is_blank(q[-1]));
+                    words_ += starts;
+                    in_word_ = !is_blank(stop[-1]);
+                }
+                p = stop;
+                if (p == end) return;
+                if (*p++ == '#') {
+                    add_face();
+                    state_ = State::Skip;
+                } else {
+                    end_line();
+                }
+                continue;
+            }
+            char c = *p++;
+            if (c == '\n') {
+                end_line();
+                continue;
+            }
+            bool blank = is_blank(c);
+            switch (state_) {
+                case State::Start:
+                    if (blank) break;
+                    keyword_ = c;
+                    state_ = c == 'v' || c == 'f' ? State::Keyword : State::Skip;
+                    break;
+                case State::Keyword:
+                    if (!blank) {
+                        state_ = State::Skip;  // vt, vn, fo, ...
+                    } else if (keyword_ == 'v') {
+                        ++counts_.vertices;
+                        state_ = State::Skip;
+                    } else {
+                        state_ = State::Face;
+                        words_ = 0;
+                        in_word_ = false;
+                    }
+                    break;
+                case State::Face:
+                case State::Skip:
+                    break;
+            }
+        }
+    }
+    MeshFileCounts finish() {
+        end_line();
+        return counts_;
+    }
+
+  private:
+    enum class State { Start, Keyword, Face, Skip };
+    static bool is_blank(char c) {
+        return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+    }
+    void add_face() {
+        if (words_ >= 3) counts_.triangles += words_ - 2;
+        words_ = 0;
+    }
+    void end_line() {
+        if (state_ == State::Face) add_face();
+        state_ = State::Start;
+    }
+    State state_ = State::Start;
+    char keyword_ = 0;
+    uint64_t words_ = 0;
+    bool in_word_ = false;
+    MeshFileCounts counts_;
+};
+
+// The file at `path` opened for reading, after the checks read_file_limited makes; its size.
+std::ifstream open_limited(const std::string& path, uint64_t& size) {
+    std::error_code ec;
+    auto status = std::filesystem::status(path, ec);
+    if (ec || !std::filesystem::exists(status))
+        throw MeshError(path + ": cannot open file (" + std::strerror(ENOENT) + ")");
+    if (!std::filesystem::is_regular_file(status)) throw MeshError(path + ": not a regular file");
+    size = std::filesystem::file_size(path, ec);
+    if (ec) throw MeshError(path + ": cannot read the file's size");
+    if (size > kMaxMeshFileBytes) {
+        throw MeshError(path + ": the file is " + format_bytes(double(size)) + "; the limit is " +
+                        format_bytes(double(kMaxMeshFileBytes)));
+    }
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw MeshError(path + ": cannot open file (" + std::strerror(errno) + ")");
+    return in;
+}
+
+// A PLY header longer than this is not looked for before the file is read.
+constexpr size_t kMaxCountedPlyHeader = size_t(1) << 20;
+
+// The counts from the start of a PLY file of `size` bytes (`head`: all of it when `complete`),
+// or nothing if its header goes on past `head`. Only whole lines are read, as the reader reads
+// them, so an error here is the reader's error.
+std::optional<MeshFileCounts> count_ply_head(std::string head, uint64_t size, bool complete,
+                                             const std::string& name) {
+    if (!complete) head.resize(head.rfind('\n') + 1);  // npos + 1 = 0: no whole line yet
+    bool ran_out = false;
+    PlyHeader header = parse_ply_header(head, name, complete ? nullptr : &ran_out);
+    if (ran_out) return std::nullopt;
+    PlyLayout layout = ply_layout(header, size - header.data_offset, name);
+    return MeshFileCounts{layout.vertex->count, layout.face->count};
+}
+
+MeshFileCounts count_ply_file(const std::string& path) {
+    uint64_t size = 0;
+    std::ifstream in = open_limited(path, size);
+    std::string head;
+    char buffer[1 << 16];
+    while (in && head.size() < kMaxCountedPlyHeader) {
+        in.read(buffer, sizeof buffer);
+        head.append(buffer, size_t(in.gcount()));
+        if (auto counts = count_ply_head(head, size, head.size() >= size, path)) return *counts;
+    }
+    // No header found this early: the reader reports what is wrong when it reads the file.
+    return {};
+}
+
+MeshFileCounts count_obj_file(const std::string& path) {
+    uint64_t size = 0;
+    std::ifstream in = open_limited(path, size);
+    ObjCounter counter;
+    std::vector<char> buffer(size_t(1) << 20);
+    while (in) {
+        in.read(buffer.data(), std::streamsize(buffer.size()));
+        counter.feed(buffer.data(), size_t(in.gcount()));
+    }
+    if (in.bad()) throw MeshError(path + ": read error");
+    return counter.finish();
+}
+
 }  // namespace
 
 MeshShape parse_ply(const std::string& bytes, const std::string& name) {
@@ -634,6 +813,23 @@ MeshShape load_mesh(const std::string& path) {
     std::string ext = lower_extension(path);
     if (ext == ".obj") return load_obj(path);
     if (ext == ".ply") return load_ply(path);
+    throw MeshError(path + ": unsupported mesh format '" + ext + "'; expected .obj or .ply");
+}
+
+MeshFileCounts count_obj(const std::string& bytes) {
+    ObjCounter counter;
+    counter.feed(bytes.data(), bytes.size());
+    return counter.finish();
+}
+
+MeshFileCounts count_ply(const std::string& bytes, const std::string& name) {
+    return *count_ply_head(bytes, bytes.size(), true, name);
+}
+
+MeshFileCounts count_mesh_file(const std::string& path) {
+    std::string ext = lower_extension(path);
+    if (ext == ".obj") return count_obj_file(path);
+    if (ext == ".ply") return count_ply_file(path);
     throw MeshError(path + ": unsupported mesh format '" + ext + "'; expected .obj or .ply");
 }
 

@@ -4,6 +4,7 @@
 // scene parser applies the scene's transform and decides what to do with degenerate triangles.
 #pragma once
 
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -29,5 +30,21 @@ MeshShape parse_obj(const std::string& bytes, const std::string& name);
 
 // Chooses the reader by the file extension (.obj or .ply, any case).
 MeshShape load_mesh(const std::string& path);
+
+// What a mesh file holds, counted before it is read so that the limits can refuse it first:
+// a PLY file's header (its face count, a lower bound on the triangles, checked against the
+// bytes that follow as the reader checks it), or a scan of an OBJ file's v and f lines that
+// keeps nothing (triangles as each face's fan, before degenerate ones are dropped). A PLY file
+// costs its header; an OBJ file one pass at the speed of reading it.
+struct MeshFileCounts {
+    uint64_t vertices = 0;
+    uint64_t triangles = 0;
+};
+MeshFileCounts count_mesh_file(const std::string& path);
+// The same for a whole file in memory. When the reader accepts the bytes, count_obj gives its
+// vertex and triangle counts exactly, count_ply its vertex count and at most its triangle
+// count; count_ply throws only on what the reader refuses too (the fuzz harnesses check both).
+MeshFileCounts count_obj(const std::string& bytes);
+MeshFileCounts count_ply(const std::string& bytes, const std::string& name);
 
 }  // namespace penumbra

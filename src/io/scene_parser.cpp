@@ -770,7 +770,11 @@ MeshShape read_inline_mesh(const Context& ctx, const ObjectReader& obj) {
     return mesh;
 }
 
-MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::string& base_dir) {
+// Whether a mesh file is read, or only counted (count_mesh_file) for the limits.
+enum class MeshFiles { Read, Count };
+
+MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::string& base_dir,
+                    MeshFiles files) {
     MeshShape mesh;
     auto file = obj.optional("file");
     Field where = file ? *file : obj.field();
@@ -782,11 +786,21 @@ MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::stri
         std::filesystem::path path(name);
         if (path.is_relative() && !base_dir.empty()) path = std::filesystem::path(base_dir) / path;
         try {
-            mesh = load_mesh(path.string());
+            if (files == MeshFiles::Count) {
+                MeshFileCounts counts = count_mesh_file(path.string());
+                mesh.counted_vertices = counts.vertices;
+                mesh.counted_triangles = counts.triangles;
+            } else {
+                mesh = load_mesh(path.string());
+            }
         } catch (const MeshError& e) {
             ctx.fail(*file, "cannot load mesh '" + name + "': " + e.what());
         }
         mesh.source = name;
+        if (files == MeshFiles::Count) {
+            if (auto t = obj.optional("transform")) read_transform(ctx, *t);
+            return mesh;
+        }
     } else {
         if (!obj.has("vertices") && !obj.has("triangles")) {
             ctx.fail(obj.field().value->offset, member_path(obj.field().path, "file"),
@@ -821,7 +835,8 @@ MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::stri
 }
 
 Shape read_shape(const Context& ctx, const Field& f, size_t index,
-                 const std::vector<Material>& materials, const std::string& base_dir) {
+                 const std::vector<Material>& materials, const std::string& base_dir,
+                 MeshFiles files) {
     ObjectReader obj(ctx, f);
     std::string type = obj.type("shape", {"type", "material", "name"},
                                 {{"sphere", {"center", "radius"}},
@@ -882,7 +897,7 @@ Shape read_shape(const Context& ctx, const Field& f, size_t index,
         if (auto caps = obj.optional("caps")) c.caps = ctx.boolean(*caps);
         shape.geometry = c;
     } else {
-        shape.geometry = read_mesh(ctx, obj, base_dir);
+        shape.geometry = read_mesh(ctx, obj, base_dir, files);
     }
     return shape;
 }
@@ -941,7 +956,8 @@ JsonValue parse_json(const std::string& text, const Context& ctx) {
 
 }  // namespace
 
-Scene parse_scene_string(const std::string& text, const std::string& virtual_path) {
+Scene parse_scene_string(const std::string& text, const std::string& virtual_path,
+                         const BeforeMeshFiles& before_mesh_files) {
     if (text.size() > kMaxSceneFileBytes) {
         throw SceneError(virtual_path + ": error: the scene is " +
                          format_bytes(double(text.size())) + "; the limit is " +
@@ -972,21 +988,32 @@ Scene parse_scene_string(const std::string& text, const std::string& virtual_pat
     for (const Field& f : ctx.array(top.require("luminaires"), " of luminaires")) {
         scene.luminaires.push_back(read_luminaire(ctx, f));
     }
+    if (auto render = top.optional("render")) scene.render = read_render(ctx, *render);
     std::string base_dir = std::filesystem::path(virtual_path).parent_path().string();
     auto shapes = ctx.array(top.require("shapes"), " of shapes");
+    // With a hook, mesh files are first only counted, and read once it has seen the counts.
+    MeshFiles first = before_mesh_files ? MeshFiles::Count : MeshFiles::Read;
     for (size_t i = 0; i < shapes.size(); ++i) {
-        scene.shapes.push_back(read_shape(ctx, shapes[i], i, scene.materials, base_dir));
+        scene.shapes.push_back(read_shape(ctx, shapes[i], i, scene.materials, base_dir, first));
     }
-    if (auto render = top.optional("render")) scene.render = read_render(ctx, *render);
+    if (before_mesh_files) {
+        before_mesh_files(scene);
+        for (size_t i = 0; i < shapes.size(); ++i) {
+            const auto* mesh = std::get_if<MeshShape>(&scene.shapes[i].geometry);
+            if (mesh && mesh->vertices.empty())  // a file, counted: read it now
+                scene.shapes[i] =
+                    read_shape(ctx, shapes[i], i, scene.materials, base_dir, MeshFiles::Read);
+        }
+    }
     return scene;
 }
 
-Scene load_scene(const std::string& path) {
+Scene load_scene(const std::string& path, const BeforeMeshFiles& before_mesh_files) {
     std::string text, error;
     if (!read_file_limited(path, kMaxSceneFileBytes, text, error)) {
         throw SceneError(path + ": error: cannot read scene file: " + error);
     }
-    return parse_scene_string(text, path);
+    return parse_scene_string(text, path, before_mesh_files);
 }
 
 }  // namespace penumbra

@@ -4,6 +4,7 @@
 // e.g. "room.json:12:23: error: shapes[3].radius: expected a positive number, found -1".
 #pragma once
 
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -16,11 +17,18 @@ class SceneError : public std::runtime_error {
     using std::runtime_error::runtime_error;
 };
 
+// Called when the whole scene has been read and checked except for the contents of its mesh
+// files: those meshes have no vertices yet, only what count_mesh_file counted in them
+// (MeshShape::counted_triangles). It may throw to refuse the scene before any mesh file is
+// read (the command line checks the limits there).
+using BeforeMeshFiles = std::function<void(const Scene&)>;
+
 // Reads and validates the scene at `path`; mesh files are resolved relative to its folder.
-Scene load_scene(const std::string& path);
+Scene load_scene(const std::string& path, const BeforeMeshFiles& before_mesh_files = {});
 
 // As load_scene, for text already in memory. `virtual_path` names the file in messages and its
 // folder is the base for relative mesh paths.
-Scene parse_scene_string(const std::string& text, const std::string& virtual_path);
+Scene parse_scene_string(const std::string& text, const std::string& virtual_path,
+                         const BeforeMeshFiles& before_mesh_files = {});
 
 }  // namespace penumbra

@@ -47,9 +47,18 @@ ResourceEstimate estimate_resources(const Scene& scene, const RenderSettings& se
     double triangles = 0, map_triangles = 0;
     for (const Shape& shape : scene.shapes) {
         if (const auto* mesh = std::get_if<MeshShape>(&shape.geometry)) {
-            triangles += double(mesh->triangles.size());
+            double n = std::max(double(mesh->triangles.size()), double(mesh->counted_triangles));
+            triangles += n;
             if (scene.materials[size_t(shape.material)].type == MaterialType::Diffuse)
-                map_triangles += double(mesh->triangles.size());
+                map_triangles += n;
+            if (mesh->counted_triangles > 0) e.counted = true;
+            if (n > e.largest_mesh_triangles) {
+                e.largest_mesh_triangles = n;
+                e.largest_mesh =
+                    "'" + shape.name + "'" +
+                    (mesh->source.empty() || mesh->source == "inline" ? ""
+                                                                      : " (" + mesh->source + ")");
+            }
         }
     }
     e.scene_bytes = triangles * kSceneBytesPerTriangle;
@@ -88,11 +97,18 @@ std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& 
                          ", over the memory limit of " + bytes_text(limit) + " (" + kMemoryFlag +
                          "); lower --light-rays");
     }
+    // Which meshes, and (before their files are read) where the counts come from.
+    std::string meshes =
+        e.largest_mesh.empty()
+            ? ""
+            : " (the largest: " + e.largest_mesh + ", " + number_text(e.largest_mesh_triangles) +
+                  " triangles" + (e.counted ? ", counted in the file before reading it" : "") + ")";
     if (e.scene_bytes > limit) {
         throw LimitError("the meshes' " + number_text(e.scene_bytes / kSceneBytesPerTriangle) +
-                         " triangles need about " + bytes_text(e.scene_bytes) +
-                         " to trace, over the memory limit of " + bytes_text(limit) + " (" +
-                         kMemoryFlag + ")");
+                         " triangles" + meshes + " need about " + bytes_text(e.scene_bytes) +
+                         " to trace (" + number_text(kSceneBytesPerTriangle) +
+                         " bytes a triangle), over the memory limit of " + bytes_text(limit) +
+                         " (" + kMemoryFlag + ")");
     }
     if (e.total_bytes() > limit) {
         throw LimitError("the image (" + bytes_text(e.image_bytes) + "), the light pass's grid (" +
@@ -103,7 +119,7 @@ std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& 
     }
     double map_cap = std::min(settings.map_memory_mb, 1e9) * kMiB;
     if (settings.method == Method::TwoPass && e.min_map_bytes > map_cap) {
-        throw LimitError("illumination maps of the diffuse meshes need at least " +
+        throw LimitError("illumination maps of the diffuse meshes" + meshes + " need at least " +
                          bytes_text(e.min_map_bytes) + " (" + std::to_string(e.map_sets) +
                          " map set" + (e.map_sets == 1 ? "" : "s") +
                          ", a chart per triangle at the coarsest resolution), over the cap of " +

@@ -32,6 +32,11 @@ struct ResourceEstimate {
     double min_map_bytes = 0;  // two-pass: lower bound from meshes (each triangle a chart)
     double pencils = 0;        // light pass: luminaires x light_rays
     int map_sets = 1;          // two-pass: map sets sharing one layout
+    // The mesh with the most triangles ("shapes[2] 'bunny' (bunny.ply)"), for messages, and
+    // whether any count is from a file not read yet (MeshShape::counted_triangles).
+    std::string largest_mesh;
+    double largest_mesh_triangles = 0;
+    bool counted = false;
     double total_bytes() const { return image_bytes + grid_bytes + scene_bytes; }
 };
 
@@ -40,6 +45,8 @@ struct ResourceEstimate {
 // for indirect light; two more with --maps-out.
 int map_sets_for(const Scene& scene, const RenderSettings& settings);
 
+// Meshes count their triangles, or, for a mesh file not read yet, what count_mesh_file found
+// in it; so the same check can run before the mesh files are read and after.
 ResourceEstimate estimate_resources(const Scene& scene, const RenderSettings& settings);
 
 // Throws LimitError if the render would exceed a limit; returns warnings otherwise (a light

@@ -74,6 +74,9 @@ struct MeshShape {
     std::vector<Vec3> vertices;
     std::vector<std::array<int, 3>> triangles;
     std::string source;  // file name or "inline", for messages and map names
+    // A mesh file not read yet: what it holds, counted from its header or its lines, so the
+    // limits can refuse it before it is read (load_scene's before_mesh_files). 0 once read.
+    uint64_t counted_vertices = 0, counted_triangles = 0;
 };
 
 using ShapeGeometry =
