@@ -283,6 +283,59 @@ TEST(HardeningStop, TheTimeLimitCoversTheLightPass) {
     EXPECT_TRUE(full.stats.warnings.empty());
 }
 
+TEST(HardeningStop, ATimeLimitBeyondTheClockIsNoLimit) {
+    // The deadline's nanoseconds overflowed from about 9.2e9 s: a limit of 1e10 s expired at
+    // once and left the light pass unsampled.
+    for (double seconds : {1e10, 1e19, 1e300}) {
+        Deadline d = Deadline::after(seconds);
+        EXPECT_FALSE(d.timed()) << seconds;
+        EXPECT_FALSE(d.expired()) << seconds;
+    }
+    EXPECT_TRUE(Deadline::after(1e6).timed());
+    EXPECT_FALSE(Deadline::after(1e6).expired());
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    s.time_limit = 1e12;
+    RenderResult r = render(scene, s);
+    EXPECT_TRUE(r.stats.complete);
+    EXPECT_TRUE(r.stats.warnings.empty());
+}
+
+// Between two perfect mirrors, with the camera looking straight at one: an eye ray bounces
+// until max_depth. At the cap (1024) both methods finish; beyond it the scene is refused (at
+// 10^9 the two-pass eye pass overflowed its stack).
+TEST(HardeningLimits, RecursionDepthsAreBounded) {
+    const std::string mirrors = R"({
+  "camera": {"position": [0, 1, 0], "look_at": [0, 1, -1], "up": [0, 1, 0], "fov": 1,
+             "width": 4, "height": 4},
+  "materials": [{"name": "m", "type": "mirror", "reflectance": [1, 1, 1]}],
+  "luminaires": [{"type": "sphere", "center": [0, 5, 0], "radius": 0.1, "power": [100, 100, 100]}],
+  "shapes": [
+    {"type": "quad", "material": "m", "corners": [[-1000, -1000, -1], [1000, -1000, -1], [1000, 1000, -1], [-1000, 1000, -1]]},
+    {"type": "quad", "material": "m", "corners": [[-1000, -1000, 1], [-1000, 1000, 1], [1000, 1000, 1], [1000, -1000, 1]]}
+  ],
+  "render": {"max_depth": DEPTH, "light_rays": 1024, "spp": 1}
+})";
+    auto with_depth = [&](const std::string& depth) {
+        std::string text = mirrors;
+        return text.replace(text.find("DEPTH"), 5, depth);
+    };
+    Scene scene = parsed(with_depth("1024"));
+    for (Method m : {Method::TwoPass, Method::Path}) {
+        RenderSettings s = scene.render;
+        s.method = m;
+        RenderResult r = render(scene, s);
+        EXPECT_TRUE(r.stats.complete);
+    }
+    try {
+        parsed(with_depth("1000000000"));
+        ADD_FAILURE() << "expected a SceneError";
+    } catch (const SceneError& e) {
+        EXPECT_CONTAINS(e.what(), "render.max_depth: expected an integer in [1, 1024]");
+    }
+}
+
 // --- A luminaire shut in -----------------------------------------------------------------------
 
 TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {

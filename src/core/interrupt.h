@@ -16,10 +16,12 @@ void clear_stop();  // for tests, and before a new render in the same process
 class Deadline {
   public:
     Deadline() = default;
-    // `seconds` <= 0 means no time budget.
+    // `seconds` <= 0 means no time budget, and so does one the clock cannot reach: its
+    // nanoseconds overflowed from about 9.2e9 s, which made a limit of 1e10 s expire at once.
+    static constexpr double kLongestBudget = 1e9;  // about 32 years
     static Deadline after(double seconds) {
         Deadline d;
-        if (seconds > 0) {
+        if (seconds > 0 && seconds <= kLongestBudget) {
             d.timed_ = true;
             d.at_ = std::chrono::steady_clock::now() +
                     std::chrono::duration_cast<std::chrono::steady_clock::duration>(

@@ -71,6 +71,22 @@ inline constexpr OptionRange kPositive{0, std::numeric_limits<double>::infinity(
 inline constexpr OptionRange at_least(double lo) {
     return {lo, std::numeric_limits<double>::infinity(), false};
 }
+inline constexpr OptionRange between(double lo, double hi) { return {lo, hi, false}; }
+
+// Bounds on options that size recursion or threads, so that no value a scene file or a flag
+// can give crashes or hangs a render (each far above any useful value):
+// - threads: TBB crashed creating an arena of 100,000 threads;
+// - max_depth: the eye pass recurses once per specular bounce, so 10^9 between two perfect
+//   mirrors overflowed the stack (the path tracer, iterative, only spent the time);
+// - bounces: the light pass recurses once per diffuse bounce, so 10^9 in a white room
+//   overflowed the stack;
+// - max_refine: each level about doubles the light pass's time along shadow edges (8 levels
+//   with --refine-texels 1e-300 took 120 s where 3 took 2 s), and 2^8 cells a side within an
+//   initial cell is finer than any map can show.
+constexpr int kMaxThreads = 1024;
+constexpr int kMaxDepthLimit = 1024;
+constexpr int kMaxBounces = 100;
+constexpr int kMaxRefineLevels = 8;
 
 // One row per option: member (also the scene key), C++ type, default, flag, range, help.
 // A bool option whose default is true gets a "--no-" flag that turns it off. An option whose
@@ -84,11 +100,11 @@ inline constexpr OptionRange at_least(double lo) {
     X(time_limit, double, 0, "--time-limit", at_least(0),                                         \
       "Stop after this many seconds, the light pass included (its rows not started are skipped "  \
       "and the image is marked incomplete); with --spp, whichever comes first; 0 = none")        \
-    X(threads, int, 0, "--threads", at_least(0),                                                  \
+    X(threads, int, 0, "--threads", between(0, kMaxThreads),                                      \
       "Threads, 0 = all cores; the image is identical for every count")                           \
     X(seed, uint64_t, 1, "--seed", at_least(0),                                                   \
       "Random seed; same scene, seed and options give the same image")                            \
-    X(max_depth, int, 8, "--max-depth", at_least(1),                                              \
+    X(max_depth, int, 8, "--max-depth", between(1, kMaxDepthLimit),                               \
       "Scattering events per path (path, bdpt) or specular bounces per eye ray (twopass)")        \
     X(exposure, double, 0, "--exposure", kAnyValue,                                               \
       "PNG exposure in stops (the EXR is never scaled)")                                          \
@@ -105,11 +121,11 @@ inline constexpr OptionRange at_least(double lo) {
       "or gaussian (the paper's, of equal variance)")                                             \
     X(caustics, bool, true, "--no-caustics", kAnyValue,                                           \
       "Two-pass: light through mirrors and glass in the light pass")                              \
-    X(bounces, int, 3, "--bounces", at_least(0),                                                  \
+    X(bounces, int, 3, "--bounces", between(0, kMaxBounces),                                      \
       "Two-pass: diffuse interreflection depth of the light pass (0 = none)")                     \
     X(adaptive, bool, true, "--no-adaptive", kAnyValue,                                           \
       "Two-pass: refine light-pass cells on illumination events")                                 \
-    X(max_refine, int, 3, "--max-refine", at_least(0),                                            \
+    X(max_refine, int, 3, "--max-refine", between(0, kMaxRefineLevels),                           \
       "Two-pass: levels of refinement on events")                                                 \
     X(refine_texels, double, 1, "--refine-texels", kPositive,                                     \
       "Two-pass: refine until kernels are about this many map texels")                            \

@@ -65,6 +65,16 @@ TEST(Options, ChecksSayWhatIsExpected) {
     // An int member cannot hold more than 2^31 - 1.
     EXPECT_NE(check_option(option("spp"), int64_t(1) << 40), "");
     EXPECT_EQ(check_option(option("light_rays"), int64_t(1) << 40), "");
+    // Options that size threads or recursion are bounded: beyond these, renders crashed.
+    EXPECT_EQ(check_option(option("threads"), int64_t(100000)),
+              "expected an integer in [0, 1024], found 100000");
+    EXPECT_EQ(check_option(option("max_depth"), int64_t(1000000000)),
+              "expected an integer in [1, 1024], found 1000000000");
+    EXPECT_EQ(check_option(option("bounces"), int64_t(1000000000)),
+              "expected an integer in [0, 100], found 1000000000");
+    EXPECT_EQ(check_option(option("max_refine"), int64_t(40)),
+              "expected an integer in [0, 8], found 40");
+    EXPECT_EQ(check_option(option("max_depth"), int64_t(1024)), "");
 }
 
 TEST(Options, FlagTextIsReadAsTheOptionsType) {
