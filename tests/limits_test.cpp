@@ -91,7 +91,9 @@ TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
     RenderSettings s = scene.render;
     s.light_rays = 4096;
     s.memory_limit_mb = 4;
-    EXPECT_CONTAINS(limit_error(scene, s), "the meshes' 20000 triangles need about 6.1 MiB");
+    EXPECT_CONTAINS(limit_error(scene, s),
+                    "the meshes' 20000 triangles (the largest: 'strip', 20000 triangles) need "
+                    "about 6.1 MiB");
     s.memory_limit_mb = 8192;
     s.map_memory_mb = 1;
     // 3 map sets in the ratio form (occluded, unoccluded, indirect), 1 in the negative form.
@@ -136,6 +138,91 @@ TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
     EXPECT_LE(total(one, 1), double(ms.memory_cap_bytes));
     EXPECT_LE(total(nine, 9), double(ms.memory_cap_bytes));
     EXPECT_GT(nine.info()[0].reduced_by, one.info()[0].reduced_by);
+}
+
+// Mesh files are counted before they are read: a PLY file by its header, an OBJ file by a scan
+// of its v and f lines that keeps nothing.
+TEST(HardeningLimits, MeshFilesAreCountedAsTheReadersReadThem) {
+    for (const char* name : {"square.obj", "flat.obj"}) {
+        MeshFileCounts c = count_mesh_file(kData + "/" + name);
+        MeshShape m = load_mesh(kData + "/" + name);
+        EXPECT_EQ(c.vertices, m.vertices.size()) << name;
+        EXPECT_EQ(c.triangles, m.triangles.size()) << name;
+    }
+    // A PLY header gives the faces: a lower bound on the triangles (here one quad, two).
+    MeshFileCounts ply = count_mesh_file(kData + "/square_ascii.ply");
+    EXPECT_EQ(ply.vertices, 4u);
+    EXPECT_EQ(ply.triangles, 1u);
+    EXPECT_EQ(load_mesh(kData + "/square_ascii.ply").triangles.size(), 2u);
+    // Tabs, CRLF, comments (also after a face's corners), statements that start with v but are
+    // not v, corner forms with slashes, negative indices, and no final newline.
+    const std::string obj =
+        "# v 9 9 9\r\nv 0 0 0\r\n\tv 1 0 0 # three\nv 1 1 0 1\nvt 0 0\nvn 0 0 1\nv 0 1 0\n"
+        "f 1/1/1 2//1 3 4 # f 1 2 3\n  f\t-4 -3 -2\nvp 0.5 0.5\nf 2 3 4";
+    MeshFileCounts c = count_obj(obj);
+    MeshShape m = parse_obj(obj, "mixed.obj");
+    EXPECT_EQ(c.vertices, 4u);
+    EXPECT_EQ(c.vertices, m.vertices.size());
+    EXPECT_EQ(c.triangles, 4u);
+    EXPECT_EQ(c.triangles, m.triangles.size());
+}
+
+class HardeningMeshFiles : public testing::TempDirTest {};
+
+TEST_F(HardeningMeshFiles, AMeshTooLargeIsRefusedBeforeItsFileIsRead) {
+    // Each file holds 5,000 faces that the reader would reject only at the end (an index out
+    // of range, a face of binary zeros): a refusal that names the limit proves the limits saw
+    // the counts before the reader ran. 5,000 triangles need about 1.5 MiB against 1 MiB.
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    for (int i = 0; i < 5000; ++i) obj += "f 1 2 3\n";
+    obj += "f 1 2 99\n";
+    write("big.obj", obj);
+    std::string ply =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+        "property float y\nproperty float z\nelement face 5000\n"
+        "property list uchar int vertex_indices\nend_header\n";
+    ply += std::string(3 * 12 + 5000 * 13, '\0');
+    write("big.ply", ply);
+    for (const char* file : {"big.obj", "big.ply"}) {
+        std::string text = scene_text(
+            std::string(R"({"name": "big", "type": "mesh", "material": "white", "file": ")") +
+            file + R"("})");
+        std::string path = write("scene.json", text);
+        RenderSettings s;
+        s.method = Method::Path;
+        s.memory_limit_mb = 1;
+        try {
+            load_scene(path, [&](const Scene& counted) { check_limits(counted, s); });
+            ADD_FAILURE() << file << ": expected a LimitError";
+        } catch (const LimitError& e) {
+            EXPECT_CONTAINS(e.what(), std::string("the largest: 'big' (") + file);
+            EXPECT_CONTAINS(e.what(), "counted in the file before reading it");
+            EXPECT_CONTAINS(e.what(), "over the memory limit of 1.0 MiB (--memory-limit");
+        }
+        // Within the limit, the file is read, and the reader finds what is wrong with it.
+        s.memory_limit_mb = 8192;
+        try {
+            load_scene(path, [&](const Scene& counted) { check_limits(counted, s); });
+            ADD_FAILURE() << file << ": expected a SceneError";
+        } catch (const SceneError& e) {
+            EXPECT_CONTAINS(e.what(), "cannot load mesh");
+        }
+    }
+    // A mesh that fits is counted, then read, and renders as before.
+    std::string path =
+        write("square.json", scene_text(R"({"type": "mesh", "material": "white", "file": ")" +
+                                        kData + R"(/square.obj"})"));
+    int calls = 0;
+    Scene scene = load_scene(path, [&](const Scene& counted) {
+        ++calls;
+        const auto& mesh = std::get<MeshShape>(counted.shapes[1].geometry);
+        EXPECT_TRUE(mesh.vertices.empty());
+        EXPECT_EQ(mesh.counted_triangles, 3u);
+    });
+    EXPECT_EQ(calls, 1);
+    const auto& mesh = std::get<MeshShape>(scene.shapes[1].geometry);
+    EXPECT_EQ(mesh.triangles.size(), 2u);  // the zero-area face dropped
+    EXPECT_EQ(mesh.counted_triangles, 0u);
 }
 
 // --- Stopping -----------------------------------------------------------------------------------
@@ -196,6 +283,59 @@ TEST(HardeningStop, TheTimeLimitCoversTheLightPass) {
     EXPECT_TRUE(full.stats.warnings.empty());
 }
 
+TEST(HardeningStop, ATimeLimitBeyondTheClockIsNoLimit) {
+    // The deadline's nanoseconds overflowed from about 9.2e9 s: a limit of 1e10 s expired at
+    // once and left the light pass unsampled.
+    for (double seconds : {1e10, 1e19, 1e300}) {
+        Deadline d = Deadline::after(seconds);
+        EXPECT_FALSE(d.timed()) << seconds;
+        EXPECT_FALSE(d.expired()) << seconds;
+    }
+    EXPECT_TRUE(Deadline::after(1e6).timed());
+    EXPECT_FALSE(Deadline::after(1e6).expired());
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    s.time_limit = 1e12;
+    RenderResult r = render(scene, s);
+    EXPECT_TRUE(r.stats.complete);
+    EXPECT_TRUE(r.stats.warnings.empty());
+}
+
+// Between two perfect mirrors, with the camera looking straight at one: an eye ray bounces
+// until max_depth. At the cap (1024) both methods finish; beyond it the scene is refused (at
+// 10^9 the two-pass eye pass overflowed its stack).
+TEST(HardeningLimits, RecursionDepthsAreBounded) {
+    const std::string mirrors = R"({
+  "camera": {"position": [0, 1, 0], "look_at": [0, 1, -1], "up": [0, 1, 0], "fov": 1,
+             "width": 4, "height": 4},
+  "materials": [{"name": "m", "type": "mirror", "reflectance": [1, 1, 1]}],
+  "luminaires": [{"type": "sphere", "center": [0, 5, 0], "radius": 0.1, "power": [100, 100, 100]}],
+  "shapes": [
+    {"type": "quad", "material": "m", "corners": [[-1000, -1000, -1], [1000, -1000, -1], [1000, 1000, -1], [-1000, 1000, -1]]},
+    {"type": "quad", "material": "m", "corners": [[-1000, -1000, 1], [-1000, 1000, 1], [1000, 1000, 1], [1000, -1000, 1]]}
+  ],
+  "render": {"max_depth": DEPTH, "light_rays": 1024, "spp": 1}
+})";
+    auto with_depth = [&](const std::string& depth) {
+        std::string text = mirrors;
+        return text.replace(text.find("DEPTH"), 5, depth);
+    };
+    Scene scene = parsed(with_depth("1024"));
+    for (Method m : {Method::TwoPass, Method::Path}) {
+        RenderSettings s = scene.render;
+        s.method = m;
+        RenderResult r = render(scene, s);
+        EXPECT_TRUE(r.stats.complete);
+    }
+    try {
+        parsed(with_depth("1000000000"));
+        ADD_FAILURE() << "expected a SceneError";
+    } catch (const SceneError& e) {
+        EXPECT_CONTAINS(e.what(), "render.max_depth: expected an integer in [1, 1024]");
+    }
+}
+
 // --- A luminaire shut in -----------------------------------------------------------------------
 
 TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
@@ -233,6 +373,94 @@ TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
     EXPECT_TRUE(enclosed_luminaires(ti, inside.camera).empty());
     inside.camera.position = Vec3(0.3, 3, 3);
     EXPECT_EQ(enclosed_luminaires(ti, inside.camera).size(), 1u);
+}
+
+// Six quads as a box (or a room): centre c, half size h. The wall at +x is of `material`;
+// `gap` lowers the top edge of the wall at -x, leaving a slit that wide under the top wall.
+std::string quad_box(Vec3 c, double h, const std::string& prefix, double gap = 0,
+                     const std::string& material = "white") {
+    Vec3 lo = c - Vec3(h), hi = c + Vec3(h);
+    const int faces[6][4][3] = {
+        {{0, 0, 0}, {1, 0, 0}, {1, 0, 1}, {0, 0, 1}}, {{0, 1, 0}, {0, 1, 1}, {1, 1, 1}, {1, 1, 0}},
+        {{0, 0, 0}, {0, 0, 1}, {0, 1, 1}, {0, 1, 0}}, {{1, 0, 0}, {1, 1, 0}, {1, 1, 1}, {1, 0, 1}},
+        {{0, 0, 0}, {0, 1, 0}, {1, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}}};
+    std::string out;
+    for (int f = 0; f < 6; ++f) {
+        std::string corners;
+        for (int k = 0; k < 4; ++k) {
+            const int* v = faces[f][k];
+            double y = v[1] ? hi.y - (f == 2 ? gap : 0) : lo.y;
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "%s[%.9g, %.9g, %.9g]", k ? ", " : "",
+                          v[0] ? hi.x : lo.x, y, v[2] ? hi.z : lo.z);
+            corners += buf;
+        }
+        out += std::string(f ? ",\n    " : "") + R"({"name": ")" + prefix + std::to_string(f) +
+               R"(", "type": "quad", "material": ")" + (f == 3 ? material : "white") +
+               R"(", "corners": [)" + corners + "]}";
+    }
+    return out;
+}
+
+double image_sum(const RenderResult& r) {
+    double sum = 0;
+    for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
+    return sum;
+}
+
+TEST(HardeningEnclosure, ABoxOfSixQuadsShutsItsLuminaireInForBothMethods) {
+    // The two-pass leaked a mean of 0.017 here (48 x 36 pixels, 65,536 light rays; the path
+    // tracer gives 0): every shadow line stops in a wall close to the luminaire, whose wide
+    // confusion discs do not cancel the analytic term on the floor outside.
+    Scene scene = parsed(scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall"), "[0.3, 1.5, 0.2]"));
+    for (Method m : {Method::TwoPass, Method::Path}) {
+        RenderSettings s = scene.render;
+        s.method = m;
+        s.light_rays = 16384;
+        s.spp = 4;
+        RenderResult r = render(scene, s);
+        EXPECT_EQ(image_sum(r), 0.0);
+        ASSERT_EQ(r.stats.warnings.size(), 1u);
+        EXPECT_CONTAINS(r.stats.warnings[0],
+                        "luminaires[0] is enclosed by opaque surfaces all round it, with the "
+                        "camera outside ('wall0', 'wall1', 'wall2', 'wall3', 'wall4', 'wall5')");
+    }
+    // The same box with the camera inside it is a room: its luminaire lights it.
+    Scene inside = scene;
+    inside.camera.position = Vec3(0.5, 1.3, 0.6);
+    TraceableScene ti(inside);
+    EXPECT_TRUE(enclosed_luminaires(ti, inside.camera).empty());
+}
+
+TEST(HardeningEnclosure, ARoomOfQuadsWithTheCameraInsideIsNotShutIn) {
+    // Walls, floor and ceiling of quads around the camera and the luminaire.
+    Scene room = parsed(scene_text(quad_box({0, 2, 0}, 6, "room"), "[0, 3, 0]"));
+    TraceableScene t(room);
+    EXPECT_TRUE(enclosed_luminaires(t, room.camera).empty());
+    RenderSettings s = room.render;
+    s.light_rays = 4096;
+    s.spp = 1;
+    RenderResult r = render(room, s);
+    EXPECT_TRUE(r.stats.warnings.empty());
+    EXPECT_GT(image_sum(r), 0.0);
+}
+
+TEST(HardeningEnclosure, AnOpeningOrAGlassWallLetsTheLightOut) {
+    // A slit of 1 mm under the top of a 1.2 m box: the flood fill finds it (the path tracer
+    // sees light through it), as it finds a wall of glass.
+    for (auto [gap, material] : {std::pair{0.001, "white"}, std::pair{0.0, "glass"}}) {
+        std::string text =
+            scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall", gap, material), "[0.3, 1.5, 0.2]");
+        text.replace(text.find(R"("materials": [)"), 14,
+                     R"("materials": [{"name": "glass", "type": "dielectric", "ior": 1.5}, )");
+        Scene scene = parsed(text);
+        TraceableScene t(scene);
+        EXPECT_TRUE(enclosed_luminaires(t, scene.camera).empty()) << gap << " " << material;
+    }
+    // A luminaire that a wall cuts is not shut in either: part of it is outside.
+    Scene cut = parsed(scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall"), "[0.3, 1.5, 0.75]"));
+    TraceableScene tc(cut);
+    EXPECT_TRUE(enclosed_luminaires(tc, cut.camera).empty());
 }
 
 // --- The command line ----------------------------------------------------------------------------
@@ -282,6 +510,24 @@ TEST_F(HardeningCli, AnAbsurdCameraIsRefusedWithTheWidthNamed) {
     EXPECT_EQ(code, 1);
     EXPECT_CONTAINS(text, "penumbra: camera.width x camera.height = 1000000000 x 1000000000");
     EXPECT_EQ(text.find("bad_alloc"), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(HardeningCli, AMeshTooLargeIsRefusedBeforeItIsRead) {
+    // 5,000 faces, the last of them bad: the refusal comes before the reader would find it.
+    std::string obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+    for (int i = 0; i < 5000; ++i) obj += "f 1 2 3\n";
+    write("big.obj", obj + "f 1 2 99\n");
+    std::string scene =
+        write("s.json", scene_text(R"({"type": "mesh", "material": "white", "file": "big.obj"})"));
+    std::string out = (dir / "o.exr").string();
+    auto [code, text] =
+        run({"render", scene, "-o", out, "--method", "path", "--memory-limit", "1"});
+    EXPECT_EQ(code, 1);
+    EXPECT_CONTAINS(text,
+                    "penumbra: the meshes' 5001 triangles (the largest: 'shapes[1]' "
+                    "(big.obj), 5001 triangles, counted in the file before reading it)");
+    EXPECT_CONTAINS(text, "(--memory-limit, render.memory_limit_mb)");
     EXPECT_FALSE(fs::exists(out));
 }
 
