@@ -811,11 +811,45 @@ double disc_coverage_exact(double r, double a) {
     return sum * (kPi / n) / std::sqrt(2 * kPi);
 }
 
+namespace {
+
+// Phi(x) and phi(x) on [-kEdgeReach, kEdgeReach] at spacing 1 / kEdgeSteps, for the wide
+// discs' edge profile: interpolated linearly they are within 1e-5 of erfc and exp, which took
+// 30% of a light pass with many sharp-rimmed caustic discs.
+constexpr int kEdgeSteps = 64;
+constexpr double kEdgeReach = 8;
+struct EdgeTable {
+    std::vector<double> cdf, pdf;
+};
+const EdgeTable& edge_table() {
+    static const EdgeTable table = [] {
+        EdgeTable t;
+        int n = int(2 * kEdgeReach * kEdgeSteps) + 1;
+        for (int i = 0; i < n; ++i) {
+            double x = -kEdgeReach + double(i) / kEdgeSteps;
+            t.cdf.push_back(0.5 * std::erfc(-x / std::sqrt(2.0)));
+            t.pdf.push_back(std::exp(-0.5 * x * x) / std::sqrt(2 * kPi));
+        }
+        return t;
+    }();
+    return table;
+}
+
+}  // namespace
+
 double disc_coverage(double r, double a) {
     if (a >= kDiscTableRadius) {
+        // Phi(x) - phi(x) / (2 a), x = a - r.
         double x = a - r;
-        return 0.5 * std::erfc(-x / std::sqrt(2.0)) -
-               std::exp(-0.5 * x * x) / (std::sqrt(2 * kPi) * 2 * a);
+        if (x <= -kEdgeReach) return 0;
+        if (x >= kEdgeReach) return 1;
+        const EdgeTable& t = edge_table();
+        double f = (x + kEdgeReach) * kEdgeSteps;
+        size_t i = std::min(size_t(f), t.cdf.size() - 2);
+        double w = f - double(i);
+        double cdf = t.cdf[i] + w * (t.cdf[i + 1] - t.cdf[i]);
+        double pdf = t.pdf[i] + w * (t.pdf[i + 1] - t.pdf[i]);
+        return cdf - pdf / (2 * a);
     }
     const DiscTable& t = disc_table();
     double fa = a / kDiscStep, fr = r / kDiscStep;
