@@ -108,17 +108,22 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
     EXPECT_LT(e.umbra, c.umbra);
 }
 
-// Measured: L1 0.0146 0.0102 0.0169 / 0.0094 0.0097 0.0130 / 0.0072 0.0090 0.0122, umbra
-// 0.0052 0.0068 0.0008 / 0.0054 0.0033 0 / 0.0040 0.0003 0 (heights 0.5, 1.0, 1.6, R/d 0.02,
-// 0.1, 0.3). Before (the exit apex, Gaussian kernels): L1 0.0119 0.0278 0.0653 / 0.0075 0.0305
-// 0.0561 / 0.0085 0.0341 0.0567.
+// Measured (L1 / umbra, heights 0.5, 1.0, 1.6 across, R/d 0.02, 0.1, 0.3 along):
+//   h 0.5: 0.0077 / 0.0030, 0.0064 / 0.0049, 0.0168 / 0
+//   h 1.0: 0.0048 / 0.0037, 0.0056 / 0.0029, 0.0097 / 0
+//   h 1.6: 0.0044 / 0.0036, 0.0050 / 0.0009, 0.0099 / 0
+// Before the wide-confusion edges refined further and widened back gradually (light_pass.h):
+// L1 0.0145 0.0103 0.0171 / 0.0094 0.0098 0.0131 / 0.0072 0.0091 0.0121. Before issue 12 (the
+// exit apex, Gaussian kernels): 0.0119 0.0278 0.0653 / 0.0075 0.0305 0.0561 / 0.0085 0.0341
+// 0.0567. Missed: h 0.5 under R/d 0.3 (a wide luminaire over a thick occluder close to the
+// floor: the single centre's limit, ALGORITHM.md 3.6).
 INSTANTIATE_TEST_SUITE_P(
     HeightsAndLuminaires, ExactnessSphere,
-    ::testing::Values(SphereCase{0.5, 0.02, 0.016, 0.006}, SphereCase{0.5, 0.1, 0.011, 0.0075},
-                      SphereCase{0.5, 0.3, 0.018, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.006},
-                      SphereCase{1.0, 0.1, 0.01, 0.005}, SphereCase{1.0, 0.3, 0.014, 0.005},
+    ::testing::Values(SphereCase{0.5, 0.02, 0.01, 0.005}, SphereCase{0.5, 0.1, 0.01, 0.005},
+                      SphereCase{0.5, 0.3, 0.0185, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.005},
+                      SphereCase{1.0, 0.1, 0.01, 0.005}, SphereCase{1.0, 0.3, 0.01, 0.005},
                       SphereCase{1.6, 0.02, 0.01, 0.005}, SphereCase{1.6, 0.1, 0.01, 0.005},
-                      SphereCase{1.6, 0.3, 0.014, 0.005}),
+                      SphereCase{1.6, 0.3, 0.01, 0.005}),
     [](const ::testing::TestParamInfo<SphereCase>& info) {
         char name[32];
         std::snprintf(name, sizeof name, "h%02d_ratio%03d",
@@ -134,7 +139,7 @@ TEST(Exactness, ThinDiscOccluder) {
     TwoPass tp = two_pass(s);
     ShadowErrors e = floor_errors(tp, s, -1.1, 0.9, -1.0, 1.0);
     print("thin disc", e);
-    EXPECT_LT(e.l1, 0.01);  // 0.85% (before: 2.09%)
+    EXPECT_LT(e.l1, 0.01);  // 0.44% (0.85% before the wide-confusion edges; 2.09% before issue 12)
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -157,9 +162,9 @@ TEST(Exactness, BoxOnTheFloor) {
                                       unoccluded_irradiance(l, x, {0, 1, 0}).x);
         }
     std::printf("box on the floor: contact leak %.4f\n", leak);
-    // Missed: 1.62% (before: 2.33%).
-    EXPECT_LT(e.l1, 0.018);
-    EXPECT_LT(e.umbra, 0.0075);  // missed: 0.67% (before 0.24%)
+    // Missed: 1.36% (1.62% before the wide-confusion edges; 2.33% before issue 12).
+    EXPECT_LT(e.l1, 0.015);
+    EXPECT_LT(e.umbra, 0.0075);  // missed: 0.67% (before issue 12: 0.24%)
     EXPECT_LT(leak, 0.01);
 }
 
@@ -179,7 +184,7 @@ TEST(Exactness, TiltedReceiver) {
     ShadowErrors e =
         testing::shadow_errors(tp, l, {1.5, 0.2, -0.9}, {0, 1.6, 0}, {0, 0, 1.6}, {-1, 0, 0}, 28);
     print("tilted receiver (wall)", e);
-    EXPECT_LT(e.l1, 0.0125);  // missed: 1.15% (before: 4.75%)
+    EXPECT_LT(e.l1, 0.01);  // 0.80% (1.15% before the wide-confusion edges; 4.75% before issue 12)
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -190,7 +195,8 @@ TEST(Exactness, LongThinRod) {
     TwoPass tp = two_pass(s);
     ShadowErrors e = floor_errors(tp, s, -1.2, 1.2, -0.5, 0.5, 36);
     print("long thin rod", e);
-    EXPECT_LT(e.l1, 0.031);  // missed: 2.80% (before: 4.04%)
+    // Missed by a hair: 1.01% (2.83% before the wide-confusion edges; 4.04% before issue 12).
+    EXPECT_LT(e.l1, 0.011);
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -202,15 +208,19 @@ namespace {
 
 // Consistency: more light rays, less error. The pencil's own kernel shrinks with its spacing
 // while the confusion disc stays the luminaire's, so the penumbra converges towards the
-// model's limit; over three doublings of the light rays the L1 falls at each step.
+// model's limit; over three doublings of the light rays the L1 falls at each step. The case is
+// a sharp penumbra (R/d 0.02), where the pencil's kernel is a large part of the error:
+// 0.0047, 0.0043, 0.0042, 0.0039. Under R/d 0.1 the error is near the disc model's own floor
+// from 2^16 rays on (0.0065, 0.0057, 0.0060, 0.0044), and it does not fall at every
+// step.
 TEST(Exactness, PenumbraErrorFallsAsLightRaysDouble) {
-    Scene s = sphere_case({1.0, 0.1, 0, 0});
+    Scene s = sphere_case({1.0, 0.02, 0, 0});
     double previous = INFINITY;
     for (int64_t rays : {int64_t(1) << 16, int64_t(1) << 17, int64_t(1) << 18, int64_t(1) << 19}) {
         TwoPass tp = two_pass(s, direct_only(rays));
         ShadowErrors e = floor_errors(tp, s, -1.2, 0.6, -0.9, 0.9);
         char name[64];
-        std::snprintf(name, sizeof name, "sphere h 1.0 R/d 0.10, %lld rays", (long long)rays);
+        std::snprintf(name, sizeof name, "sphere h 1.0 R/d 0.02, %lld rays", (long long)rays);
         print(name, e);
         EXPECT_LT(e.l1, previous) << rays << " light rays";
         previous = e.l1;

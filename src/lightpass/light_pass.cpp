@@ -279,6 +279,7 @@ struct CellProbe {
     uint8_t cap = 0;  // levels of refinement worth having: 0 needs no corners traced
     int8_t orientation = 0;
     bool edge = false;
+    float confusion_texels = 0;
     bool gradual = false;
 };
 
@@ -303,6 +304,7 @@ std::vector<CellProbe> probe_cells(const PencilTracer& tracer, const Feeler& fee
             c.cap = uint8_t(std::clamp<double>(levels, 0, options.max_refine));
             c.centre = p.centre;
             c.orientation = int8_t(p.orientation);
+            c.confusion_texels = float(p.confusion_texels);
         }
     });
     return cells;
@@ -335,8 +337,23 @@ std::vector<PathSummary> probe_corners(const PencilTracer& tracer, Grid grid,
 // Edges: the centre ray of a cell and one of its four corner rays meet different sequences
 // of surfaces. Counted in `rows`.
 void mark_edges(Grid grid, std::vector<CellProbe>& cells, const std::vector<PathSummary>& corners,
-                const RenderSettings& options, std::vector<Tally>& rows) {
+                const RenderSettings& options, const LightPassTuning& tuning,
+                std::vector<Tally>& rows) {
     Grid cg = grid.corners();
+    // The widest confusion disc of a cell's shadow line and its four neighbours', in texels.
+    std::vector<float> conf(cells.size(), 0);
+    parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
+        for (int j = 0; j < grid.nv; ++j) {
+            float w = cells[grid.index(int(i), j)].confusion_texels;
+            for (int d = -1; d <= 1; d += 2) {
+                w = std::max(w, cells[grid.wrapped(int(i), j + d)].confusion_texels);
+                if (grid.has_row(int(i) + d))
+                    w = std::max(w, cells[grid.wrapped(int(i) + d, j)].confusion_texels);
+            }
+            conf[grid.index(int(i), j)] = w;
+        }
+    });
+    const int extra = int(std::lround(std::log2(1 / tuning.shadow_refine)));
     parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
         for (int j = 0; j < grid.nv; ++j) {
             CellProbe& cell = cells[grid.index(int(i), j)];
@@ -350,8 +367,15 @@ void mark_edges(Grid grid, std::vector<CellProbe>& cells, const std::vector<Path
             }
             if (cell.edge) ++rows[i].counts.edge_events;
             // Without a U to divide by, a caustic (or a shadow in the paper's
-            // negative form) shows any unevenness of mixed kernel widths.
-            cell.gradual = specular || options.shadow_form == ShadowForm::Negative;
+            // negative form) shows any unevenness of mixed kernel widths; so does a
+            // shadow whose confusion disc makes O's kernels wider than U's. Such an edge
+            // also refines further: its deposits are wide whatever the pencil's width,
+            // and the pencil's own blur widens a sharp penumbra.
+            double c = cell.edge ? conf[grid.index(int(i), j)] : 0.0;
+            if (c >= options.refine_texels)
+                cell.cap = uint8_t(std::min(int(cell.cap) + extra, options.max_refine));
+            cell.gradual = specular || options.shadow_form == ShadowForm::Negative ||
+                           c >= tuning.gradual_confusion * options.refine_texels;
         }
     });
 }
@@ -392,7 +416,7 @@ void find_events(const PencilTracer& tracer, const Feeler& feeler, Grid grid,
     std::vector<CellProbe> cells = probe_cells(tracer, feeler, grid, options, deadline, rows);
     std::vector<PathSummary> corners = probe_corners(tracer, grid, cells, options.threads,
                                                      rows.front().by_surface.size(), corner_rays);
-    mark_edges(grid, cells, corners, options, rows);
+    mark_edges(grid, cells, corners, options, tuning, rows);
     field.build(events_of(grid, cells, tuning.refine_focus, options.threads), options.threads);
 }
 

@@ -202,7 +202,7 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
     Probe p;
     std::optional<Pencil> pencil = make_pencil(u, v, cu, cv);
     PathHasher path;
-    Hit first = follow_line(pencil->axis, pencil, path, p.kernel_texels, tally);
+    Hit first = follow_line(pencil->axis, pencil, path, p.kernel_texels, p.confusion_texels, tally);
     if (first.hit_surface() && options_.caustics &&
         scene_.material_of(first.surface).type != MaterialType::Diffuse) {
         BranchProbe b = follow_strongest_branch(first, pencil->axis, pencil, path, tally);
@@ -220,7 +220,8 @@ Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally
 PathSummary PencilTracer::probe_corner(Vec3 dir, Tally& tally) const {
     PathHasher path;
     double unused = INFINITY;
-    Hit first = follow_line(dir, std::nullopt, path, unused, tally);
+    double unused_confusion = 0;
+    Hit first = follow_line(dir, std::nullopt, path, unused, unused_confusion, tally);
     if (first.hit_surface() && options_.caustics &&
         scene_.material_of(first.surface).type != MaterialType::Diffuse)
         follow_strongest_branch(first, dir, std::nullopt, path, tally);
@@ -253,6 +254,13 @@ namespace {
 constexpr double kContactHardening = 2;
 }
 
+ConfusionApex confusion_apex(Vec3 entry, Vec3 exit, Vec3 p, bool chord_midpoint) {
+    double tau = length(p - exit);
+    if (!chord_midpoint) return {exit, tau};
+    Vec3 apex = (entry + exit) * 0.5;
+    return {apex, std::min(length(p - apex), kContactHardening * tau)};
+}
+
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
                                Sink& sink) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
@@ -283,12 +291,9 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
             FootprintPair fp = pencil_fp, disc;
             bool has_disc = false;
             if (options_.confusion) {
-                Vec3 apex = exit;
-                double tau = length(h.p - exit);
-                if (tuning_.chord_midpoint) {
-                    apex = (entry + exit) * 0.5;
-                    tau = std::min(length(h.p - apex), kContactHardening * tau);
-                }
+                ConfusionApex a = confusion_apex(entry, exit, h.p, tuning_.chord_midpoint);
+                Vec3 apex = a.apex;
+                double tau = a.tau;
                 double to_apex = length(apex - light_.center);
                 double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
                 if (options_.confusion_kernel == ConfusionKernel::Disc) {
@@ -336,6 +341,19 @@ double PencilTracer::footprint_texels(const Hit& h, Vec3 dir, const Pencil& penc
     return minor_sigma(fp) / texel;
 }
 
+double PencilTracer::disc_texels(const Hit& h, Vec3 dir, Vec3 entry, Vec3 exit) const {
+    Side side = arrival_side(dir, h.ng);
+    int map = sides_.map_index(h.surface, side);
+    if (map < 0) return 0;
+    double texel = texel_size_[size_t(map)];
+    if (!(texel > 0) || !std::isfinite(texel)) return 0;
+    Vec3 n = side == kFront ? h.ng : -h.ng;
+    ConfusionApex a = confusion_apex(entry, exit, h.p, tuning_.chord_midpoint);
+    double to_apex = length(a.apex - light_.center);
+    double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
+    return minor_sigma(confusion_footprint(dir, n, a.tau, sin_beta)) / texel;
+}
+
 namespace {
 
 // The wider of a measure so far (infinite: none yet) and a new one (infinite: none).
@@ -346,7 +364,7 @@ void widen(double& widest, double measure) {
 }  // namespace
 
 Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, PathHasher& path,
-                              double& kernel_texels, Tally& tally) const {
+                              double& kernel_texels, double& confusion_texels, Tally& tally) const {
     Hit hit = scene_.intersect(Ray{light_.center, dir, INFINITY}, kLightQuery);
     ++tally.rays.light;
     path.surface(hit.surface);
@@ -355,13 +373,24 @@ Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, Pat
     // The pencil's footprint, in texels, where the line crosses a mapped side: the widest
     // says how far refinement can go before kernels shrink below a texel.
     if (pencil) widen(kernel_texels, footprint_texels(hit, dir, *pencil, hit.t));
+    Vec3 entry = hit.p, exit = hit.p;
+    auto crossed = [&](const Hit& h) {
+        if (!scene_.surface(h.surface).closed || dot(dir, h.ng) < 0) entry = h.p;
+        exit = h.p;
+    };
+    crossed(hit);
     double t = hit.t;
     for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         hit = scene_.intersect(scene_.spawn_ray(hit, dir), kLightQuery);
         ++tally.rays.light;
         if (!hit.hit_surface()) break;
         t += hit.t;
-        if (pencil) widen(kernel_texels, footprint_texels(hit, dir, *pencil, t));
+        if (pencil) {
+            widen(kernel_texels, footprint_texels(hit, dir, *pencil, t));
+            if (options_.confusion)
+                confusion_texels = std::max(confusion_texels, disc_texels(hit, dir, entry, exit));
+        }
+        crossed(hit);
         path.surface(hit.surface);
     }
     return first;

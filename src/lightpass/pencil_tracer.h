@@ -73,11 +73,24 @@ struct Probe {
     // caustic, shrunk by how much wider than refine_texels its confusion is: refinement
     // cannot narrow that); infinite where it crosses no mapped side.
     double kernel_texels = INFINITY;
+    // The widest confusion disc behind an occluder along its line, as a sigma in texels (0
+    // for none): where it is wide, O's kernels are wider than U's and O / U no longer
+    // cancels the unevenness of mixed kernel widths (light_pass.h, shadow_grading).
+    double confusion_texels = 0;
     // The orientation of the pencil's footprint where the centre's specular branch ends on a
     // diffuse surface (+1 or -1; 0 for no such path). Neighbours on the same path with
     // opposite orientations straddle a fold of the caustic (its focus lies on the receiver).
     int orientation = 0;
 };
+
+// The apex of a shadow line's confusion cone and its distance tau to the receiver point p,
+// from the last solid the line crossed (entered at `entry`, left at `exit`); the rule is
+// argued in pencil_tracer.cpp.
+struct ConfusionApex {
+    Vec3 apex;
+    double tau;
+};
+ConfusionApex confusion_apex(Vec3 entry, Vec3 exit, Vec3 p, bool chord_midpoint);
 
 class PencilTracer {
   public:
@@ -118,12 +131,15 @@ class PencilTracer {
     // crosses, and with a pencil the widest footprint along it), then the strongest branch of
     // the specular chain from its first hit.
     Hit follow_line(Vec3 dir, const std::optional<Pencil>& pencil, PathHasher& path,
-                    double& kernel_texels, Tally& tally) const;
+                    double& kernel_texels, double& confusion_texels, Tally& tally) const;
     BranchProbe follow_strongest_branch(const Hit& first, Vec3 dir,
                                         const std::optional<Pencil>& pencil, PathHasher& path,
                                         Tally& tally) const;
     // The pencil's footprint on the side of `h` that `dir` arrives on, in that map's texels;
     // infinite where the side has no map.
+    // The confusion disc's sigma (its minor axis) in texels where a line that crossed a solid
+    // from `entry` to `exit` meets h.
+    double disc_texels(const Hit& h, Vec3 dir, Vec3 entry, Vec3 exit) const;
     double footprint_texels(const Hit& h, Vec3 dir, const Pencil& pencil, double t) const;
 
     const TraceableScene& scene_;
