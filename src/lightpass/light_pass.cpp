@@ -368,11 +368,11 @@ void mark_edges(Grid grid, std::vector<CellProbe>& cells, const std::vector<Path
             if (cell.edge) ++rows[i].counts.edge_events;
             // Without a U to divide by, a caustic (or a shadow in the paper's
             // negative form) shows any unevenness of mixed kernel widths; so does a
-            // shadow whose confusion disc makes O's kernels wider than U's. Such an edge
-            // also refines further: its deposits are wide whatever the pencil's width,
-            // and the pencil's own blur widens a sharp penumbra.
+            // shadow whose confusion disc makes O's kernels wider than U's. An edge under
+            // a disc of a few texels also refines further: its deposits are wide whatever
+            // the pencil's width, and the pencil's own blur widens its sharp penumbra.
             double c = cell.edge ? conf[grid.index(int(i), j)] : 0.0;
-            if (c >= options.refine_texels)
+            if (c >= options.refine_texels && c < tuning.sharp_confusion * options.refine_texels)
                 cell.cap = uint8_t(std::min(int(cell.cap) + extra, options.max_refine));
             cell.gradual = specular || options.shadow_form == ShadowForm::Negative ||
                            c >= tuning.gradual_confusion * options.refine_texels;

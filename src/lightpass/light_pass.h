@@ -60,16 +60,21 @@ struct LightPassTuning {
     // shadow edge in the ratio form, whose O / U cancels the unevenness of mixed widths.
     double refine_grading = 8;
     double shadow_grading = 3;
-    // Shadow edges under a wide confusion disc (light_pass.cpp, mark_edges). Behind an
-    // occluder the deposit is the disc convolved with the pencil's kernel, representable at
-    // any pencil width once the disc's sigma is refine_texels; such an edge (the disc measured
-    // at the cell and its four neighbours) refines on until its kernels are `shadow_refine`
-    // of refine_texels, because the pencil's own blur widens a sharp penumbra. And O / U
-    // cancels mixed widths only where O's kernels are U's: where the disc's sigma reaches
-    // `gradual_confusion` refine_texels it smooths O and not U, so the edge widens back over
-    // refine_grading. Together they took the exactness family's L1 from 0.72-1.71% to
-    // 0.44-1.68% and the rod's from 2.83% to 1.01% (tests/exactness_test.cpp).
+    // Shadow edges under a confusion disc (light_pass.cpp, mark_edges; the disc's sigma in
+    // texels is measured at the cell and its four neighbours, in units of refine_texels).
+    // - Behind an occluder the deposit is the disc convolved with the pencil's kernel,
+    //   representable at any pencil width once the disc's sigma is refine_texels. Up to
+    //   `sharp_confusion`, the pencil's own blur still widens the penumbra, so such an edge
+    //   refines on until its kernels are `shadow_refine` of refine_texels. Wider discs do not
+    //   need it, and there each refined child splats the whole disc: refining them too took
+    //   the thin rod from 2.07% to 1.01% L1 but the light pass of the demo and of
+    //   room-spheres from 10 and 57 s to 18 and 91 s.
+    // - O / U cancels mixed kernel widths only where O's kernels are U's: from a disc sigma of
+    //   `gradual_confusion` it smooths O and not U, so the edge widens back over
+    //   refine_grading. With the grading of 3 cells the exactness family's L1 was 0.72-1.71%;
+    //   now it is 0.39-1.63% (tests/exactness_test.cpp).
     double shadow_refine = 0.5;
+    double sharp_confusion = 4;
     double gradual_confusion = 2;
     // A caustic wavefront whose cross-section shrinks below this ratio over its last segment
     // converges (counted as a convergence event; it no longer triggers refinement).
