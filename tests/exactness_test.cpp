@@ -212,7 +212,7 @@ namespace {
 // model's limit; over three doublings of the light rays the L1 falls at each step. The case is
 // a sharp penumbra (R/d 0.02), where the pencil's kernel is a large part of the error:
 // 0.0047, 0.0043, 0.0042, 0.0039. Under R/d 0.1 the error is near the disc model's own floor
-// from 2^16 rays on (0.0065, 0.0057, 0.0060, 0.0044), and it does not fall at every
+// from 2^16 rays on (0.0070, 0.0061, 0.0067, 0.0050), and it does not fall at every
 // step.
 TEST(Exactness, PenumbraErrorFallsAsLightRaysDouble) {
     Scene s = sphere_case({1.0, 0.02, 0, 0});
