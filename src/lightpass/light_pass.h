@@ -71,8 +71,8 @@ struct LightPassTuning {
     //   room-spheres from 10 and 57 s to 18 and 91 s.
     // - O / U cancels mixed kernel widths only where O's kernels are U's: from a disc sigma of
     //   `gradual_confusion` it smooths O and not U, so the edge widens back over
-    //   refine_grading. With the grading of 3 cells the exactness family's L1 was 0.72-1.71%;
-    //   now it is 0.39-1.63% (tests/exactness_test.cpp).
+    //   refine_grading. With the grading of 3 cells the exactness family's L1 was 0.72-1.71%
+    //   (the rod aside); now it is 0.39-1.63% (tests/exactness_test.cpp).
     double shadow_refine = 0.5;
     double sharp_confusion = 4;
     double gradual_confusion = 2;
