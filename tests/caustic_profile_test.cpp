@@ -1,0 +1,209 @@
+// The caustic of a glass ball lens under a near-point luminaire on its axis, against exact
+// rays (issue 12, items 3 and 6): the light on the receiver is rotationally symmetric, so its
+// radial profile, binned in annuli, is a reference with little noise, and the two-pass map's
+// variation around each ring is pattern, not physics. The same lens is set up twice, its axis
+// on the light-pass grid's equator (the luminaire above a floor) and on its pole (+z, before
+// a wall), so the pencils' lattice meets it once square and once polar.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <vector>
+
+#include "core/parallel.h"
+#include "core/rng.h"
+#include "optics/bsdf.h"
+#include "tests/exactness.h"
+#include "tests/test_scenes.h"
+
+namespace penumbra {
+namespace {
+
+using testing::TwoPass;
+
+constexpr double kBin = 0.01;    // annulus width
+constexpr int kBins = 66;        // out to r = 0.66, inside the ball's shadow (radius 0.67)
+constexpr double kLensR = 0.5;   // ball radius
+constexpr double kToBall = 3.0;  // luminaire to ball centre
+constexpr double kToWall = 1.0;  // ball centre to receiver
+
+// The lens along `axis` (unit, from the receiver towards the luminaire), the receiver's
+// centre at `foot`.
+struct Lens {
+    Vec3 foot, axis;
+    Vec3 ball() const { return foot + axis * kToWall; }
+    Vec3 light() const { return foot + axis * (kToWall + kToBall); }
+};
+
+Scene lens_scene(const Lens& lens, Shape receiver) {
+    Scene s = testing::lit_floor(0.5, lens.light(), 0.002, Rgb(400.0), 64);
+    s.shapes[0] = std::move(receiver);
+    s.camera.position = lens.foot + lens.axis * 3;
+    s.camera.look_at = lens.foot;
+    s.camera.up = std::abs(lens.axis.y) > 0.5 ? Vec3(0, 0, -1) : Vec3(0, 1, 0);
+    Material glass;
+    glass.name = "glass";
+    glass.type = MaterialType::Dielectric;
+    glass.ior = 1.5;
+    s.materials.push_back(glass);
+    s.shapes.push_back(Shape{SphereShape{lens.ball(), kLensR}, 1, "ball"});
+    return s;
+}
+
+// Exact caustic irradiance in annuli about the axis: stratified directions over the cone the
+// ball subtends, every branch of every dielectric crossing followed with its Fresnel weight,
+// counted where it lands on the receiver after at least one crossing.
+std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rgb power, int n,
+                                  uint64_t seed) {
+    const double cos_max = std::sqrt(1 - std::pow(kLensR / kToBall, 2));
+    const double omega = 2 * kPi * (1 - cos_max);
+    const double per_ray = power.x / (4 * kPi) * omega / (double(n) * n);
+    Frame f(-lens.axis);
+    const int blocks = 64;
+    std::vector<std::vector<double>> bins(blocks, std::vector<double>(kBins, 0));
+    parallel_for(blocks, 0, [&](size_t b) {
+        std::function<void(Ray, double, int)> follow = [&](Ray r, double w, int depth) {
+            Hit h = ts.intersect(r, RayQuery{true});
+            if (!h.hit_surface() || w < 1e-9) return;
+            const Material& m = ts.material_of(h.surface);
+            if (m.type == MaterialType::Dielectric) {
+                if (depth >= 12) return;
+                DielectricSplit split = split_dielectric(m, r.direction, h.ng);
+                follow(ts.spawn_ray(h, split.reflected.direction), w * split.reflected.weight.x,
+                       depth + 1);
+                if (split.transmitted)
+                    follow(ts.spawn_ray(h, split.transmitted->direction),
+                           w * split.transmitted->weight.x, depth + 1);
+                return;
+            }
+            if (depth == 0 || h.surface != 0) return;
+            Vec3 q = h.p - lens.foot;
+            double rr = length(q - lens.axis * dot(q, lens.axis));
+            int k = int(rr / kBin);
+            if (k < kBins) bins[b][size_t(k)] += w * per_ray;
+        };
+        for (int i = int(b) * n / blocks; i < (int(b) + 1) * n / blocks; ++i)
+            for (int j = 0; j < n; ++j) {
+                Rng rng(seed, uint64_t(i), uint64_t(j));
+                Vec2 x = rng.uniform2();
+                double c = 1 - (1 - cos_max) * (i + x.x) / n, s = std::sqrt(1 - c * c);
+                double phi = 2 * kPi * (j + x.y) / n;
+                Vec3 d = f.to_world({s * std::cos(phi), s * std::sin(phi), c});
+                follow(Ray{lens.light(), d, INFINITY}, 1.0, 0);
+            }
+    });
+    std::vector<double> e(kBins, 0);
+    for (int k = 0; k < kBins; ++k) {
+        for (const auto& block : bins) e[size_t(k)] += block[size_t(k)];
+        e[size_t(k)] /= kPi * kBin * kBin * (2 * k + 1);  // annulus area
+    }
+    return e;
+}
+
+constexpr int kRingFrom = 5;  // the variation around rings, from r = 0.05 out
+
+struct ProfileErrors {
+    double l1 = 0;    // area-weighted |two-pass - exact| / exact over the annuli
+    double ring = 0;  // area-weighted mean RMS variation around the annuli, from r = 0.05
+    double peak = 0;  // two-pass / exact in the innermost annulus (r < 0.01)
+};
+
+// The two-pass caustic map averaged over each annulus (12 radii x 360 angles), and its
+// variation around the annulus's middle.
+ProfileErrors two_pass_profile(const TwoPass& tp, const Lens& lens, const std::vector<double>& ex,
+                               const char* name) {
+    Frame f(lens.axis);
+    ProfileErrors out;
+    double err = 0, sum = 0, ring = 0, ring_weight = 0;
+    for (int k = 0; k < kBins; ++k) {
+        double mean = 0, mid_sq = 0, mid_mean = 0;
+        const int nr = 12, na = 360;
+        std::vector<double> mid(na);
+        for (int a = 0; a < nr; ++a)
+            for (int c = 0; c < na; ++c) {
+                double r = kBin * (k + (a + 0.5) / nr), phi = 2 * kPi * (c + 0.5) / na;
+                Vec3 p = lens.foot + (f.s * std::cos(phi) + f.t * std::sin(phi)) * r;
+                double e = tp.indirect().irradiance(0, p).x;
+                mean += e * r;  // area weight
+                if (a == nr / 2) mid[size_t(c)] = e;
+            }
+        mean /= nr * na * kBin * (k + 0.5);
+        for (double e : mid) mid_mean += e / na;
+        for (double e : mid) mid_sq += (e - mid_mean) * (e - mid_mean) / na;
+        double area = 2 * k + 1, rms = mid_mean > 0 ? std::sqrt(mid_sq) / mid_mean : 0.0;
+        err += std::abs(mean - ex[size_t(k)]) * area;
+        sum += ex[size_t(k)] * area;
+        if (k >= kRingFrom) ring += rms * area, ring_weight += area;
+        if (k == 0) out.peak = mean / ex[0];
+        if (k % 5 == 0)
+            std::printf("%s r %.3f  exact %8.4g  two-pass %8.4g  ring rms %.4f\n", name,
+                        kBin * (k + 0.5), ex[size_t(k)], mean, rms);
+    }
+    out.l1 = err / sum;
+    out.ring = ring / ring_weight;
+    return out;
+}
+
+ProfileErrors measure(const Lens& lens, Shape receiver, const char* name) {
+    Scene s = lens_scene(lens, std::move(receiver));
+    RenderSettings options;
+    options.light_rays = 1 << 18;
+    options.bounces = 0;
+    MapSettings ms;
+    ms.map_density = 256;
+    TwoPass tp(s, options, ms);
+    // Two sets of exact rays: their average is the reference, their difference its noise.
+    std::vector<double> a = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 11);
+    std::vector<double> b = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 12);
+    std::vector<double> ex(kBins);
+    double noise = 0, level = 0;
+    for (int k = 0; k < kBins; ++k) {
+        ex[size_t(k)] = 0.5 * (a[size_t(k)] + b[size_t(k)]);
+        noise += 0.5 * std::abs(a[size_t(k)] - b[size_t(k)]) * (2 * k + 1);
+        level += ex[size_t(k)] * (2 * k + 1);
+    }
+    ProfileErrors e = two_pass_profile(tp, lens, ex, name);
+    std::printf(
+        "%s: caustic L1 %.4f (exact rays' own noise %.4f), ring rms %.4f, innermost annulus %.3f "
+        "of exact\n",
+        name, e.l1, noise / level, e.ring, e.peak);
+    return e;
+}
+
+// Goals (not met, so the bounds below hold today's figures, about 10% above them, and catch
+// a change for the worse): the profile within 1% of the exact rays' and no pattern, RMS 0.3%
+// around each ring, the map's own floor (the pole's inner rings read 0.1-0.4%).
+
+// The lens on the grid's equator: the cells there are a nearly square lattice, which shows
+// through as spokes around the rings (RMS 0.5-3% from ring to ring). The profile itself is
+// close, a little high towards the shadow's edge (8% at r = 0.65).
+// Measured: caustic L1 0.0105 (exact rays' noise 0.0004), ring RMS 0.0196, innermost annulus
+// 0.994.
+TEST(CausticProfile, BallLensOnTheGridsEquator) {
+    Lens lens{{0.13, 0, -0.07}, {0, 1, 0}};
+    ProfileErrors e = measure(lens, Shape{testing::floor_quad(2.0), 0, "floor"}, "equator");
+    EXPECT_LT(e.l1, 0.0115);  // missed by a hair (1%)
+    EXPECT_NEAR(e.peak, 1, 0.03);
+    EXPECT_LT(e.ring, 0.0215);  // missed
+}
+
+// The lens on the grid's pole: the rows of the (u, v) grid are rings about the axis, so the
+// inner rings come out round (RMS 0.1-0.4% out to r = 0.2), but near the pole those rows are
+// few and wide (the grid is uniform in cos theta: at 2^18 light rays the first row spans 6
+// degrees, the ball's half-angle is 9.6), and the profile is badly wrong: a quarter off on
+// average, the centre at 62% of its height, the outer rings uneven (up to 9%).
+// Measured: caustic L1 0.2441, ring RMS 0.0441, innermost annulus 0.622.
+TEST(CausticProfile, BallLensOnTheGridsPole) {
+    Lens lens{{0.13, -0.07, 0}, {0, 0, 1}};
+    Shape wall{QuadShape{{Vec3(-2, -2, 0), Vec3(2, -2, 0), Vec3(2, 2, 0), Vec3(-2, 2, 0)}}, 0,
+               "wall"};
+    ProfileErrors e = measure(lens, wall, "pole");
+    EXPECT_LT(e.l1, 0.27);      // missed
+    EXPECT_GT(e.peak, 0.56);    // missed
+    EXPECT_LT(e.ring, 0.0485);  // missed
+}
+
+}  // namespace
+}  // namespace penumbra
