@@ -2,8 +2,8 @@
 // rays (issue 12, items 3 and 6): the light on the receiver is rotationally symmetric, so its
 // radial profile, binned in annuli, is a reference with little noise, and the two-pass map's
 // variation around each ring is pattern, not physics. The same lens is set up twice, its axis
-// on the light-pass grid's equator (the luminaire above a floor) and on its pole (+z, before
-// a wall), so the pencils' lattice meets it once square and once polar.
+// along y (the luminaire above a floor) and along z (before a wall), where the light-pass
+// grid's pole was until it was turned away from the geometry.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -174,7 +174,7 @@ ProfileErrors measure(const Lens& lens, Shape receiver, const char* name) {
 
 // Goals (not met, so the bounds below hold today's figures, about 10% above them, and catch
 // a change for the worse): the profile within 1% of the exact rays' and no pattern, RMS 0.3%
-// around each ring, the map's own floor (the pole's inner rings read 0.1-0.4%).
+// around each ring, the map's own floor (on the grid's pole the inner rings read 0.1-0.4%).
 
 // The lens on the grid's equator: the cells there are a nearly square lattice, which shows
 // through as spokes around the rings (RMS 0.5-3% from ring to ring). The profile itself is
@@ -189,20 +189,21 @@ TEST(CausticProfile, BallLensOnTheGridsEquator) {
     EXPECT_LT(e.ring, 0.0215);  // missed
 }
 
-// The lens on the grid's pole: the rows of the (u, v) grid are rings about the axis, so the
-// inner rings come out round (RMS 0.1-0.4% out to r = 0.2), but near the pole those rows are
-// few and wide (the grid is uniform in cos theta: at 2^18 light rays the first row spans 6
-// degrees, the ball's half-angle is 9.6), and the profile is badly wrong: a quarter off on
-// average, the centre at 62% of its height, the outer rings uneven (up to 9%).
-// Measured: caustic L1 0.2441, ring RMS 0.0441, innermost annulus 0.622.
-TEST(CausticProfile, BallLensOnTheGridsPole) {
+// The same lens along z. Before the light pass turned its grid's pole away from the geometry
+// (light_pass.cpp, grid_frame) this put the lens on the pole, where the grid (uniform in cos
+// theta) has few wide rows: at 2^18 light rays the first spans 6 degrees, the ball's
+// half-angle is 9.6. The inner rings came out round (RMS 0.1-0.4% out to r = 0.2) but the
+// profile was a quarter off (L1 0.2441), the centre at 62% of its height, and the outer rings
+// uneven (ring RMS 0.0441). Now the pole is x and the lens is on the equator again.
+// Measured: caustic L1 0.0102, ring RMS 0.0196, innermost annulus 0.995.
+TEST(CausticProfile, BallLensAlongZIsNotOnTheGridsPole) {
     Lens lens{{0.13, -0.07, 0}, {0, 0, 1}};
     Shape wall{QuadShape{{Vec3(-2, -2, 0), Vec3(2, -2, 0), Vec3(2, 2, 0), Vec3(-2, 2, 0)}}, 0,
                "wall"};
-    ProfileErrors e = measure(lens, wall, "pole");
-    EXPECT_LT(e.l1, 0.27);      // missed
-    EXPECT_GT(e.peak, 0.56);    // missed
-    EXPECT_LT(e.ring, 0.0485);  // missed
+    ProfileErrors e = measure(lens, wall, "along z");
+    EXPECT_LT(e.l1, 0.0115);  // missed by a hair (1%)
+    EXPECT_NEAR(e.peak, 1, 0.03);
+    EXPECT_LT(e.ring, 0.0215);  // missed
 }
 
 }  // namespace

@@ -48,8 +48,8 @@ struct Feeler {
     std::vector<uint8_t> active;
     int diffuse_hits = 0, rays = 0;
 
-    Feeler(const TraceableScene& scene, const SphereLuminaire& l, Grid g, int block_size,
-           bool enabled)
+    Feeler(const TraceableScene& scene, const SphereLuminaire& l, const Frame& frame, Grid g,
+           int block_size, bool enabled)
         : block(std::max(1, block_size)) {
         blocks = {(g.nu + block - 1) / block, (g.nv + block - 1) / block};
         std::vector<uint8_t> hit(size_t(blocks.cells()), 0);
@@ -58,8 +58,9 @@ struct Feeler {
                 // The block's centre, in the fine grid's parameters.
                 double u = std::min(1.0, (i + 0.5) * block / g.nu);
                 double v = std::min(1.0, (j + 0.5) * block / g.nv);
-                Hit h = scene.intersect(Ray{l.center, sphere_direction(u, v), INFINITY},
-                                        RayQuery{true});
+                Hit h =
+                    scene.intersect(Ray{l.center, frame.to_world(sphere_direction(u, v)), INFINITY},
+                                    RayQuery{true});
                 ++rays;
                 if (h.hit_surface()) {
                     hit[blocks.index(i, j)] = 1;
@@ -103,6 +104,38 @@ struct CellEvent {
     SpotKind kind = SpotKind::EdgeAdded;
     bool gradual = false;
 };
+
+// The pole of a luminaire's direction grid. The grid is uniform in cos theta, so near its
+// poles the cells are long thin wedges and the first rows span several degrees (6 degrees at
+// 2^18 light rays): a lens seen there is sampled by a few wide rings of cells, and its
+// caustic came out a quarter off (tests/caustic_profile_test.cpp). So the pole goes along the
+// axis (z, x or y) whose two poles see the least geometry: directions within 15 degrees of
+// each pole are cast, and each hit counts 1 / t^2 (the solid angle density of the surface it
+// meets). z, the grid as it always was, is kept unless another axis sees under half of it.
+Frame grid_frame(const TraceableScene& scene, const SphereLuminaire& l) {
+    const Vec3 axes[3] = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
+    const double cos_cone = std::cos(15 * kPi / 180);
+    const int n = 16;  // n x 2n directions per pole
+    double cost[3] = {0, 0, 0};
+    for (int a = 0; a < 3; ++a)
+        for (double sign : {1.0, -1.0}) {
+            Frame f(axes[a] * sign);
+            for (int i = 0; i < n; ++i)
+                for (int j = 0; j < 2 * n; ++j) {
+                    double c = 1 - (1 - cos_cone) * (i + 0.5) / n, s = std::sqrt(1 - c * c);
+                    double phi = 2 * kPi * (j + 0.5) / (2 * n);
+                    Vec3 d = f.to_world({s * std::cos(phi), s * std::sin(phi), c});
+                    Hit h = scene.intersect(Ray{l.center, d, INFINITY}, RayQuery{true});
+                    if (h.hit_surface()) cost[a] += 1 / std::max(h.t * h.t, 1e-12);
+                }
+        }
+    int best = 0;
+    for (int a = 1; a < 3; ++a)
+        if (cost[a] < 0.5 * cost[0] && cost[a] < cost[best]) best = a;
+    // Cyclic, so the frame is a rotation and z maps to itself exactly.
+    const Vec3 s[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, t[3] = {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}};
+    return Frame(s[best], t[best], axes[best]);
+}
 
 class RefinementField {
   public:
@@ -327,7 +360,7 @@ std::vector<PathSummary> probe_corners(const PencilTracer& tracer, Grid grid,
     parallel_for(size_t(corners.nu), threads, [&](size_t ci) {
         for (int cj = 0; cj < corners.nv; ++cj) {
             size_t c = corners.index(int(ci), cj);
-            if (need[c]) out[c] = tracer.probe_corner(sphere_direction(ci * cu, cj * cv), rows[ci]);
+            if (need[c]) out[c] = tracer.probe_corner(tracer.direction(ci * cu, cj * cv), rows[ci]);
         }
     });
     for (const Tally& t : rows) rays += t.rays;
@@ -455,13 +488,14 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
             out.spots.emplace_back();
             continue;
         }
-        Feeler feeler(scene, lights[li], grid, options.feeler_block, options.feeler);
+        Frame frame = grid_frame(scene, lights[li]);
+        Feeler feeler(scene, lights[li], frame, grid, options.feeler_block, options.feeler);
         out.rays.feeler += uint64_t(feeler.rays);
         // The feeler's view also sizes the interreflection kernels.
         double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();
         double shoot =
             diffuse_hits > 0 ? std::min(1.0, double(tuning.diffuse_rays) / diffuse_hits) : 1.0;
-        PencilTracer tracer(scene, maps, options, tuning, li, diffuse_hits * shoot, shoot);
+        PencilTracer tracer(scene, maps, options, tuning, li, diffuse_hits * shoot, shoot, frame);
         std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
         RefinementField field(grid, tuning.refine_grading, tuning.shadow_grading,
                               options.max_refine);

@@ -39,6 +39,12 @@ inline Pencil make_pencil(double u, double v, double cell_u, double cell_v) {
     return p;
 }
 
+// The same pencil with the grid's pole turned to `frame.n` (light_pass.cpp, grid_frame).
+inline Pencil make_pencil(const Frame& frame, double u, double v, double cell_u, double cell_v) {
+    Pencil p = make_pencil(u, v, cell_u, cell_v);
+    return {frame.to_world(p.axis), frame.to_world(p.du), frame.to_world(p.dv)};
+}
+
 // Where a paraxial direction offset `e` lands relative to the axial hit, on the plane with
 // normal n through the point at distance t along `axis`: t (e - axis (e.n) / (axis.n)).
 inline Vec3 footprint_on_plane(Vec3 axis, Vec3 e, double t, Vec3 n) {

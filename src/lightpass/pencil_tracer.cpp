@@ -103,12 +103,14 @@ struct PencilTracer::BranchProbe {
 
 PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
                            const RenderSettings& options, const LightPassTuning& tuning,
-                           size_t light_index, double diffuse_rays, double shoot_probability)
+                           size_t light_index, double diffuse_rays, double shoot_probability,
+                           const Frame& grid)
     : scene_(scene),
       sides_(maps.sides()),
       options_(options),
       tuning_(tuning),
       light_(scene.luminaires()[light_index]),
+      grid_(grid),
       light_index_(light_index),
       diffuse_rays_(std::max(1.0, diffuse_rays)),
       shoot_probability_(shoot_probability) {
@@ -152,7 +154,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
                                   Tally& tally) const {
     SampleOutcome out;
     Sink sink{rng, list, tally, out};
-    Pencil pencil = make_pencil(cell.u, cell.v, cell.cu, cell.cv);
+    Pencil pencil = make_pencil(grid_, cell.u, cell.v, cell.cu, cell.cv);
     Rgb cell_power = light_.power * (cell.cu * cell.cv);
 
     Ray ray{light_.center, pencil.axis, INFINITY};
@@ -200,7 +202,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
 
 Probe PencilTracer::probe(double u, double v, double cu, double cv, Tally& tally) const {
     Probe p;
-    std::optional<Pencil> pencil = make_pencil(u, v, cu, cv);
+    std::optional<Pencil> pencil = make_pencil(grid_, u, v, cu, cv);
     PathHasher path;
     Hit first = follow_line(pencil->axis, pencil, path, p.kernel_texels, p.confusion_texels, tally);
     if (first.hit_surface() && options_.caustics &&

@@ -94,9 +94,10 @@ ConfusionApex confusion_apex(Vec3 entry, Vec3 exit, Vec3 p, bool chord_midpoint)
 
 class PencilTracer {
   public:
+    // `grid` turns the direction grid's pole (light_pass.cpp, grid_frame).
     PencilTracer(const TraceableScene& scene, MapSets& maps, const RenderSettings& options,
                  const LightPassTuning& tuning, size_t light_index, double diffuse_rays,
-                 double shoot_probability);
+                 double shoot_probability, const Frame& grid = Frame());
 
     // The exact ray at the centre of the cell centred at (u, v) of extent (cu, cv), followed
     // through every crossing and along the strongest branch of any specular chain, with its
@@ -109,6 +110,8 @@ class PencilTracer {
     SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
 
     const SphereLuminaire& light() const { return light_; }
+    // The direction at (u, v) of the luminaire's grid.
+    Vec3 direction(double u, double v) const { return grid_.to_world(sphere_direction(u, v)); }
 
   private:
     struct Beam;
@@ -147,6 +150,7 @@ class PencilTracer {
     const RenderSettings& options_;
     const LightPassTuning& tuning_;
     const SphereLuminaire& light_;
+    Frame grid_;
     size_t light_index_;
     double diffuse_rays_;
     double shoot_probability_;        // of a first diffuse hit shooting an interreflection ray
