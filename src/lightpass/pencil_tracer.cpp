@@ -256,23 +256,33 @@ namespace {
 constexpr double kContactHardening = 2;
 }
 
-ConfusionApex confusion_apex(Vec3 entry, Vec3 exit, Vec3 p, bool chord_midpoint) {
-    double tau = length(p - exit);
-    if (!chord_midpoint) return {exit, tau};
-    Vec3 apex = (entry + exit) * 0.5;
-    return {apex, std::min(length(p - apex), kContactHardening * tau)};
+// The last solid a line crossed: where it entered it and where it left (open surfaces have
+// no inside: entry and exit are the one crossing).
+struct PencilTracer::Chord {
+    Vec3 entry, exit;
+    explicit Chord(Vec3 p) : entry(p), exit(p) {}
+    void cross(const TraceableScene& scene, const Hit& h, Vec3 dir) {
+        if (!scene.surface(h.surface).closed || dot(dir, h.ng) < 0) entry = h.p;
+        exit = h.p;
+    }
+};
+
+PencilTracer::Confusion PencilTracer::confusion_at(const Chord& chord, Vec3 p) const {
+    Vec3 apex = chord.exit;
+    double tau = length(p - chord.exit);
+    if (tuning_.chord_midpoint) {
+        apex = (chord.entry + chord.exit) * 0.5;
+        tau = std::min(length(p - apex), kContactHardening * tau);
+    }
+    double to_apex = length(apex - light_.center);
+    return {tau, std::min(1.0, light_.radius / std::max(to_apex, light_.radius))};
 }
 
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
                                Sink& sink) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
     // The last crossing before the receiver (the exit), and where the solid it left was entered.
-    Vec3 exit = hit.p, entry = hit.p;
-    auto crossed = [&](const Hit& h) {
-        bool entering = !scene_.surface(h.surface).closed || dot(axis, h.ng) < 0;
-        if (entering) entry = h.p;
-        exit = h.p;
-    };
+    Chord chord(hit.p);
     // Splats the line's power where it crosses a lit side: negated into the occluded map in
     // the paper's form, with the pencil footprint convolved with the confusion disc (or the
     // Gaussian of its variance). In the ratio form the occluded map O gets it positive, and
@@ -293,11 +303,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
             FootprintPair fp = pencil_fp, disc;
             bool has_disc = false;
             if (options_.confusion) {
-                ConfusionApex a = confusion_apex(entry, exit, h.p, tuning_.chord_midpoint);
-                Vec3 apex = a.apex;
-                double tau = a.tau;
-                double to_apex = length(apex - light_.center);
-                double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
+                auto [tau, sin_beta] = confusion_at(chord, h.p);
                 if (options_.confusion_kernel == ConfusionKernel::Disc) {
                     disc = confusion_disc(axis, n, tau, sin_beta);
                     has_disc = true;
@@ -317,7 +323,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         return true;
     };
     deposit(hit, false);
-    crossed(hit);
+    chord.cross(scene_, hit, axis);
     for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         Ray ray = scene_.spawn_ray(hit, axis);
         hit = scene_.intersect(ray, kLightQuery);
@@ -325,7 +331,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (!hit.hit_surface()) return;
         ++sink.tally.by_surface[size_t(hit.surface)];
         if (deposit(hit, true)) sink.out.shadow = true;
-        crossed(hit);
+        chord.cross(scene_, hit, axis);
     }
 }
 
@@ -343,17 +349,15 @@ double PencilTracer::footprint_texels(const Hit& h, Vec3 dir, const Pencil& penc
     return minor_sigma(fp) / texel;
 }
 
-double PencilTracer::disc_texels(const Hit& h, Vec3 dir, Vec3 entry, Vec3 exit) const {
+double PencilTracer::disc_texels(const Hit& h, Vec3 dir, const Chord& chord) const {
     Side side = arrival_side(dir, h.ng);
     int map = sides_.map_index(h.surface, side);
     if (map < 0) return 0;
     double texel = texel_size_[size_t(map)];
     if (!(texel > 0) || !std::isfinite(texel)) return 0;
     Vec3 n = side == kFront ? h.ng : -h.ng;
-    ConfusionApex a = confusion_apex(entry, exit, h.p, tuning_.chord_midpoint);
-    double to_apex = length(a.apex - light_.center);
-    double sin_beta = std::min(1.0, light_.radius / std::max(to_apex, light_.radius));
-    return minor_sigma(confusion_footprint(dir, n, a.tau, sin_beta)) / texel;
+    auto [tau, sin_beta] = confusion_at(chord, h.p);
+    return minor_sigma(confusion_footprint(dir, n, tau, sin_beta)) / texel;
 }
 
 namespace {
@@ -375,12 +379,8 @@ Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, Pat
     // The pencil's footprint, in texels, where the line crosses a mapped side: the widest
     // says how far refinement can go before kernels shrink below a texel.
     if (pencil) widen(kernel_texels, footprint_texels(hit, dir, *pencil, hit.t));
-    Vec3 entry = hit.p, exit = hit.p;
-    auto crossed = [&](const Hit& h) {
-        if (!scene_.surface(h.surface).closed || dot(dir, h.ng) < 0) entry = h.p;
-        exit = h.p;
-    };
-    crossed(hit);
+    Chord chord(hit.p);
+    chord.cross(scene_, hit, dir);
     double t = hit.t;
     for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         hit = scene_.intersect(scene_.spawn_ray(hit, dir), kLightQuery);
@@ -390,9 +390,9 @@ Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, Pat
         if (pencil) {
             widen(kernel_texels, footprint_texels(hit, dir, *pencil, t));
             if (options_.confusion)
-                confusion_texels = std::max(confusion_texels, disc_texels(hit, dir, entry, exit));
+                confusion_texels = std::max(confusion_texels, disc_texels(hit, dir, chord));
         }
-        crossed(hit);
+        chord.cross(scene_, hit, dir);
         path.surface(hit.surface);
     }
     return first;

@@ -83,15 +83,6 @@ struct Probe {
     int orientation = 0;
 };
 
-// The apex of a shadow line's confusion cone and its distance tau to the receiver point p,
-// from the last solid the line crossed (entered at `entry`, left at `exit`); the rule is
-// argued in pencil_tracer.cpp.
-struct ConfusionApex {
-    Vec3 apex;
-    double tau;
-};
-ConfusionApex confusion_apex(Vec3 entry, Vec3 exit, Vec3 p, bool chord_midpoint);
-
 class PencilTracer {
   public:
     // `grid` turns the direction grid's pole (light_pass.cpp, grid_frame).
@@ -116,6 +107,14 @@ class PencilTracer {
   private:
     struct Beam;
     struct Sink;
+    struct Chord;
+    // A shadow line's confusion cone at receiver point p (ALGORITHM.md 3.6): the distance tau
+    // from its apex on `chord` (the rule is argued in pencil_tracer.cpp) and the sine of the
+    // luminaire's half-angle seen from the apex.
+    struct Confusion {
+        double tau, sin_beta;
+    };
+    Confusion confusion_at(const Chord& chord, Vec3 p) const;
     class PathHasher;
     struct BranchProbe;
 
@@ -140,10 +139,10 @@ class PencilTracer {
                                         Tally& tally) const;
     // The pencil's footprint on the side of `h` that `dir` arrives on, in that map's texels;
     // infinite where the side has no map.
-    // The confusion disc's sigma (its minor axis) in texels where a line that crossed a solid
-    // from `entry` to `exit` meets h.
-    double disc_texels(const Hit& h, Vec3 dir, Vec3 entry, Vec3 exit) const;
     double footprint_texels(const Hit& h, Vec3 dir, const Pencil& pencil, double t) const;
+    // The confusion disc's sigma (its minor axis) in texels where a line that last crossed
+    // the solid of `chord` meets h; 0 where the side has no map.
+    double disc_texels(const Hit& h, Vec3 dir, const Chord& chord) const;
 
     const TraceableScene& scene_;
     const SidedMaps& sides_;
