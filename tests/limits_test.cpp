@@ -338,6 +338,21 @@ TEST(HardeningLimits, RecursionDepthsAreBounded) {
 
 // --- A luminaire shut in -----------------------------------------------------------------------
 
+double image_sum(const RenderResult& r) {
+    double sum = 0;
+    for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
+    return sum;
+}
+
+// The scene rendered by method m, cheaply: 16,384 light rays, 4 samples per pixel.
+RenderResult quick_render(const Scene& scene, Method m) {
+    RenderSettings s = scene.render;
+    s.method = m;
+    s.light_rays = 16384;
+    s.spp = 4;
+    return render(scene, s);
+}
+
 TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
     // Two-pass leaked a mean of 0.005 here (the path tracer gives 0) and was 40x slower.
     for (
@@ -346,14 +361,8 @@ TEST(HardeningEnclosure, AnEnclosedLuminaireLightsNothingInEitherMethod) {
          R"({"name": "can", "type": "cylinder", "material": "white", "base": [0.3, 0.8, 0.2], "top": [0.3, 2.2, 0.2], "radius": 0.6, "caps": true})"}) {
         Scene scene = parsed(scene_text(shell, "[0.3, 1.5, 0.2]"));
         for (Method m : {Method::TwoPass, Method::Path}) {
-            RenderSettings s = scene.render;
-            s.method = m;
-            s.light_rays = 16384;
-            s.spp = 4;
-            RenderResult r = render(scene, s);
-            double sum = 0;
-            for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
-            EXPECT_EQ(sum, 0.0) << shell;
+            RenderResult r = quick_render(scene, m);
+            EXPECT_EQ(image_sum(r), 0.0) << shell;
             ASSERT_EQ(r.stats.warnings.size(), 1u);
             EXPECT_CONTAINS(r.stats.warnings[0], "luminaires[0] is enclosed by '");
             EXPECT_CONTAINS(r.stats.warnings[0], std::string(shell).substr(10, 3));
@@ -402,23 +411,13 @@ std::string quad_box(Vec3 c, double h, const std::string& prefix, double gap = 0
     return out;
 }
 
-double image_sum(const RenderResult& r) {
-    double sum = 0;
-    for (const Vec3& v : r.image.pixels) sum += v.x + v.y + v.z;
-    return sum;
-}
-
 TEST(HardeningEnclosure, ABoxOfSixQuadsShutsItsLuminaireInForBothMethods) {
     // The two-pass leaked a mean of 0.017 here (48 x 36 pixels, 65,536 light rays; the path
     // tracer gives 0): every shadow line stops in a wall close to the luminaire, whose wide
     // confusion discs do not cancel the analytic term on the floor outside.
     Scene scene = parsed(scene_text(quad_box({0.3, 1.5, 0.2}, 0.6, "wall"), "[0.3, 1.5, 0.2]"));
     for (Method m : {Method::TwoPass, Method::Path}) {
-        RenderSettings s = scene.render;
-        s.method = m;
-        s.light_rays = 16384;
-        s.spp = 4;
-        RenderResult r = render(scene, s);
+        RenderResult r = quick_render(scene, m);
         EXPECT_EQ(image_sum(r), 0.0);
         ASSERT_EQ(r.stats.warnings.size(), 1u);
         EXPECT_CONTAINS(r.stats.warnings[0],

@@ -112,6 +112,21 @@ struct AreaSample {
     double area = 0;
 };
 
+// A Gaussian splat of `power` at sample `at` of surface `surface` (mapped by `m`), its
+// sigmas `s1` and `s2` (world units) along the map's two tangent axes there.
+inline Splat tangent_splat(const SurfaceMap& m, int surface, const AreaSample& at, Vec3 power,
+                           double s1, double s2) {
+    TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+    Splat sp;
+    sp.surface = surface;
+    sp.prim = at.prim;
+    sp.p = at.p;
+    sp.power = power;
+    sp.a = f.e1 * s1;
+    sp.b = f.e2 * s2;
+    return sp;
+}
+
 inline void triangle_samples(Vec3 a, Vec3 b, Vec3 c, int prim, int n,
                              std::vector<AreaSample>* out) {
     double area = 0.5 * length(cross(b - a, c - a));

@@ -88,14 +88,9 @@ TEST(IlluminationMaps, MixedFineAndCoarseSplatsReadBackUniform) {
         auto samples = area_samples(s, 150);
         for (size_t k = 0; k < sigmas.size(); ++k)
             for (const AreaSample& at : samples) {
-                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
-                Splat sp;
-                sp.surface = si;
-                sp.prim = at.prim;
-                sp.p = at.p;
-                sp.power = Vec3(at.area / double(sigmas.size()));
-                sp.a = f.e1 * (sigmas[k] * h);
-                sp.b = f.e2 * (sigmas[k] * h * (s.kind == SurfaceKind::Sphere ? 1.0 : 0.8));
+                double aspect = s.kind == SurfaceKind::Sphere ? 1.0 : 0.8;
+                Splat sp = tangent_splat(m, si, at, Vec3(at.area / double(sigmas.size())),
+                                         sigmas[k] * h, sigmas[k] * h * aspect);
                 maps.splat(sp, k % 2 ? SplatKernel::Circular : SplatKernel::Elliptical);
             }
         EXPECT_NEAR(maps.surface_power(si).x, s.area, 1e-9 * s.area);
@@ -148,16 +143,10 @@ TEST(IlluminationMaps, FoldedMapsReadWhatTheLevelsSum) {
         for (size_t k = 0; k < sigmas.size(); ++k)
             for (size_t q = 0; q < samples.size(); ++q) {
                 const AreaSample& at = samples[q];
-                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
-                Splat sp;
-                sp.surface = si;
-                sp.prim = at.prim;
-                sp.p = at.p;
-                sp.power = Vec3(at.area * (1 + 0.9 * std::sin(0.37 * double(q * (k + 1)))),
-                                at.area * double(k + 1), at.area * (q % 3));
-                sp.a = f.e1 * (sigmas[k] * h);
-                sp.b = f.e2 * (sigmas[k] * h * 0.7);
-                maps.splat(sp, SplatKernel::Elliptical);
+                Vec3 power(at.area * (1 + 0.9 * std::sin(0.37 * double(q * (k + 1)))),
+                           at.area * double(k + 1), at.area * (q % 3));
+                maps.splat(tangent_splat(m, si, at, power, sigmas[k] * h, sigmas[k] * h * 0.7),
+                           SplatKernel::Elliptical);
             }
     }
     auto points = [&](int si) { return random_points(surfaces[size_t(si)], 1500, 41); };
@@ -217,14 +206,8 @@ TEST(IlluminationMaps, FoldsKeepTheFinestLevelWrittenAndFollowTheirSupport) {
         auto samples = area_samples(s, 150);
         for (size_t q = 0; q < samples.size(); ++q) {
             const AreaSample& at = samples[q];
-            TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
-            Splat sp;
-            sp.surface = si;
-            sp.prim = at.prim;
-            sp.p = at.p;
-            sp.power = Vec3(at.area * (1 + 0.5 * std::cos(0.21 * double(q))));
-            sp.a = f.e1 * (12 * h);
-            sp.b = f.e2 * (9 * h);
+            Splat sp = tangent_splat(
+                m, si, at, Vec3(at.area * (1 + 0.5 * std::cos(0.21 * double(q)))), 12 * h, 9 * h);
             wide.splat(sp, SplatKernel::Elliptical);
             plain.splat(sp, SplatKernel::Elliptical);
             // A few point deposits, so that the set folds on level 0 as its support does.
@@ -236,9 +219,8 @@ TEST(IlluminationMaps, FoldsKeepTheFinestLevelWrittenAndFollowTheirSupport) {
             }
             // The support: narrow kernels in a patch around one sample.
             if (length(at.p - samples[samples.size() / 3].p) < 0.2 * map_extent(s) && q % 7 == 0) {
-                sp.a = f.e1 * (1.5 * h);
-                sp.b = f.e2 * (1.5 * h);
-                local.splat(sp, SplatKernel::Elliptical);
+                local.splat(tangent_splat(m, si, at, sp.power, 1.5 * h, 1.5 * h),
+                            SplatKernel::Elliptical);
             }
         }
     }
@@ -371,19 +353,13 @@ TEST(IlluminationMaps, UniformGaussianSplatsReadBackUniformInside) {
         for (SplatKernel kernel : {SplatKernel::Elliptical, SplatKernel::Circular}) {
             maps.clear();
             for (const AreaSample& at : area_samples(s, 150)) {
-                TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
-                Splat sp;
-                sp.surface = si;
-                sp.prim = at.prim;
-                sp.p = at.p;
-                sp.power = Vec3(at.area);
-                sp.a = f.e1 * (sigma_texels * h);
                 // Anisotropic where the kernel field is the same everywhere in map space; on
                 // the sphere the tangent frame turns from point to point, and a field of
                 // turning ellipses is not uniform even in the continuum, so circles there.
                 double aspect = s.kind == SurfaceKind::Sphere ? 1.0 : 0.7;
-                sp.b = f.e2 * (sigma_texels * h * aspect);
-                maps.splat(sp, kernel);
+                maps.splat(tangent_splat(m, si, at, Vec3(at.area), sigma_texels * h,
+                                         sigma_texels * h * aspect),
+                           kernel);
             }
             double margin = (3 * sigma_texels + 1.5) * h, worst = 0;
             int tested = 0;
