@@ -45,6 +45,60 @@ inline double visible_fraction(const TraceableScene& scene, const SphereLuminair
     return all > 0 ? seen / all : 1;
 }
 
+// The same for a planar luminaire: a k x k stratified grid over its area (each fan triangle's
+// for a polygon other than a quad), each sample weighed by its exact share
+// cos_r cos_l / r^2 dA of the unoccluded irradiance. Spheres go to the cone quadrature above.
+inline double visible_fraction(const TraceableScene& scene, const Emitter& e, Vec3 x, Vec3 n,
+                               int k = 48, uint64_t offset = 0) {
+    if (e.is_sphere()) return visible_fraction(scene, e.sphere(), x, n, k, offset);
+    double seen = 0, all = 0;
+    auto sample = [&](Vec3 p, double area) {
+        Vec3 d = p - x;
+        double r2 = length_squared(d), r = std::sqrt(r2);
+        d = d / r;
+        double cr = dot(d, n), cl = -dot(d, e.frame.n);
+        if (e.two_sided) cl = std::abs(cl);
+        if (cr <= 0 || cl <= 0) return;
+        double w = cr * cl / r2 * area;
+        all += w;
+        Ray ray{x + n * 1e-6, d, r * (1 - 1e-7)};
+        if (!scene.occluded(ray, RayQuery{true})) seen += w;
+    };
+    auto jitter = [&](int i, int j, int t) {
+        uint64_t h = mix64((uint64_t(i) * 7919 + uint64_t(j) + uint64_t(t) * 104729) *
+                               0x9e3779b97f4a7c15ULL +
+                           offset);
+        return Vec2(double(h >> 40) / double(1 << 24), double(h & 0xffffff) / double(1 << 24));
+    };
+    const auto& v = e.vertices;
+    for (int i = 0; i < k; ++i)
+        for (int j = 0; j < k; ++j) {
+            if (e.kind == EmitterKind::Disc) {
+                Vec2 u = jitter(i, j, 0);
+                double r = e.radius * std::sqrt((i + u.x) / k), phi = 2 * kPi * (j + u.y) / k;
+                sample(e.center + (e.frame.s * std::cos(phi) + e.frame.t * std::sin(phi)) * r,
+                       e.area / (k * k));
+            } else if (v.size() == 4) {
+                Vec2 u = jitter(i, j, 0);
+                double a = (i + u.x) / k, b = (j + u.y) / k;
+                Vec3 p = v[0] * ((1 - a) * (1 - b)) + v[1] * (a * (1 - b)) + v[2] * (a * b) +
+                         v[3] * ((1 - a) * b);
+                Vec3 da = (v[1] - v[0]) * (1 - b) + (v[2] - v[3]) * b;
+                Vec3 db = (v[3] - v[0]) * (1 - a) + (v[2] - v[1]) * a;
+                sample(p, length(cross(da, db)) / (k * k));
+            } else {
+                for (size_t t = 1; t + 1 < v.size(); ++t) {
+                    Vec2 u = jitter(i, j, int(t));
+                    double su = std::sqrt((i + u.x) / k), w = (j + u.y) / k;
+                    Vec3 p = v[0] * (1 - su) + v[t] * (su * (1 - w)) + v[t + 1] * (su * w);
+                    double area = 0.5 * length(cross(v[t] - v[0], v[t + 1] - v[0]));
+                    sample(p, area / (k * k));
+                }
+            }
+        }
+    return all > 0 ? seen / all : 1;
+}
+
 // The irradiance the eye pass uses at receiver point x, seen from the side of normal n.
 inline double twopass_irradiance(const TwoPass& tp, Vec3 x, Vec3 n) {
     Ray r{x + n * 1e-3, -n, INFINITY};
@@ -61,9 +115,11 @@ struct ShadowErrors {
     int missed = 0;  // points whose receiver the eye pass's ray did not find (a bad window)
 };
 
-// Over an n x n grid of receiver points x = origin + s e1 + t e2 (s, t in [0, 1)), normal nrm.
-inline ShadowErrors shadow_errors(const TwoPass& tp, const SphereLuminaire& l, Vec3 origin, Vec3 e1,
-                                  Vec3 e2, Vec3 nrm, int n, int k = 48) {
+// Over an n x n grid of receiver points x = origin + s e1 + t e2 (s, t in [0, 1)), normal nrm,
+// under luminaire l (a SphereLuminaire or an Emitter).
+template <typename L>
+ShadowErrors shadow_errors(const TwoPass& tp, const L& l, Vec3 origin, Vec3 e1, Vec3 e2, Vec3 nrm,
+                           int n, int k = 48) {
     ShadowErrors out;
     double err = 0, ref_err = 0, level = 0, umbra = 0;
     for (int i = 0; i < n; ++i)

@@ -20,7 +20,7 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
     // Located once for every set: they share one layout.
     MapPoint at = map >= 0 ? maps_.occluded(0).locate(map, p, prim) : MapPoint{};
     if (maps_.form() == ShadowForm::Negative) {
-        for (const SphereLuminaire& l : lights) e += unoccluded_irradiance(l, p, n);
+        for (const Emitter& l : lights) e += unoccluded_irradiance(l, p, n);
         if (map >= 0) e += maps_.occluded(0).irradiance(at);
     } else {
         for (size_t i = 0; i < lights.size(); ++i) {
@@ -52,8 +52,7 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
 IrradianceParts EyePass::parts_at(int map, Vec3 p, int prim, Vec3 n) const {
     IrradianceParts parts;
     parts.total = irradiance_at(map, p, prim, n);
-    for (const SphereLuminaire& l : scene_.luminaires())
-        parts.unoccluded += unoccluded_irradiance(l, p, n);
+    for (const Emitter& l : scene_.luminaires()) parts.unoccluded += unoccluded_irradiance(l, p, n);
     if (const IlluminationMaps* c = maps_.caustic_part())
         parts.caustic = c->irradiance(map, p, prim);
     if (const IlluminationMaps* i = maps_.interreflection_part())
@@ -97,7 +96,8 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
     ++counts.camera;
     if (first && depth == 0) *first = hit.surface;
     if (!hit.hit_anything()) return Rgb(0.0);
-    if (hit.hit_luminaire()) return luminaire_radiance(scene_.luminaires()[size_t(hit.luminaire)]);
+    if (hit.hit_luminaire())
+        return emitted_radiance(scene_.luminaires()[size_t(hit.luminaire)], -ray.direction);
     // As in the path tracer: max_depth scattering events, then only emission is seen.
     if (depth >= max_depth_) return Rgb(0.0);
     const Material& m = scene_.material_of(hit.surface);

@@ -26,14 +26,14 @@ struct QueryContext {
 // What a user geometry stands for: a surface or a luminaire.
 struct UserGeometry {
     const Surface* surface = nullptr;
-    const SphereLuminaire* luminaire = nullptr;
+    const Emitter* luminaire = nullptr;
 };
 
 std::optional<double> user_intersect(const UserGeometry& g, const QueryContext& ctx, double tmin,
                                      double tmax) {
     if (g.luminaire) {
         if (ctx.query.ignore_luminaires) return std::nullopt;
-        return intersect_sphere(g.luminaire->center, g.luminaire->radius, *ctx.ray, tmin, tmax);
+        return intersect_emitter(*g.luminaire, *ctx.ray, tmin, tmax);
     }
     return intersect_analytic(*g.surface, *ctx.ray, tmin, tmax);
 }
@@ -118,7 +118,7 @@ struct TraceableScene::Accel {
 
 TraceableScene::TraceableScene(const Scene& scene)
     : surfaces_(build_surfaces(scene)), materials_(scene.materials), accel_(new Accel) {
-    for (const auto& l : scene.luminaires) luminaires_.push_back(std::get<SphereLuminaire>(l));
+    for (const auto& l : scene.luminaires) luminaires_.push_back(make_emitter(l));
 
     Accel& a = *accel_;
     a.device = rtcNewDevice(nullptr);
@@ -247,11 +247,11 @@ Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
     int owner = accel_->geometry_owner[rh.hit.geomID];
     if (owner < 0) {
         int li = -1 - owner;
-        const SphereLuminaire& l = luminaires_[size_t(li)];
-        auto t = intersect_sphere(l.center, l.radius, ray, 0.0, ray.tmax);
+        const Emitter& l = luminaires_[size_t(li)];
+        auto t = intersect_emitter(l, ray, 0.0, ray.tmax);
         hit.t = t ? *t : double(rh.ray.tfar);
         hit.p = ray.at(hit.t);
-        hit.ng = hit.ns = normalize(hit.p - l.center);
+        hit.ng = hit.ns = emitter_normal(l, hit.p);
         hit.luminaire = li;
         return hit;
     }

@@ -5,6 +5,7 @@
 #include <memory>
 #include <vector>
 
+#include "geometry/emitter.h"
 #include "geometry/surface.h"
 #include "scene/scene.h"
 
@@ -60,7 +61,7 @@ class TraceableScene {
         return materials_[size_t(surfaces_[size_t(surface)].material)];
     }
     const std::vector<Material>& materials() const { return materials_; }
-    const std::vector<SphereLuminaire>& luminaires() const { return luminaires_; }
+    const std::vector<Emitter>& luminaires() const { return luminaires_; }
     Vec3 bounds_min() const { return bmin_; }
     Vec3 bounds_max() const { return bmax_; }
     double extent() const { return length(bmax_ - bmin_); }
@@ -69,7 +70,7 @@ class TraceableScene {
     struct Accel;
     std::vector<Surface> surfaces_;
     std::vector<Material> materials_;
-    std::vector<SphereLuminaire> luminaires_;
+    std::vector<Emitter> luminaires_;
     Vec3 bmin_, bmax_;
     std::unique_ptr<Accel> accel_;
     mutable RayLog* log_ = nullptr;

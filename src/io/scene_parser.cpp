@@ -589,7 +589,8 @@ class ObjectReader {
 
 constexpr double kMinIor = 0.01, kMaxIor = 100;  // beyond these Fresnel is all reflection
 constexpr double kDegenerateRatio = 1e-10;       // |cross| / longest edge^2 below this: no area
-constexpr double kCoplanarTolerance = 1e-5;      // relative to the quad's longest diagonal
+constexpr double kCoplanarTolerance = 1e-5;      // relative to the polygon's widest span
+constexpr size_t kMaxPolygonVertices = 1024;     // a polygon luminaire's corners
 
 bool triangle_is_degenerate(Vec3 a, Vec3 b, Vec3 c) {
     double longest =
@@ -648,54 +649,119 @@ Material read_material(const Context& ctx, const Field& f) {
     return m;
 }
 
-Luminaire read_luminaire(const Context& ctx, const Field& f) {
-    ObjectReader obj(ctx, f);
-    obj.type("luminaire", {"type"}, {{"sphere", {"center", "radius", "power"}}});
-    SphereLuminaire s;
-    s.center = ctx.vec3(obj.require("center"));
-    s.radius = ctx.size(obj.require("radius"));
-    s.power = ctx.rgb(obj.require("power"), 0, kMaxPower);
-    return s;
-}
-
-QuadShape read_quad(const Context& ctx, const Field& f) {
-    QuadShape q;
-    q.corners = ctx.points<4>(f);
-    const auto& p = q.corners;
-    double size = std::max(length(p[2] - p[0]), length(p[3] - p[1]));
-    for (int i = 0; i < 4; ++i) {
-        if (!(length(p[(i + 1) % 4] - p[i]) > kDegenerateRatio * size)) {
-            ctx.fail(f, "degenerate quad: corners " + std::to_string(i) + " and " +
-                            std::to_string((i + 1) % 4) + " coincide");
+// Corners of a convex planar polygon in order, checked: no two consecutive corners coincide,
+// they enclose an area, lie in one plane and turn one way. `what` names it in messages.
+std::vector<Vec3> read_convex_polygon(const Context& ctx, const Field& f,
+                                      const std::vector<Vec3>& p, const std::string& what) {
+    const size_t k = p.size();
+    double size = 0;
+    for (size_t i = 0; i < k; ++i)
+        for (size_t j = i + 1; j < k; ++j) size = std::max(size, length(p[j] - p[i]));
+    for (size_t i = 0; i < k; ++i) {
+        if (!(length(p[(i + 1) % k] - p[i]) > kDegenerateRatio * size)) {
+            ctx.fail(f, "degenerate " + what + ": corners " + std::to_string(i) + " and " +
+                            std::to_string((i + 1) % k) + " coincide");
         }
     }
-    // Newell's normal weighs all four corners, so no single corner's error dominates.
+    // Newell's normal weighs all corners, so no single corner's error dominates.
     Vec3 n;
-    for (int i = 0; i < 4; ++i) n += cross(p[i], p[(i + 1) % 4]);
+    for (size_t i = 0; i < k; ++i) n += cross(p[i], p[(i + 1) % k]);
     if (!(length(n) > kDegenerateRatio * size * size)) {
-        ctx.fail(f, "degenerate quad: the corners enclose no area");
+        ctx.fail(f, "degenerate " + what + ": the corners enclose no area");
     }
     n = normalize(n);
-    Vec3 centroid = (p[0] + p[1] + p[2] + p[3]) / 4.0;
-    for (int i = 0; i < 4; ++i) {
+    Vec3 centroid;
+    for (Vec3 q : p) centroid += q;
+    centroid = centroid / double(k);
+    for (size_t i = 0; i < k; ++i) {
         double off = std::abs(dot(p[i] - centroid, n));
         if (off > kCoplanarTolerance * size) {
             ctx.fail(f, "the corners are not coplanar: corner " + std::to_string(i) + " is " +
                             format_number(off) + " from their mean plane");
         }
     }
-    for (int i = 0; i < 4; ++i) {
-        Vec3 a = p[i], b = p[(i + 1) % 4], c = p[(i + 2) % 4];
+    for (size_t i = 0; i < k; ++i) {
+        Vec3 a = p[i], b = p[(i + 1) % k], c = p[(i + 2) % k];
         double turn = dot(cross(b - a, c - b), n);
         if (std::abs(turn) <= kDegenerateRatio * size * size) {
-            ctx.fail(f, "degenerate quad: corners " + std::to_string(i) + ", " +
-                            std::to_string((i + 1) % 4) + " and " + std::to_string((i + 2) % 4) +
+            ctx.fail(f, "degenerate " + what + ": corners " + std::to_string(i) + ", " +
+                            std::to_string((i + 1) % k) + " and " + std::to_string((i + 2) % k) +
                             " are collinear");
         }
         if (turn < 0) {
-            ctx.fail(f, "the quad is not convex (or its corners are not in order around it)");
+            ctx.fail(f,
+                     "the " + what + " is not convex (or its corners are not in order around it)");
         }
     }
+    // A star's corners all turn one way yet wind round twice: its edges' angles sum to
+    // more than one turn.
+    double winding = 0;
+    for (size_t i = 0; i < k; ++i) {
+        Vec3 a = p[(i + 1) % k] - p[i], b = p[(i + 2) % k] - p[(i + 1) % k];
+        winding += std::atan2(dot(cross(a, b), n), dot(a, b));
+    }
+    if (winding > 2 * kPi * 1.5) {
+        ctx.fail(f, "the " + what + " is not convex: its edges wind round more than once");
+    }
+    return p;
+}
+
+Luminaire read_luminaire(const Context& ctx, const Field& f) {
+    ObjectReader obj(ctx, f);
+    std::string type = obj.type("luminaire", {"type"},
+                                {{"sphere", {"center", "radius", "power"}},
+                                 {"quad", {"corners", "power", "two_sided"}},
+                                 {"disc", {"center", "normal", "radius", "power", "two_sided"}},
+                                 {"polygon", {"vertices", "power", "two_sided"}}});
+    Rgb power = ctx.rgb(obj.require("power"), 0, kMaxPower);
+    bool two_sided = false;
+    if (auto t = obj.optional("two_sided")) two_sided = ctx.boolean(*t);
+    if (type == "sphere") {
+        SphereLuminaire s;
+        s.center = ctx.vec3(obj.require("center"));
+        s.radius = ctx.size(obj.require("radius"));
+        s.power = power;
+        return s;
+    }
+    if (type == "quad") {
+        Field corners = obj.require("corners");
+        auto c = ctx.points<4>(corners);
+        QuadLuminaire q;
+        auto v = read_convex_polygon(ctx, corners, {c.begin(), c.end()}, "quad");
+        std::copy(v.begin(), v.end(), q.corners.begin());
+        q.power = power;
+        q.two_sided = two_sided;
+        return q;
+    }
+    if (type == "disc") {
+        DiscLuminaire d;
+        d.center = ctx.vec3(obj.require("center"));
+        d.normal = normalize(ctx.nonzero_vec3(obj.require("normal")));
+        d.radius = ctx.size(obj.require("radius"));
+        d.power = power;
+        d.two_sided = two_sided;
+        return d;
+    }
+    Field vertices = obj.require("vertices");
+    auto items = ctx.array(vertices, " of points");
+    if (items.size() < 3 || items.size() > kMaxPolygonVertices) {
+        ctx.fail(vertices, "expected an array of 3 to " + std::to_string(kMaxPolygonVertices) +
+                               " points, found " + describe(*vertices.value));
+    }
+    std::vector<Vec3> points;
+    for (const Field& item : items) points.push_back(ctx.vec3(item));
+    PolygonLuminaire p;
+    p.vertices = read_convex_polygon(ctx, vertices, points, "polygon");
+    p.power = power;
+    p.two_sided = two_sided;
+    return p;
+}
+
+QuadShape read_quad(const Context& ctx, const Field& f) {
+    QuadShape q;
+    auto c = ctx.points<4>(f);
+    auto v = read_convex_polygon(ctx, f, {c.begin(), c.end()}, "quad");
+    std::copy(v.begin(), v.end(), q.corners.begin());
     return q;
 }
 

@@ -470,11 +470,11 @@ TEST(SceneParserErrors, LuminaireValidation) {
     std::string text = scene_with_shape(
         R"({"type": "sphere", "material": "white", "center": [0, 0, 0], "radius": 1})");
     std::string bad = text;
-    bad.replace(bad.find("\"type\": \"sphere\", \"center\": [0, 3, 0]"), 16, "\"type\": \"quad\"");
+    bad.replace(bad.find("\"type\": \"sphere\", \"center\": [0, 3, 0]"), 16, "\"type\": \"spot\"");
     std::string e = error_of(bad);
     EXPECT_CONTAINS(e,
-                    "scene.json:4:27: error: luminaires[0].type: unknown luminaire type 'quad'; "
-                    "expected one of: sphere");
+                    "scene.json:4:27: error: luminaires[0].type: unknown luminaire type 'spot'; "
+                    "expected one of: sphere, quad, disc, polygon");
     bad = text;
     bad.replace(bad.find("[100, 100, 100]"), 15, "[100, -1, 100]");
     e = error_of(bad);
@@ -732,6 +732,77 @@ TEST(SceneParserMesh, BadMeshFilesNameTheScenePositionAndTheFileProblem) {
 
     e = mesh_file_error("square.stl");
     EXPECT_CONTAINS(e, "unsupported mesh format '.stl'; expected .obj or .ply");
+}
+
+}  // namespace
+}  // namespace penumbra
+
+namespace penumbra {
+namespace {
+
+// A scene whose only luminaire is `luminaire` (line 4, column 18).
+std::string scene_with_luminaire(const std::string& luminaire) {
+    return R"({
+  "camera": {"position": [0, 1, 5], "look_at": [0, 1, 0], "up": [0, 1, 0], "fov": 40, "width": 64, "height": 48},
+  "materials": [],
+  "luminaires": [)" +
+           luminaire + R"(],
+  "shapes": []
+})";
+}
+
+TEST(SceneParser, PlanarLuminaires) {
+    Scene s = parse_scene_string(
+        scene_with_luminaire(
+            R"({"type": "quad", "corners": [[0, 2, 0], [1, 2, 0], [1, 2, 1], [0, 2, 1]], "power": [10, 20, 30]},
+    {"type": "disc", "center": [0, 2, 0], "normal": [0, -2, 0], "radius": 0.5, "power": [1, 1, 1], "two_sided": true},
+    {"type": "polygon", "vertices": [[0, 2, 0], [1, 2, 0], [1.5, 2, 0.5], [0.5, 2, 1]], "power": [5, 5, 5]})"),
+        "scene.json");
+    ASSERT_EQ(s.luminaires.size(), 3u);
+    const auto& q = std::get<QuadLuminaire>(s.luminaires[0]);
+    EXPECT_EQ(q.corners[2], Vec3(1, 2, 1));
+    EXPECT_EQ(q.power, Rgb(10, 20, 30));
+    EXPECT_FALSE(q.two_sided);
+    const auto& d = std::get<DiscLuminaire>(s.luminaires[1]);
+    EXPECT_EQ(d.normal, Vec3(0, -1, 0));  // normalised
+    EXPECT_TRUE(d.two_sided);
+    EXPECT_EQ(std::get<PolygonLuminaire>(s.luminaires[2]).vertices.size(), 4u);
+}
+
+TEST(SceneParserErrors, PlanarLuminaireValidation) {
+    auto expect = [](const std::string& luminaire, const std::string& message) {
+        EXPECT_CONTAINS(error_of(scene_with_luminaire(luminaire)), message);
+    };
+    expect(
+        R"({"type": "quad", "corners": [[0, 2, 0], [1, 2, 0], [1, 2.5, 1], [0, 2, 1]], "power": [1, 1, 1]})",
+        "scene.json:4:46: error: luminaires[0].corners: the corners are not coplanar");
+    expect(
+        R"({"type": "quad", "corners": [[0, 2, 0], [0, 2, 2], [2, 2, 2], [0.5, 2, 1.5]], "power": [1, 1, 1]})",
+        "luminaires[0].corners: the quad is not convex");
+    expect(
+        R"({"type": "quad", "corners": [[0, 2, 0], [0, 2, 0], [1, 2, 1], [0, 2, 1]], "power": [1, 1, 1]})",
+        "luminaires[0].corners: degenerate quad: corners 0 and 1 coincide");
+    expect(
+        R"({"type": "polygon", "vertices": [[0, 2, 0], [1, 2, 0], [2, 2, 0]], "power": [1, 1, 1]})",
+        "luminaires[0].vertices: degenerate polygon: the corners enclose no area");
+    expect(R"({"type": "polygon", "vertices": [[0, 2, 0], [1, 2, 0]], "power": [1, 1, 1]})",
+           "luminaires[0].vertices: expected an array of 3 to 1024 points");
+    // A pentagram turns one way at every corner but winds round twice.
+    expect(
+        R"({"type": "polygon", "vertices": [[1, 0, 0], [-0.809, 0, 0.588], [0.309, 0, -0.951], [0.309, 0, 0.951], [-0.809, 0, -0.588]], "power": [1, 1, 1]})",
+        "luminaires[0].vertices: the polygon is not convex");
+    expect(
+        R"({"type": "disc", "center": [0, 2, 0], "normal": [0, 0, 0], "radius": 0.5, "power": [1, 1, 1]})",
+        "luminaires[0].normal: expected a nonzero vector");
+    expect(
+        R"({"type": "disc", "center": [0, 2, 0], "normal": [0, -1, 0], "radius": 0, "power": [1, 1, 1]})",
+        "luminaires[0].radius:");
+    expect(
+        R"({"type": "disc", "center": [0, 2, 0], "normal": [0, -1, 0], "radius": 1, "power": [1, 1, 1], "sides": 2})",
+        "luminaires[0].sides: unknown key 'sides'");
+    expect(
+        R"({"type": "quad", "corners": [[0, 2, 0], [1, 2, 0], [1, 2, 1], [0, 2, 1]], "power": [1, 1, 1], "two_sided": 1})",
+        "luminaires[0].two_sided:");
 }
 
 }  // namespace

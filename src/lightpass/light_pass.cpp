@@ -48,7 +48,7 @@ struct Feeler {
     std::vector<uint8_t> active;
     int diffuse_hits = 0, rays = 0;
 
-    Feeler(const TraceableScene& scene, const SphereLuminaire& l, const Frame& frame, Grid g,
+    Feeler(const TraceableScene& scene, const PencilSource& source, const Frame& frame, Grid g,
            int block_size, bool enabled)
         : block(std::max(1, block_size)) {
         blocks = {(g.nu + block - 1) / block, (g.nv + block - 1) / block};
@@ -58,24 +58,39 @@ struct Feeler {
                 // The block's centre, in the fine grid's parameters.
                 double u = std::min(1.0, (i + 0.5) * block / g.nu);
                 double v = std::min(1.0, (j + 0.5) * block / g.nv);
-                Hit h =
-                    scene.intersect(Ray{l.center, frame.to_world(sphere_direction(u, v)), INFINITY},
-                                    RayQuery{true});
+                Hit h = scene.intersect(
+                    Ray{source.origin, frame.to_world(sphere_direction(u, v)), INFINITY},
+                    RayQuery{true});
                 ++rays;
                 if (h.hit_surface()) {
                     hit[blocks.index(i, j)] = 1;
                     if (scene.material_of(h.surface).type == MaterialType::Diffuse) ++diffuse_hits;
                 }
             }
+        // Blocks wholly behind a one-sided luminaire emit nothing: their corners and centre
+        // all face away (a block spans a few degrees, so a sliver of a cell can slip by, and
+        // carries cos of about zero).
+        std::vector<uint8_t> emits(hit.size(), 1);
+        if (source.lambertian && !source.two_sided)
+            for (int i = 0; i < blocks.nu; ++i)
+                for (int j = 0; j < blocks.nv; ++j) {
+                    bool any = false;
+                    for (double di : {0.0, 0.5, 1.0})
+                        for (double dj : {0.0, 0.5, 1.0}) {
+                            double u = std::min(1.0, (i + di) * block / g.nu);
+                            double v = std::min(1.0, (j + dj) * block / g.nv);
+                            any = any || source.emits(frame.to_world(sphere_direction(u, v)));
+                        }
+                    emits[blocks.index(i, j)] = any;
+                }
         active.assign(hit.size(), enabled ? 0 : 1);
-        if (!enabled) return;
         for (int i = 0; i < blocks.nu; ++i)
             for (int j = 0; j < blocks.nv; ++j) {
-                bool any = false;
+                bool any = !enabled;
                 for (int di = -1; di <= 1 && !any; ++di)
                     for (int dj = -1; dj <= 1 && !any; ++dj)
                         any = blocks.has_row(i + di) && hit[blocks.wrapped(i + di, j + dj)] != 0;
-                active[blocks.index(i, j)] = any;
+                active[blocks.index(i, j)] = any && emits[blocks.index(i, j)];
             }
     }
     bool sampled(int i, int j) const { return active[blocks.index(i / block, j / block)] != 0; }
@@ -112,7 +127,7 @@ struct CellEvent {
 // axis (z, x or y) whose two poles see the least geometry: directions within 15 degrees of
 // each pole are cast, and each hit counts 1 / t^2 (the solid angle density of the surface it
 // meets). z, the grid as it always was, is kept unless another axis sees under half of it.
-Frame grid_frame(const TraceableScene& scene, const SphereLuminaire& l) {
+Frame grid_frame(const TraceableScene& scene, Vec3 origin) {
     const Vec3 axes[3] = {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}};
     const double cos_cone = std::cos(15 * kPi / 180);
     const int n = 16;  // n x 2n directions per pole
@@ -125,7 +140,7 @@ Frame grid_frame(const TraceableScene& scene, const SphereLuminaire& l) {
                     double c = 1 - (1 - cos_cone) * (i + 0.5) / n, s = std::sqrt(1 - c * c);
                     double phi = 2 * kPi * (j + 0.5) / (2 * n);
                     Vec3 d = f.to_world({s * std::cos(phi), s * std::sin(phi), c});
-                    Hit h = scene.intersect(Ray{l.center, d, INFINITY}, RayQuery{true});
+                    Hit h = scene.intersect(Ray{origin, d, INFINITY}, RayQuery{true});
                     if (h.hit_surface()) cost[a] += 1 / std::max(h.t * h.t, 1e-12);
                 }
         }
@@ -242,9 +257,9 @@ class RefinementField {
 // the splat list still holds each sample's whole ray tree until the sample is done.
 class AdaptiveSampler {
   public:
-    AdaptiveSampler(const PencilTracer& tracer, const RenderSettings& options, Grid g, size_t light,
+    AdaptiveSampler(const PencilTracer& tracer, const RenderSettings& options, Grid g,
                     const RefinementField* field)
-        : tracer_(tracer), options_(options), grid_(g), light_(light), field_(field) {}
+        : tracer_(tracer), options_(options), grid_(g), field_(field) {}
 
     void sample_cell(int i, int j, Tally& tally) const {
         std::vector<RefinementField::Event> events;
@@ -283,7 +298,7 @@ class AdaptiveSampler {
         if (depth == 0) cell.initial = CellSample::Position{i, j};
         cell.report_convergence = options_.adaptive && depth < options_.max_refine;
         // One stream per cell at every depth.
-        Rng rng(options_.seed, 0x6c69676874ULL + light_,
+        Rng rng(options_.seed, 0x6c69676874ULL + tracer_.source().key,
                 mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv));
         SplatList list;
         SampleOutcome out = tracer_.trace(cell, rng, list, tally);
@@ -302,7 +317,6 @@ class AdaptiveSampler {
     const PencilTracer& tracer_;
     const RenderSettings& options_;
     Grid grid_;
-    size_t light_;
     const RefinementField* field_;
 };
 
@@ -326,6 +340,7 @@ std::vector<CellProbe> probe_cells(const PencilTracer& tracer, const Feeler& fee
         if (deadline.expired()) return;  // no refinement for rows not probed in time
         for (int j = 0; j < grid.nv; ++j) {
             if (!feeler.sampled(int(i), j)) continue;
+            if (!tracer.source().emits(tracer.direction((i + 0.5) * cu, (j + 0.5) * cv))) continue;
             Probe p = tracer.probe((i + 0.5) * cu, (j + 0.5) * cv, cu, cv, rows[i]);
             CellProbe& c = cells[grid.index(int(i), j)];
             // Halving the cell halves the kernel: levels until it is about refine_texels
@@ -466,43 +481,83 @@ double light_pass_grid_bytes(int64_t light_rays, bool record_spots) {
     return 2 * nu * nu * per_cell;
 }
 
+namespace {
+
+// One grid of pencils to trace: a source of luminaire `light`, and its direction grid. A
+// planar luminaire's patches share its light_rays: each of its P patches gets light_rays / P
+// pencils that carry power, on a sphere grid twice that for a one-sided luminaire (whose back
+// half is skipped).
+struct SourceGrid {
+    size_t light;
+    PencilSource source;
+    Grid grid;
+    size_t sources;  // of its luminaire
+};
+
+std::vector<SourceGrid> source_grids(const TraceableScene& scene, const RenderSettings& options) {
+    std::vector<SourceGrid> out;
+    const auto& lights = scene.luminaires();
+    for (size_t li = 0; li < lights.size(); ++li) {
+        std::vector<PencilSource> sources = pencil_sources(lights[li], options.area_patches);
+        for (size_t k = 0; k < sources.size(); ++k) {
+            PencilSource& src = sources[k];
+            // The first source of each luminaire keeps the key it always had.
+            src.key = uint64_t(li) + (k == 0 ? 0 : (uint64_t(k) << 32));
+            double pencils = double(options.light_rays);
+            if (src.lambertian)
+                pencils = pencils / double(sources.size()) * (src.two_sided ? 1.0 : 2.0);
+            out.push_back(
+                {li, src, grid_for(int64_t(std::max(2.0, std::round(pencils)))), sources.size()});
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
 LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                                const RenderSettings& options, const LightPassTuning& tuning,
                                const ProgressFn& progress, const Deadline& deadline) {
     auto t0 = std::chrono::steady_clock::now();
     LightPassResult out;
     out.shadow_rays_by_surface.assign(scene.surfaces().size(), 0);
-    Grid grid = grid_for(options.light_rays);
     const auto& lights = scene.luminaires();
-    const int64_t rows_total = int64_t(grid.nu) * int64_t(lights.size());
+    std::vector<SourceGrid> sources = source_grids(scene, options);
+    int64_t rows_total = 0;
+    for (const SourceGrid& sg : sources) rows_total += sg.grid.nu;
     std::atomic<int64_t> rows_done{0};
     std::mutex progress_mutex;
+    out.spots.resize(lights.size());
 
     std::atomic<int64_t> rows_skipped{0};
-    for (size_t li = 0; li < lights.size(); ++li) {
+    for (const SourceGrid& sg : sources) {
+        const size_t li = sg.light;
+        const Grid grid = sg.grid;
         if (deadline.expired()) {
-            // Out of time (or asked to stop) before this luminaire: it deposits nothing.
+            // Out of time (or asked to stop) before this source: it deposits nothing.
             rows_skipped += grid.nu;
             rows_done += grid.nu;
             out.counts.cells += uint64_t(grid.cells());
-            out.spots.emplace_back();
             continue;
         }
-        Frame frame = grid_frame(scene, lights[li]);
-        Feeler feeler(scene, lights[li], frame, grid, options.feeler_block, options.feeler);
+        Frame frame = grid_frame(scene, sg.source.origin);
+        Feeler feeler(scene, sg.source, frame, grid, options.feeler_block, options.feeler);
         out.rays.feeler += uint64_t(feeler.rays);
-        // The feeler's view also sizes the interreflection kernels.
+        // The feeler's view also sizes the interreflection kernels. A luminaire's patches
+        // share its interreflection rays, and their kernels are sized for all of them: the
+        // patches' deposits add up to one density estimate.
         double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();
-        double shoot =
-            diffuse_hits > 0 ? std::min(1.0, double(tuning.diffuse_rays) / diffuse_hits) : 1.0;
-        PencilTracer tracer(scene, maps, options, tuning, li, diffuse_hits * shoot, shoot, frame);
+        double rays = double(tuning.diffuse_rays) / double(sg.sources);
+        double shoot = diffuse_hits > 0 ? std::min(1.0, rays / diffuse_hits) : 1.0;
+        PencilTracer tracer(scene, maps, options, tuning, li, sg.source,
+                            diffuse_hits * shoot * double(sg.sources), shoot, frame);
         std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
         RefinementField field(grid, tuning.refine_grading, tuning.shadow_grading,
                               options.max_refine);
         bool refine = options.adaptive && options.max_refine > 0 && !deadline.expired();
         if (refine)
             find_events(tracer, feeler, grid, options, tuning, deadline, rows, out.rays, field);
-        AdaptiveSampler sampler(tracer, options, grid, li, refine ? &field : nullptr);
+        AdaptiveSampler sampler(tracer, options, grid, refine ? &field : nullptr);
         parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
             Tally& t = rows[i];
             // Rows are the unit a time limit or a stop request cuts at: a row not started
@@ -532,7 +587,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         out.counts += sum.counts;
         for (size_t s = 0; s < sum.by_surface.size(); ++s)
             out.shadow_rays_by_surface[s] += sum.by_surface[s];
-        out.spots.push_back(std::move(sum.spots));
+        auto& spots = out.spots[li];
+        spots.insert(spots.end(), sum.spots.begin(), sum.spots.end());
         out.counts.cells += uint64_t(grid.cells());
     }
     // The eye pass reads one folded level per map instead of summing the pyramid.

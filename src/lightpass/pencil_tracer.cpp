@@ -34,18 +34,41 @@ double minor_sigma(const FootprintPair& fp) {
 }
 
 // The confusion of caustics (ALGORITHM.md 3.6): seen from a first specular hit at p the
-// luminaire spans asin(R / distance), so rays from all of it meet there and leave in a cone,
-// carried as direction differentials of one sigma of its disc.
-RayDifferentials confusion_cone(const SphereLuminaire& l, Vec3 p, Vec3 d) {
-    double sin_b = std::min(1.0, l.radius / length(p - l.center));
-    double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
-    auto e = across(d);
+// luminaire spans an angle, so rays from all of it meet there and leave in a cone, carried as
+// direction differentials of one sigma of its disc.
+RayDifferentials confusion_cone(const PencilSource& source, Vec3 p, Vec3 d) {
     RayDifferentials r;
-    r.dd = {e[0] * sigma, e[1] * sigma};
+    auto e = source.cone_sigma(p, d);
+    r.dd = {e[0], e[1]};
     return r;
 }
 
 }  // namespace
+
+FootprintPair PencilSource::disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const {
+    double to_apex = length(apex - origin);
+    if (!lambertian)
+        return confusion_disc(axis, n, tau, std::min(1.0, radius / std::max(to_apex, radius)));
+    // A patch point at offset e from the origin is seen through the apex at offset
+    // -e_perp tau / to_apex on the receiver (across the axis), then laid on its plane.
+    auto through = [&](Vec3 e) {
+        Vec3 perp = e - axis * dot(e, axis);
+        return footprint_on_plane(axis, perp / std::max(to_apex, 1e-300), tau, n);
+    };
+    return {through(patch_a), through(patch_b)};
+}
+
+std::array<Vec3, 2> PencilSource::cone_sigma(Vec3 p, Vec3 d) const {
+    double dist = length(p - origin);
+    if (!lambertian) {
+        double sin_b = std::min(1.0, radius / dist);
+        double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
+        auto e = across(d);
+        return {e[0] * sigma, e[1] * sigma};
+    }
+    auto angular = [&](Vec3 e) { return (e - d * dot(e, d)) * (0.5 / std::max(dist, 1e-300)); };
+    return {angular(patch_a), angular(patch_b)};
+}
 
 // A pencil in flight after its first hit: the axial ray, its paraxial differentials, and
 // (for light from the luminaire through specular surfaces) the confusion pair.
@@ -103,13 +126,13 @@ struct PencilTracer::BranchProbe {
 
 PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
                            const RenderSettings& options, const LightPassTuning& tuning,
-                           size_t light_index, double diffuse_rays, double shoot_probability,
-                           const Frame& grid)
+                           size_t light_index, const PencilSource& source, double diffuse_rays,
+                           double shoot_probability, const Frame& grid)
     : scene_(scene),
       sides_(maps.sides()),
       options_(options),
       tuning_(tuning),
-      light_(scene.luminaires()[light_index]),
+      source_(source),
       grid_(grid),
       light_index_(light_index),
       diffuse_rays_(std::max(1.0, diffuse_rays)),
@@ -155,9 +178,10 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
     SampleOutcome out;
     Sink sink{rng, list, tally, out};
     Pencil pencil = make_pencil(grid_, cell.u, cell.v, cell.cu, cell.cv);
-    Rgb cell_power = light_.power * (cell.cu * cell.cv);
+    Rgb cell_power = source_.cell_power(pencil.axis, cell.cu, cell.cv);
+    if (max_component(cell_power) <= 0) return out;  // behind a one-sided luminaire
 
-    Ray ray{light_.center, pencil.axis, INFINITY};
+    Ray ray{source_.origin, pencil.axis, INFINITY};
     Hit hit = scene_.intersect(ray, kLightQuery);
     ++tally.rays.light;
     if (!hit.hit_surface()) return out;
@@ -190,7 +214,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
         beam.pencil.dd = {pencil.du, pencil.dv};
         beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
         if (options_.confusion) {
-            beam.confusion = confusion_cone(light_, hit.p, ray.direction);
+            beam.confusion = confusion_cone(source_, hit.p, ray.direction);
             beam.has_confusion = true;
         }
         scatter_specular(beam, hit, sink);
@@ -267,15 +291,14 @@ struct PencilTracer::Chord {
     }
 };
 
-PencilTracer::Confusion PencilTracer::confusion_at(const Chord& chord, Vec3 p) const {
+FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const {
     Vec3 apex = chord.exit;
     double tau = length(p - chord.exit);
     if (tuning_.chord_midpoint) {
         apex = (chord.entry + chord.exit) * 0.5;
         tau = std::min(length(p - apex), kContactHardening * tau);
     }
-    double to_apex = length(apex - light_.center);
-    return {tau, std::min(1.0, light_.radius / std::max(to_apex, light_.radius))};
+    return source_.disc(apex, axis, n, tau);
 }
 
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
@@ -296,19 +319,19 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         int map = sides_.map_index(h.surface, side);
         if (map < 0) return false;
         Vec3 n = side == kFront ? h.ng : -h.ng;
-        double t = length(h.p - light_.center);
+        double t = length(h.p - source_.origin);
         const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
                                       footprint_on_plane(axis, dv, t, n)};
         if (occluded_line) {
             FootprintPair fp = pencil_fp, disc;
             bool has_disc = false;
             if (options_.confusion) {
-                auto [tau, sin_beta] = confusion_at(chord, h.p);
+                disc = confusion_at(chord, h.p, axis, n);
                 if (options_.confusion_kernel == ConfusionKernel::Disc) {
-                    disc = confusion_disc(axis, n, tau, sin_beta);
                     has_disc = true;
                 } else {
-                    fp = combine_footprints(fp, confusion_footprint(axis, n, tau, sin_beta), n);
+                    // The Gaussian of the disc's variance: sigma is half the semi-axis.
+                    fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
                 }
             }
             bool negate = options_.shadow_form == ShadowForm::Negative;
@@ -356,8 +379,8 @@ double PencilTracer::disc_texels(const Hit& h, Vec3 dir, const Chord& chord) con
     double texel = texel_size_[size_t(map)];
     if (!(texel > 0) || !std::isfinite(texel)) return 0;
     Vec3 n = side == kFront ? h.ng : -h.ng;
-    auto [tau, sin_beta] = confusion_at(chord, h.p);
-    return minor_sigma(confusion_footprint(dir, n, tau, sin_beta)) / texel;
+    FootprintPair disc = confusion_at(chord, h.p, dir, n);
+    return minor_sigma({disc.a * 0.5, disc.b * 0.5}) / texel;
 }
 
 namespace {
@@ -371,7 +394,7 @@ void widen(double& widest, double measure) {
 
 Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, PathHasher& path,
                               double& kernel_texels, double& confusion_texels, Tally& tally) const {
-    Hit hit = scene_.intersect(Ray{light_.center, dir, INFINITY}, kLightQuery);
+    Hit hit = scene_.intersect(Ray{source_.origin, dir, INFINITY}, kLightQuery);
     ++tally.rays.light;
     path.surface(hit.surface);
     if (!hit.hit_surface()) return hit;
@@ -412,7 +435,7 @@ PencilTracer::BranchProbe PencilTracer::follow_strongest_branch(const Hit& first
     if (pencil) diff.dd = {pencil->du, pencil->dv};
     diff = transfer(diff, d, first.t, first.ng);
     RayDifferentials conf;
-    if (options_.confusion) conf = confusion_cone(light_, first.p, dir);
+    if (options_.confusion) conf = confusion_cone(source_, first.p, dir);
     for (int k = 0; k < kMaxSpecularEvents && hit.hit_surface(); ++k) {
         const Material& m = scene_.material_of(hit.surface);
         const Surface& surf = scene_.surface(hit.surface);

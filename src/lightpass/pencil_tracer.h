@@ -83,12 +83,49 @@ struct Probe {
     int orientation = 0;
 };
 
+// Where one grid of pencils starts and what it carries: a sphere luminaire's centre, or one
+// patch of a planar luminaire (light_pass.cpp, pencil_sources; ALGORITHM.md 3.6 and the
+// paper's slices of a polygonal source). Its confusion is what the luminaire, or the patch,
+// looks like from an occluder point: a sphere's cone, or the uniform ellipse with the patch's
+// second moments (exact for a disc, the nearest ellipse for a parallelogram or triangle).
+struct PencilSource {
+    Vec3 origin;
+    Rgb power{0.0};  // emitted by this source in all
+    bool lambertian = false;
+    Vec3 normal{0, 0, 1};  // the emitting face (lambertian)
+    bool two_sided = false;
+    double radius = 0;      // sphere
+    Vec3 patch_a, patch_b;  // lambertian: the patch's ellipse, semi-axis vectors in its plane
+    uint64_t key = 0;       // the sampling streams' key: differs between the sources
+
+    // Power of the direction cell of extent (cu, cv) of the equal-area sphere grid whose
+    // centre is `axis` (its solid angle is 4 pi cu cv).
+    Rgb cell_power(Vec3 axis, double cu, double cv) const {
+        if (!lambertian) return power * (cu * cv);
+        double c = dot(axis, normal);
+        if (two_sided) return power * (2 * std::abs(c) * cu * cv);
+        return c > 0 ? power * (4 * c * cu * cv) : Rgb(0.0);
+    }
+    bool emits(Vec3 axis) const { return !lambertian || two_sided || dot(axis, normal) > 0; }
+    // The confusion disc on the plane with normal n of a receiver `tau` behind `apex` along
+    // `axis`: the source seen through the apex (pencil.h, confusion_disc).
+    struct FootprintPair disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const;
+    // The same source's angular extent seen from p across direction d, as one-sigma direction
+    // differentials (the confusion of caustics).
+    std::array<Vec3, 2> cone_sigma(Vec3 p, Vec3 d) const;
+};
+
+// The sources of luminaire `e`: a sphere's centre, or `patches` x `patches` patches of a
+// planar luminaire (0: the default, 3), pencil_sources.cpp.
+std::vector<PencilSource> pencil_sources(const Emitter& e, int patches);
+
 class PencilTracer {
   public:
-    // `grid` turns the direction grid's pole (light_pass.cpp, grid_frame).
+    // `grid` turns the direction grid's pole (light_pass.cpp, grid_frame). The pencils start
+    // at `source`; their deposits go to luminaire `light_index`'s maps.
     PencilTracer(const TraceableScene& scene, MapSets& maps, const RenderSettings& options,
-                 const LightPassTuning& tuning, size_t light_index, double diffuse_rays,
-                 double shoot_probability, const Frame& grid = Frame());
+                 const LightPassTuning& tuning, size_t light_index, const PencilSource& source,
+                 double diffuse_rays, double shoot_probability, const Frame& grid = Frame());
 
     // The exact ray at the centre of the cell centred at (u, v) of extent (cu, cv), followed
     // through every crossing and along the strongest branch of any specular chain, with its
@@ -100,7 +137,7 @@ class PencilTracer {
     // Traces one cell; its deposits go to `list`, its rays and counts to `tally`.
     SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
 
-    const SphereLuminaire& light() const { return light_; }
+    const PencilSource& source() const { return source_; }
     // The direction at (u, v) of the luminaire's grid.
     Vec3 direction(double u, double v) const { return grid_.to_world(sphere_direction(u, v)); }
 
@@ -108,13 +145,9 @@ class PencilTracer {
     struct Beam;
     struct Sink;
     struct Chord;
-    // A shadow line's confusion cone at receiver point p (ALGORITHM.md 3.6): the distance tau
-    // from its apex on `chord` (the rule is argued in pencil_tracer.cpp) and the sine of the
-    // luminaire's half-angle seen from the apex.
-    struct Confusion {
-        double tau, sin_beta;
-    };
-    Confusion confusion_at(const Chord& chord, Vec3 p) const;
+    // A shadow line's confusion disc at receiver point p on the plane with normal n
+    // (ALGORITHM.md 3.6), from its apex on `chord` (the rule is argued in pencil_tracer.cpp).
+    struct FootprintPair confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const;
     class PathHasher;
     struct BranchProbe;
 
@@ -148,7 +181,7 @@ class PencilTracer {
     const SidedMaps& sides_;
     const RenderSettings& options_;
     const LightPassTuning& tuning_;
-    const SphereLuminaire& light_;
+    PencilSource source_;
     Frame grid_;
     size_t light_index_;
     double diffuse_rays_;

@@ -23,7 +23,7 @@ bool inside_closed(const TraceableScene& scene, int surface, Vec3 x) {
 std::array<bool, 2> lit_sides(const TraceableScene& scene, int i) {
     const Surface& s = scene.surface(i);
     std::array<bool, 2> lit{false, false};
-    for (const SphereLuminaire& l : scene.luminaires()) {
+    for (const Emitter& l : scene.luminaires()) {
         if (s.closed) {
             lit[inside_closed(scene, i, l.center) ? kBack : kFront] = true;
         } else if (s.kind == SurfaceKind::Polygon || s.kind == SurfaceKind::Disc) {

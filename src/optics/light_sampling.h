@@ -1,13 +1,15 @@
 // What the bidirectional path tracer asks of a luminaire: emission sampling (a point on it and
 // a direction out of it, for light subpaths) and connection sampling (a point on it seen from
 // a receiver, for the s = 1 strategies), each with the densities MIS needs to weigh a path
-// that another strategy produced. One overload set per luminaire type: spheres now; a quad,
-// disc or polygon luminaire adds its own four functions and nothing else changes.
+// that another strategy produced. The sphere's functions, and the same for any emitter (planar
+// ones emit from their emitting face or faces, cosine-weighted; a two-sided one picks each
+// face with probability 1/2).
 #pragma once
 
 #include <optional>
 
 #include "core/math.h"
+#include "geometry/emitter.h"
 #include "scene/scene.h"
 
 namespace penumbra {
@@ -43,5 +45,13 @@ struct ConnectionSample {
 std::optional<ConnectionSample> sample_connection(const SphereLuminaire& l, Vec3 x, Vec2 u);
 // The area density with which sample_connection(l, x, .) picks `point` (normal `normal`).
 double connection_pdf_area(const SphereLuminaire& l, Vec3 x, Vec3 point, Vec3 normal);
+
+EmissionSample sample_emission(const Emitter& e, Vec2 u_point, Vec2 u_direction);
+double emission_pdf_area(const Emitter& e);
+// Density of direction w leaving emitter e at a point whose emitting face has normal n.
+double emission_pdf_direction(const Emitter& e, Vec3 n, Vec3 w);
+// For planar emitters the sample's normal is the face that x sees.
+std::optional<ConnectionSample> sample_connection(const Emitter& e, Vec3 x, Vec2 u);
+double connection_pdf_area(const Emitter& e, Vec3 x, Vec3 point, Vec3 normal);
 
 }  // namespace penumbra

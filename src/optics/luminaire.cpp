@@ -50,3 +50,84 @@ double sphere_configuration_factor(Vec3 x, Vec3 n, Vec3 center, double radius) {
 }
 
 }  // namespace penumbra
+
+namespace penumbra {
+
+Rgb luminaire_radiance(const Emitter& e) {
+    if (e.is_sphere()) return luminaire_radiance(e.sphere());
+    return e.power / (kPi * e.area * e.faces());
+}
+
+double polygon_irradiance(Vec3 x, Vec3 n, const std::vector<Vec3>& corners) {
+    // Clip to the half-space above the receiver's plane (Sutherland-Hodgman, one plane).
+    std::vector<Vec3> v;
+    v.reserve(corners.size() + 1);
+    const size_t k = corners.size();
+    for (size_t i = 0; i < k; ++i) {
+        Vec3 a = corners[i] - x, b = corners[(i + 1) % k] - x;
+        double ha = dot(a, n), hb = dot(b, n);
+        if (ha >= 0) v.push_back(a);
+        if ((ha >= 0) != (hb >= 0)) v.push_back(a + (b - a) * (ha / (ha - hb)));
+    }
+    if (v.size() < 3) return 0;
+    // E = (1/2) sum over edges of the angle the edge subtends times n . (unit normal of the
+    // plane through x and the edge).
+    double sum = 0;
+    for (size_t i = 0; i < v.size(); ++i) {
+        Vec3 a = v[i], b = v[(i + 1) % v.size()];
+        Vec3 c = cross(a, b);
+        double lc = length(c);
+        if (!(lc > 0)) continue;
+        double angle = std::atan2(lc, dot(a, b));
+        sum += angle * dot(c, n) / lc;
+    }
+    return 0.5 * std::abs(sum);
+}
+
+double disc_irradiance(Vec3 x, Vec3 n, Vec3 c, Vec3 m, double radius) {
+    Vec3 to = c - x;
+    double height = dot(to, n);  // of the disc's centre above the receiver's plane
+    double sin_tilt = std::sqrt(std::max(0.0, 1 - dot(n, m) * dot(n, m)));
+    double reach = radius * sin_tilt;  // how far the disc extends above and below its centre
+    if (height <= -reach) return 0;
+    if (height < reach) {
+        Emitter e;
+        e.kind = EmitterKind::Disc;
+        e.center = c;
+        e.radius = radius;
+        e.frame = Frame(m);
+        return polygon_irradiance(x, n, emitter_polygon(e));
+    }
+    // The light vector J = integral of w over the disc's solid angle, E = n . J. With h the
+    // point's distance from the disc's plane and a from its axis:
+    //   along the axis, towards the disc: pi F_par, F_par = (1 - (h^2 + a^2 - R^2) / D) / 2;
+    //   across it, towards the axis: pi F_perp, F_perp = h / (2 a) ((h^2 + a^2 + R^2) / D - 1);
+    // with D = sqrt((h^2 + a^2 + R^2)^2 - 4 a^2 R^2) (the configuration factors of elements
+    // parallel and perpendicular to a disc).
+    double hs = dot(to, m);
+    Vec3 axis = m * (hs > 0 ? 1.0 : -1.0);  // from the point's side towards the plane
+    double h = std::abs(hs);
+    Vec3 radial = to - m * hs;  // across the axis, from the point towards it
+    double a = length(radial);
+    double r2 = radius * radius, s = h * h + a * a + r2;
+    double d = std::sqrt(std::max(0.0, s * s - 4 * a * a * r2));
+    if (!(d > 0)) return 0;
+    double f_par = 0.5 * (1 - (h * h + a * a - r2) / d);
+    double j = kPi * f_par * dot(axis, n);
+    if (a > 1e-12 * (h + radius)) {
+        // (s / d - 1) without cancellation: (s^2 - d^2) / (d (s + d)) = 4 a^2 R^2 / (d (s + d)).
+        double f_perp = h / (2 * a) * (4 * a * a * r2 / (d * (s + d)));
+        j += kPi * f_perp * dot(radial / a, n);
+    }
+    return std::max(0.0, j);
+}
+
+Rgb unoccluded_irradiance(const Emitter& e, Vec3 x, Vec3 n) {
+    if (e.is_sphere()) return unoccluded_irradiance(e.sphere(), x, n);
+    if (!e.two_sided && dot(x - e.center, e.frame.n) <= 0) return Rgb(0.0);
+    double f = e.kind == EmitterKind::Disc ? disc_irradiance(x, n, e.center, e.frame.n, e.radius)
+                                           : polygon_irradiance(x, n, e.vertices);
+    return luminaire_radiance(e) * f;
+}
+
+}  // namespace penumbra

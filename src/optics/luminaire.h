@@ -1,10 +1,13 @@
-// Spherical luminaires: radiance, cone (solid-angle) sampling for next-event estimation, and
-// the closed-form unoccluded irradiance the eye pass adds analytically (ALGORITHM.md 2).
+// Luminaires' radiance, cone (solid-angle) sampling of spheres for next-event estimation, and
+// the closed-form unoccluded irradiance the eye pass adds analytically (ALGORITHM.md 2), for
+// spheres and for the planar emitters (quad, disc, polygon). Solid-angle sampling of planar
+// emitters is optics/area_light.h's.
 #pragma once
 
 #include <optional>
 
 #include "core/math.h"
+#include "geometry/emitter.h"
 #include "scene/scene.h"
 
 namespace penumbra {
@@ -44,5 +47,25 @@ inline Rgb unoccluded_irradiance(const SphereLuminaire& l, Vec3 x, Vec3 n) {
     double f = sphere_configuration_factor(x, n, l.center, l.radius);
     return l.power * (f / (4 * kPi * l.radius * l.radius));
 }
+
+// Radiance of an emitting face: a sphere's, or power / (pi area faces) for a planar emitter.
+Rgb luminaire_radiance(const Emitter& e);
+// Radiance leaving the emitter at a point with outward normal `n` in direction `w` (unit): the
+// face's radiance where it emits that way, black on a one-sided emitter's back.
+inline Rgb emitted_radiance(const Emitter& e, Vec3 w) {
+    return e.emits_toward(w) ? luminaire_radiance(e) : Rgb(0.0);
+}
+
+// Exact irradiance at (x, n) from a uniform Lambertian polygon of radiance 1 (Lambert's
+// formula, pi times the configuration factor), clipped at the receiver's horizon; corners in
+// order, either winding.
+double polygon_irradiance(Vec3 x, Vec3 n, const std::vector<Vec3>& corners);
+// The same for a disc (centre c, unit normal m, radius R): the closed form of its light vector
+// where the disc lies wholly above the horizon, an area-matched 256-gon where it straddles it.
+double disc_irradiance(Vec3 x, Vec3 n, Vec3 c, Vec3 m, double radius);
+
+// Unoccluded irradiance at (x, n) from any emitter. A receiver behind a one-sided planar
+// emitter's plane gets nothing.
+Rgb unoccluded_irradiance(const Emitter& e, Vec3 x, Vec3 n);
 
 }  // namespace penumbra

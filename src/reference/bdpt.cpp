@@ -15,7 +15,7 @@ Context::Context(const TraceableScene& s, const Camera& cam) : scene(s), camera(
     double tan_half = std::tan(0.5 * cam.fov_degrees * kPi / 180);
     film_area = 4 * tan_half * tan_half * double(cam.width) / double(cam.height);
     double total = 0;
-    for (const SphereLuminaire& l : s.luminaires()) {
+    for (const Emitter& l : s.luminaires()) {
         total += max_component(l.power);
         cdf_.push_back(total);
         radiance_.push_back(luminaire_radiance(l));
@@ -80,7 +80,7 @@ double pdf_direction(const Context& c, const Vertex& v, const Vertex* from, Vec3
         case VertexKind::Camera:
             return c.camera_pdf(w);
         case VertexKind::Light:
-            return emission_pdf_direction(v.hit.ng, w);
+            return emission_pdf_direction(c.scene.luminaires()[size_t(v.luminaire)], v.hit.ng, w);
         case VertexKind::Surface: {
             // Two-sided Lambertian: reflection to the side the path arrived on.
             Vec3 n = dot(v.hit.ng, from->p() - v.p()) >= 0 ? v.hit.ng : -v.hit.ng;
@@ -156,7 +156,7 @@ double mis_weight(const Context& c, const Vertex* light, int s, const Vertex* ey
     }
     pe[size_t(k)] = 1;  // the pinhole
     const Vertex& x0 = x(0);
-    const SphereLuminaire& lum = c.scene.luminaires()[size_t(x0.luminaire)];
+    const Emitter& lum = c.scene.luminaires()[size_t(x0.luminaire)];
     double origin = c.luminaire_probability(x0.luminaire) * emission_pdf_area(lum);
     double connect = c.luminaire_probability(x0.luminaire) *
                      connection_pdf_area(lum, x(1).p(), x0.p(), x0.hit.ng);
@@ -219,8 +219,12 @@ void random_walk(const Context& c, std::vector<Vertex>& path, Ray ray, Rgb beta,
             ++(events == 0 ? counts.camera : counts.bounce);
         if (!hit.hit_anything()) return;
         if (hit.hit_luminaire()) {
-            if (radiance)
-                bdpt::extend(c, path, bdpt::light_vertex(c, hit.luminaire, hit.p, hit.ng, beta));
+            // The face the walk arrived at; a one-sided emitter's back is black and absorbs,
+            // and no other strategy makes a light vertex there.
+            const Emitter& e = c.scene.luminaires()[size_t(hit.luminaire)];
+            Vec3 face = e.planar() && dot(hit.ng, ray.direction) > 0 ? -hit.ng : hit.ng;
+            if (radiance && e.emits_toward(face))
+                bdpt::extend(c, path, bdpt::light_vertex(c, hit.luminaire, hit.p, face, beta));
             return;
         }
         bdpt::extend(c, path, bdpt::surface_vertex(c, hit, beta));
@@ -264,8 +268,8 @@ Ray ray_to_luminaire(const Context& c, const Vertex& from, const Vertex& to) {
     Vec3 dir = normalize(to.p() - from.p());
     Ray r = from.kind == VertexKind::Camera ? Ray{from.p(), dir, INFINITY}
                                             : c.scene.spawn_ray(from.hit, dir);
-    const SphereLuminaire& l = c.scene.luminaires()[size_t(to.luminaire)];
-    auto t = intersect_sphere(l.center, l.radius, r, 0.0, INFINITY);
+    const Emitter& l = c.scene.luminaires()[size_t(to.luminaire)];
+    auto t = intersect_emitter(l, r, 0.0, INFINITY);
     r.tmax = (t ? *t : length(to.p() - r.origin)) * (1 - 1e-7);
     return r;
 }
@@ -325,9 +329,10 @@ Rgb bdpt_sample(const Context& c, double px, double py, Rng& rng, const BdptSett
         double p0 = c.luminaire_probability(l) * e.pdf_area;
         Rgb le = c.radiance(l) / p0;
         light.push_back(bdpt::light_vertex(c, l, e.point, e.normal, le));
-        // Cosine-weighted emission: Le cos / pdf_direction = Le pi.
-        random_walk(c, light, c.scene.spawn_ray(light[0].hit, e.direction), le * kPi, false,
-                    size_t(st.max_depth) + 1, rng, st, counts);
+        // Cosine-weighted emission: Le cos / pdf_direction (Le pi from one face).
+        double cos_over_pdf = dot(e.normal, e.direction) / e.pdf_direction;
+        random_walk(c, light, c.scene.spawn_ray(light[0].hit, e.direction), le * cos_over_pdf,
+                    false, size_t(st.max_depth) + 1, rng, st, counts);
     }
 
     Rgb own(0.0);

@@ -292,8 +292,10 @@ TEST(Bdpt, MirrorRingNephroidCuspIsAtTheParaxialFocus) {
 // come from camera random walks that ended on the luminaire through diffuse, mirror and glass
 // vertices; each strategy's subpaths are rebuilt from the same points with extend() (the
 // densities the walks record) and weighed by mis_weight (the densities connections recompute).
-TEST(Bdpt, MisWeightsOfAllStrategiesSumToOne) {
+// A floor and a ceiling, a glass ball and a mirror wall, under `light`.
+Scene mis_scene(const Luminaire& light) {
     Scene s = testing::lit_floor(0.6, {0.3, 1.6, 0.2}, 0.4, Rgb(50.0), 16);
+    s.luminaires = {light};
     s.camera.position = Vec3(0, 1.5, 3);
     s.camera.look_at = Vec3(0, 0.5, 0);
     s.camera.up = Vec3(0, 1, 0);
@@ -304,6 +306,10 @@ TEST(Bdpt, MisWeightsOfAllStrategiesSumToOne) {
         Shape{QuadShape{{Vec3(-3, 0, -1), Vec3(-3, 2, -1), Vec3(3, 2, -1), Vec3(3, 0, -1)}}, 2,
               "mirror"});
     s.shapes.push_back(Shape{testing::floor_quad(3, 2.5), 0, "ceiling"});
+    return s;
+}
+
+void expect_mis_weights_sum_to_one(const Scene& s) {
     TraceableScene ts(s);
     bdpt::Context ctx(ts, s.camera);
     PinholeCamera cam(s.camera);
@@ -370,6 +376,49 @@ TEST(Bdpt, MisWeightsOfAllStrategiesSumToOne) {
     EXPECT_GE(paths, 100);
     EXPECT_GT(with_delta, 10);
     EXPECT_GT(multi, 50);
+}
+
+TEST(Bdpt, MisWeightsOfAllStrategiesSumToOne) {
+    expect_mis_weights_sum_to_one(mis_scene(SphereLuminaire{{0.3, 1.6, 0.2}, 0.4, Rgb(50.0)}));
+}
+
+// The same under planar luminaires: a rectangle (spherical-rectangle connections), a
+// two-sided disc (area-sampled connections, either face) and a triangle.
+TEST(Bdpt, MisWeightsSumToOneUnderPlanarLuminaires) {
+    const Luminaire lights[] = {
+        QuadLuminaire{{Vec3(-0.2, 1.6, -0.2), Vec3(0.6, 1.6, -0.2), Vec3(0.6, 1.6, 0.5),
+                       Vec3(-0.2, 1.6, 0.5)},
+                      Rgb(50.0),
+                      false},
+        DiscLuminaire{{0.3, 1.6, 0.2}, normalize(Vec3(0.3, -1, 0)), 0.4, Rgb(50.0), true},
+        PolygonLuminaire{
+            {Vec3(-0.6, 1.6, -0.5), Vec3(0.3, 1.7, 0.9), Vec3(1.1, 1.6, -0.4)}, Rgb(50.0), false},
+    };
+    for (const Luminaire& l : lights) expect_mis_weights_sum_to_one(mis_scene(l));
+}
+
+// Bdpt and the path tracer agree under a ceiling panel and under a two-sided disc.
+TEST(Bdpt, EqualsThePathTracerUnderPlanarLuminaires) {
+    const Luminaire lights[] = {
+        QuadLuminaire{
+            {Vec3(0.3, 2.2, 0), Vec3(1.3, 2.2, 0), Vec3(1.3, 2.2, 0.6), Vec3(0.3, 2.2, 0.6)},
+            Rgb(60.0),
+            false},
+        DiscLuminaire{{0.8, 2.0, 0.3}, normalize(Vec3(-0.4, -1, 0)), 0.35, Rgb(60.0), true},
+    };
+    for (const Luminaire& l : lights) {
+        Scene s = diffuse_scene(24);
+        s.luminaires = {l};
+        Image path = render_with(s, Method::Path, 2048);
+        Image bd = render_with(s, Method::Bdpt, 512);
+        BlockComparison c = compare_blocks(bd, path, 4);
+        std::printf(
+            "planar luminaire: image means differ by %.4f, worst 4x4 block by %.4f (%d blocks)\n",
+            c.mean_rel, c.worst, c.blocks);
+        ASSERT_GT(c.blocks, 24);
+        EXPECT_LT(c.mean_rel, 0.01);
+        EXPECT_LT(c.worst, 0.05);
+    }
 }
 
 }  // namespace

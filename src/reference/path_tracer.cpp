@@ -1,6 +1,7 @@
 #include "reference/path_tracer.h"
 
 #include "geometry/shapes.h"
+#include "optics/area_light.h"
 #include "optics/bsdf.h"
 #include "optics/luminaire.h"
 
@@ -10,28 +11,30 @@ namespace {
 
 double power_heuristic(double a, double b) { return a * a / (a * a + b * b); }
 
-// Next-event estimation at a diffuse point: one cone sample per luminaire.
+// Next-event estimation at a diffuse point: one sample per luminaire, uniform in its solid
+// angle (uniform in area for discs), weighed against cosine sampling by the power heuristic.
 Rgb direct_light(const TraceableScene& scene, const Hit& hit, Vec3 n, Rgb albedo, Rng& rng,
                  RayCounts& counts, uint64_t* by_surface) {
     Rgb sum(0.0);
-    for (const SphereLuminaire& l : scene.luminaires()) {
-        auto cone = sphere_cone(l, hit.p);
+    for (const Emitter& l : scene.luminaires()) {
         Vec2 u = rng.uniform2();  // drawn even when unused, so streams stay aligned
-        if (!cone) continue;
-        ConeSample cs = sample_sphere_cone(l, *cone, u);
-        double cos = dot(cs.direction, n);
+        auto ls = sample_light(l, hit.p, u);
+        if (!ls) continue;
+        double cos = dot(ls->direction, n);
         if (cos <= 0) continue;
+        Rgb le = emitted_radiance(l, -ls->direction);
+        if (max_component(le) <= 0) continue;
         // Keep the sampled direction and stop just before the luminaire along it (aiming at
         // a target point instead would bend grazing samples into the sphere's silhouette).
-        Ray shadow = scene.spawn_ray(hit, cs.direction);
-        auto t_light = intersect_sphere(l.center, l.radius, shadow, 0.0, INFINITY);
-        shadow.tmax = (t_light ? *t_light : cs.distance) * (1 - 1e-7);
+        Ray shadow = scene.spawn_ray(hit, ls->direction);
+        auto t_light = intersect_emitter(l, shadow, 0.0, INFINITY);
+        shadow.tmax = (t_light ? *t_light : ls->distance) * (1 - 1e-7);
         ++counts.shadow;
         if (by_surface) ++by_surface[hit.surface];
         if (scene.occluded(shadow)) continue;
         double bsdf_pdf = cos * kInvPi;
-        double w = power_heuristic(cs.pdf, bsdf_pdf);
-        sum += albedo * kInvPi * luminaire_radiance(l) * (cos * w / cs.pdf);
+        double w = power_heuristic(ls->pdf, bsdf_pdf);
+        sum += albedo * kInvPi * le * (cos * w / ls->pdf);
     }
     return sum;
 }
@@ -50,13 +53,13 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng, con
         ++(depth == 0 ? counts.camera : counts.bounce);
         if (!hit.hit_anything()) break;
         if (hit.hit_luminaire()) {
-            const SphereLuminaire& l = scene.luminaires()[size_t(hit.luminaire)];
+            const Emitter& l = scene.luminaires()[size_t(hit.luminaire)];
             double w = 1;
             if (!specular) {
-                auto cone = sphere_cone(l, prev_point);
-                if (cone) w = power_heuristic(bsdf_pdf, 1 / cone->solid_angle());
+                double pdf = light_pdf(l, prev_point, hit.p, hit.ng);
+                if (pdf > 0) w = power_heuristic(bsdf_pdf, pdf);
             }
-            radiance += beta * luminaire_radiance(l) * w;
+            radiance += beta * emitted_radiance(l, -ray.direction) * w;
             break;  // luminaires absorb what reaches them
         }
         if (depth >= s.max_depth) break;

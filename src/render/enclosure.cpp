@@ -50,8 +50,7 @@ std::string shape_name(const TraceableScene& scene, int surface) {
 }
 
 // The closed opaque shape that holds luminaire `l` with the camera outside, or -1.
-int enclosing_closed_shape(const TraceableScene& scene, const SphereLuminaire& l,
-                           const Camera& camera) {
+int enclosing_closed_shape(const TraceableScene& scene, const Emitter& l, const Camera& camera) {
     std::map<int, std::vector<int>> shapes;
     std::map<int, bool> candidate;
     for (size_t i = 0; i < scene.surfaces().size(); ++i) {
@@ -79,7 +78,7 @@ int enclosing_closed_shape(const TraceableScene& scene, const SphereLuminaire& l
 constexpr int kWalkGrid = 128;  // kWalkGrid^2 walks, one per stratum of directions
 constexpr int kWalkBounces = 12;
 
-std::optional<std::vector<int>> sealed_by(const TraceableScene& scene, const SphereLuminaire& l,
+std::optional<std::vector<int>> sealed_by(const TraceableScene& scene, const Emitter& l,
                                           const Camera& camera, int threads) {
     const size_t walks = size_t(kWalkGrid) * kWalkGrid;
     std::atomic<bool> open{false};
@@ -124,7 +123,7 @@ std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
     std::vector<EnclosedLuminaire> out;
     const auto& lights = scene.luminaires();
     for (size_t li = 0; li < lights.size(); ++li) {
-        const SphereLuminaire& l = lights[li];
+        const Emitter& l = lights[li];
         if (int s = enclosing_closed_shape(scene, l, camera); s >= 0) {
             out.push_back({int(li), {shape_name(scene, s)}, true});
             continue;

@@ -8,6 +8,7 @@
 #include "io/image_io.h"
 #include "io/scene_parser.h"
 #include "render/render.h"
+#include "tests/luminaire_mask.h"
 #include "tests/test_scenes.h"
 
 namespace penumbra {
@@ -42,21 +43,7 @@ Scene closed_room(int size) {
     return s;
 }
 
-// Error over the pixels that do not see the luminaire anywhere in their footprint: its edge
-// is anti-aliased by a handful of eye samples in the two-pass render and by a thousand
-// paths in the reference, a difference that says nothing about the transport.
-ImageError compare_off_luminaire(const Scene& s, const Image& a, const Image& b) {
-    TraceableScene ts(s);
-    PinholeCamera cam(s.camera);
-    Image ma = a, mb = b;
-    for (int y = 0; y < a.height; ++y)
-        for (int x = 0; x < a.width; ++x)
-            for (double dy : {0.0, 0.5, 1.0})
-                for (double dx : {0.0, 0.5, 1.0})
-                    if (ts.intersect(cam.ray(x + dx, y + dy)).hit_luminaire())
-                        ma.at(x, y) = mb.at(x, y) = Vec3(0.0);
-    return compare_images(ma, mb);
-}
+using testing::compare_off_luminaire;
 
 TEST(FullTransport, ClosedRoomInterreflectionMatchesThePathTracer) {
     Scene s = closed_room(40);

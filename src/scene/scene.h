@@ -38,13 +38,36 @@ struct Material {
 };
 
 // A uniformly emitting diffuse sphere; `power` is the total emitted flux (RGB watts), so its
-// radiance is power / (4 pi^2 R^2). Quad and disc luminaires join this variant later.
+// radiance is power / (4 pi^2 R^2).
 struct SphereLuminaire {
     Vec3 center;
     double radius = 0.1;
     Rgb power{100.0};
 };
-using Luminaire = std::variant<SphereLuminaire>;
+// Planar Lambertian luminaires. Each emits from one face, the one its winding normal points
+// to, with radiance power / (pi area); `two_sided` emits from both faces, power split between
+// them. The other face of a one-sided luminaire is black.
+// A convex planar quad, corners in order; it emits toward (c1 - c0) x (c3 - c0).
+struct QuadLuminaire {
+    std::array<Vec3, 4> corners;
+    Rgb power{100.0};
+    bool two_sided = false;
+};
+// A disc emitting toward `normal` (unit).
+struct DiscLuminaire {
+    Vec3 center;
+    Vec3 normal{0, -1, 0};
+    double radius = 0.5;
+    Rgb power{100.0};
+    bool two_sided = false;
+};
+// A convex planar polygon, vertices in order; it emits toward (v1 - v0) x (v2 - v0).
+struct PolygonLuminaire {
+    std::vector<Vec3> vertices;
+    Rgb power{100.0};
+    bool two_sided = false;
+};
+using Luminaire = std::variant<SphereLuminaire, QuadLuminaire, DiscLuminaire, PolygonLuminaire>;
 
 struct SphereShape {
     Vec3 center;
