@@ -118,6 +118,7 @@ struct CellEvent {
     uint8_t level = 0;
     SpotKind kind = SpotKind::EdgeAdded;
     bool gradual = false;
+    bool caustic = false;  // on a specular path: widens back over `caustic_grading`
 };
 
 // The pole of a luminaire's direction grid. The grid is uniform in cos theta, so near its
@@ -162,11 +163,13 @@ class RefinementField {
     };
 
     // `long_grading` and `short_grading`: cells over which kernels widen back, for events
-    // that need it gradual and for those that do not.
-    RefinementField(Grid g, double long_grading, double short_grading, int max_level)
+    // that need it gradual and for those that do not; `caustic_grading` for caustics.
+    RefinementField(Grid g, double long_grading, double short_grading, double caustic_grading,
+                    int max_level)
         : grid_(g),
           long_(std::max(1e-9, long_grading)),
           short_(std::max(1e-9, short_grading)),
+          caustic_(std::max(1e-9, caustic_grading)),
           max_level_(max_level) {}
 
     void build(std::vector<CellEvent> events, int threads) {
@@ -208,7 +211,8 @@ class RefinementField {
                 const CellEvent& e = events_[grid_.wrapped(ii, j + dj)];
                 if (!e.level) continue;
                 double f = std::ldexp(1.0, -int(e.level));
-                out.push_back({ii + 0.5, j + dj + 0.5, f * f, e.gradual ? long_ : short_, e.kind});
+                double grading = e.caustic ? caustic_ : e.gradual ? long_ : short_;
+                out.push_back({ii + 0.5, j + dj + 0.5, f * f, grading, e.kind});
             }
         }
         return out;
@@ -240,10 +244,10 @@ class RefinementField {
     int max_level() const { return max_level_; }
 
   private:
-    int reach() const { return int(std::ceil(std::max(long_, short_))) + 1; }
+    int reach() const { return int(std::ceil(std::max({long_, short_, caustic_}))) + 1; }
 
     Grid grid_;
-    double long_, short_;
+    double long_, short_, caustic_;
     int max_level_;
     std::vector<CellEvent> events_;
     std::vector<uint8_t> near_;
@@ -328,6 +332,7 @@ struct CellProbe {
     bool edge = false;
     float confusion_texels = 0;
     bool gradual = false;
+    bool specular = false;  // the centre's or a corner's path goes through mirrors or glass
 };
 
 // The probe at every sampled cell's centre; its rays are counted in `rows`.
@@ -422,6 +427,7 @@ void mark_edges(Grid grid, std::vector<CellProbe>& cells, const std::vector<Path
             double c = cell.edge ? conf[grid.index(int(i), j)] : 0.0;
             if (c >= options.refine_texels && c < tuning.sharp_confusion * options.refine_texels)
                 cell.cap = uint8_t(std::min(int(cell.cap) + extra, options.max_refine));
+            cell.specular = specular;
             cell.gradual = specular || options.shadow_form == ShadowForm::Negative ||
                            c >= tuning.gradual_confusion * options.refine_texels;
         }
@@ -449,7 +455,7 @@ std::vector<CellEvent> events_of(Grid grid, const std::vector<CellProbe>& cells,
                                           fold(c, ii, j - 1) || fold(c, ii, j + 1));
             if (!c.edge && !focus) continue;
             events[k] = {c.cap, c.edge ? SpotKind::EdgeAdded : SpotKind::FocusAdded,
-                         c.gradual || focus};
+                         c.gradual || focus, c.specular || focus};
         }
     });
     return events;
@@ -552,7 +558,16 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         PencilTracer tracer(scene, maps, options, tuning, li, sg.source,
                             diffuse_hits * shoot * double(sg.sources), shoot, frame);
         std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
+        // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its
+        // caustics' kernels widen back over as many of the luminaire's cells, the same angle.
+        // (Caustics only: shadow edges keep their gradings, which the ratio form's O / U
+        // relies on patch by patch; widening them over fewer cells too made the pass 2.5
+        // times faster on room-panel but took a box's penumbra under a quad from 0.74% to
+        // 1.07% L1. With the caustic floor of PencilSource::confusion_scale, room-panel at 64
+        // px and 2^16 light rays: light pass 49 -> 41 s, caustic rays 550 k -> 424 k; the
+        // disc's caustic in tests/area_luminaire_test.cpp 6.2% -> 6.4% L1.)
         RefinementField field(grid, tuning.refine_grading, tuning.shadow_grading,
+                              tuning.refine_grading / std::sqrt(double(sg.sources)),
                               options.max_refine);
         bool refine = options.adaptive && options.max_refine > 0 && !deadline.expired();
         if (refine)

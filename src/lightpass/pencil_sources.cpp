@@ -148,6 +148,7 @@ std::vector<PencilSource> pencil_sources(const Emitter& e, int patches) {
                 }
         }
     }
+    for (PencilSource& s : out) s.confusion_scale = n;
     return out;
 }
 

@@ -477,8 +477,9 @@ PencilTracer::BranchProbe PencilTracer::follow_strongest_branch(const Hit& first
             double texel = texel_size_[size_t(map)];
             double sigma = minor_sigma({diff.dp[0] * k, diff.dp[1] * k}) / texel;
             // Where the confusion is wider than refine_texels, refining past it gains
-            // nothing: the deposit convolves the two, so it is never narrower.
-            double floor = minor_sigma({conf.dp[0], conf.dp[1]}) / texel;
+            // nothing: the deposit convolves the two, so it is never narrower. (A patch's
+            // deposits add up to its luminaire's, as wide as the luminaire's confusion.)
+            double floor = minor_sigma({conf.dp[0], conf.dp[1]}) * source_.confusion_scale / texel;
             sigma *= std::min(1.0, options_.refine_texels / std::max(1e-300, floor));
             if (texel > 0 && std::isfinite(texel)) found.kernel_texels = sigma;
         }

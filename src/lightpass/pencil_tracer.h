@@ -97,6 +97,12 @@ struct PencilSource {
     double radius = 0;      // sphere
     Vec3 patch_a, patch_b;  // lambertian: the patch's ellipse, semi-axis vectors in its plane
     uint64_t key = 0;       // the sampling streams' key: differs between the sources
+    // How much wider the luminaire's confusion is than this source's: the patches a side.
+    // A caustic refines until the pencil's kernel is below the luminaire's, not the patch's,
+    // confusion: the patches' deposits sum to the luminaire's image, and only the sum is
+    // seen. Shadow edges keep the patch's own disc: O / U cancels mixed widths patch by
+    // patch (light_pass.h).
+    double confusion_scale = 1;
 
     // Power of the direction cell of extent (cu, cv) of the equal-area sphere grid whose
     // centre is `axis` (its solid angle is 4 pi cu cv).
