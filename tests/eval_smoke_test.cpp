@@ -56,6 +56,7 @@ const SmokeScene kScenes[] = {
     {"plate5-crystal.json", 8e-3, 2e-1, 256, 4096, 2048},
     {"touching.json", 1.5e-3, 2e-2, 256, 1024, 0},
     {"room-spheres.json", 1.5e-3, 5e-2, 256, 2048, 0},
+    {"room-panel.json", 3e-3, 5e-2, 256, 2048, 0},  // measured 1.33e-3 when added
 };
 
 Scene thumbnail(const char* file) {
