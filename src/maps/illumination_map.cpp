@@ -95,14 +95,17 @@ double estimated_bytes(const std::vector<SurfaceMap>& levels, int sets) {
 
 // Level 0 at resolution R, then R / 2^k (rounded up) while that is 4 texels or more and the
 // grid still shrinks to at most half the texels of the level above.
-std::vector<SurfaceMap> plan_pyramid(const Surface& s, int surface, int resolution, int log2) {
-    std::vector<SurfaceMap> levels{plan_surface_map(s, surface, resolution)};
+// A mesh is segmented once for all its levels (and for every plan of its pyramid: `charts`).
+std::vector<SurfaceMap> plan_pyramid(const Surface& s, int surface, int resolution, int log2,
+                                     std::shared_ptr<const MeshCharts> charts = nullptr) {
+    std::vector<SurfaceMap> levels{plan_surface_map(s, surface, resolution, std::move(charts))};
     levels[0].log2_resolution = log2;
     if (levels[0].too_large) return levels;
     for (int k = 1; k < kMaxLevels; ++k) {
         int r = int((int64_t(resolution) + (int64_t(1) << k) - 1) >> k);
         if (r < 4) break;
-        SurfaceMap m = plan_surface_map(s, surface, r);
+        SurfaceMap m = plan_surface_map(s, surface, r, levels[0].mesh);
+        m.owns_mesh_tables = false;
         if (m.too_large || m.planned_texels > 0.5 * levels.back().planned_texels) break;
         m.log2_resolution = log2 >= 0 ? log2 - k : -1;
         levels.push_back(std::move(m));
@@ -199,13 +202,14 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         if (pick < 0) throw_over_cap(plans, surfaces, total, settings);
         std::vector<SurfaceMap>& m = plans[size_t(pick)];
         int n = m[0].log2_resolution - 1, surface = m[0].surface;
-        m = plan_pyramid(surfaces[size_t(surface)], surface, 1 << n, n);
+        m = plan_pyramid(surfaces[size_t(surface)], surface, 1 << n, n, m[0].mesh);
         ++reduced[size_t(pick)];
     }
     std::vector<SurfaceMap*> all;
     for (auto& p : plans)
         for (SurfaceMap& m : p) all.push_back(&m);
-    parallel_for(all.size(), 0, [&](size_t k) { build_tables(*all[k]); });
+    parallel_for(all.size(), 0,
+                 [&](size_t k) { build_tables(*all[k], surfaces[size_t(all[k]->surface)]); });
 
     layout->surface_map.assign(surfaces.size(), -1);
     layout->maps.resize(plans.size());
@@ -640,7 +644,7 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
                         // Partly covered texels (and their neighbours, whose effective
                         // areas they share) make the interpolant bend sharply: those lookups
                         // sum the levels too.
-                        if (area && !(area[a] == 1.0f && area[b] == 1.0f)) continue;
+                        if (area && !(cm.whole_texel(a) && cm.whole_texel(b))) continue;
                         line_on[size_t(ci)] = 1;
                         for (int q = 0; q < 3; ++q)
                             line[3 * size_t(ci) + size_t(q)] =
@@ -708,8 +712,9 @@ std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
         if (charted != &p) {
             charted = &p;
             chart_prim.assign(std::max<size_t>(1, m.charts.size()), 0);
-            for (size_t t = m.prim_chart.size(); t-- > 0;)
-                if (m.prim_chart[t] >= 0) chart_prim[size_t(m.prim_chart[t])] = int(t);
+            if (m.mesh)
+                for (int c = 0; c < m.mesh->count(); ++c)
+                    chart_prim[size_t(c)] = m.mesh->tris[size_t(m.mesh->start[size_t(c)])];
         }
         MapCoord centre{c, i + 0.5, j + 0.5};
         Vec3 x = from_map(m, centre);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <functional>
 #include <numeric>
 
 #include "core/parallel.h"
@@ -138,14 +139,6 @@ void add_border(PlanarChart& c, int piece, int q) {
     c.borders.push_back(side >= 0 ? ChartBorder{a, b} : ChartBorder{b, a});
 }
 
-int find_root(std::vector<int>& parent, int i) {
-    while (parent[size_t(i)] != i) {
-        parent[size_t(i)] = parent[size_t(parent[size_t(i)])];
-        i = parent[size_t(i)];
-    }
-    return i;
-}
-
 void plan_polygon(SurfaceMap& m, const Surface& s, double h) {
     const std::vector<Vec3>& poly = s.polygon;
     // The longest edge as the x axis: a rectangle's grid then matches its sides.
@@ -166,136 +159,330 @@ void plan_polygon(SurfaceMap& m, const Surface& s, double h) {
     m.charts.push_back(std::move(c));
 }
 
-// Tolerances of mesh charting, relative to the mesh's extent L (map_extent):
-// - a triangle whose doubled area is under 1e-14 L^2 is degenerate (no chart, no texels): it is
-//   a sliver far below any texel, and its normal would be noise;
-// - two triangles are coplanar when their normals agree to 1 - 1e-6 in cosine (0.08 degrees)
-//   and every vertex of one lies within 1e-6 L of the other's plane: flat meshes written with
-//   float coordinates pass, a tessellated sphere of a thousand facets does not.
-constexpr double kDegenerateArea = 1e-14;
-constexpr double kCoplanarCos = 1 - 1e-6;
-constexpr double kCoplanarDistance = 1e-6;
+// --- Mesh charts -----------------------------------------------------------------------------
 
-// An undirected edge between two vertex indices, as one sortable key.
-uint64_t edge_key(int a, int b) {
-    uint64_t x = uint32_t(a), y = uint32_t(b);
-    return std::min(x, y) << 32 | std::max(x, y);
+// A triangle whose doubled area is under 1e-14 L^2 (L the mesh's extent, map_extent) is
+// degenerate (no chart, no texels): a sliver far below any texel, its normal noise.
+constexpr double kDegenerateArea = 1e-14;
+// A triangle within this of its chart's plane in cosine projects at exactly its own area:
+// flat meshes written with float coordinates keep the flat charts' exact texel areas.
+constexpr double kFlatCos = 1 - 1e-9;
+// Chart outlines are simplified (Douglas-Peucker) to within this many texels: a dense
+// mesh's outline is a staircase of edges far shorter than a texel, and a kernel near it
+// should fold back across the line the staircase follows, once, not across each step.
+constexpr double kOutlineTolerance = 0.25;
+// Triangles are handed out to threads in blocks of this many.
+constexpr size_t kBlock = 1 << 16;
+
+void for_blocks(size_t count, const std::function<void(size_t, size_t)>& body) {
+    parallel_for((count + kBlock - 1) / kBlock, 0,
+                 [&](size_t b) { body(b * kBlock, std::min(count, (b + 1) * kBlock)); });
 }
 
 struct MeshNormals {
     std::vector<Vec3> normal;
-    std::vector<bool> degenerate;
+    std::vector<uint8_t> degenerate;
 };
 
 MeshNormals triangle_normals(const Surface& s, double extent) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
-    MeshNormals out{std::vector<Vec3>(tris.size()), std::vector<bool>(tris.size())};
-    for (size_t i = 0; i < tris.size(); ++i) {
-        Vec3 c = cross(verts[size_t(tris[i][1])] - verts[size_t(tris[i][0])],
-                       verts[size_t(tris[i][2])] - verts[size_t(tris[i][0])]);
-        double len = length(c);
-        out.degenerate[i] = !(len > kDegenerateArea * extent * extent);
-        out.normal[i] = out.degenerate[i] ? Vec3(0, 0, 1) : c / len;
-    }
+    MeshNormals out{std::vector<Vec3>(tris.size()), std::vector<uint8_t>(tris.size())};
+    for_blocks(tris.size(), [&](size_t b, size_t e) {
+        for (size_t i = b; i < e; ++i) {
+            Vec3 c = cross(verts[size_t(tris[i][1])] - verts[size_t(tris[i][0])],
+                           verts[size_t(tris[i][2])] - verts[size_t(tris[i][0])]);
+            double len = length(c);
+            out.degenerate[i] = !(len > kDegenerateArea * extent * extent);
+            out.normal[i] = out.degenerate[i] ? Vec3(0, 0, 1) : c / len;
+        }
+    });
     return out;
 }
 
-// Edge-connected coplanar triangles, grouped: each group's triangles in index order, the
-// groups numbered by their first triangle (a layout independent of anything else), and the
-// group of every triangle (-1 for degenerate ones).
-struct TriangleGroups {
-    std::vector<std::vector<int>> members;
-    std::vector<int> group_of;
+// The triangle across each edge (edge k from corner k to corner k + 1), or -1 where the edge
+// is used by one triangle only or by more than two (those edges are chart borders).
+std::vector<int> triangle_neighbours(const Surface& s, const MeshNormals& mn) {
+    const auto& tris = s.mesh_triangles;
+    size_t nv = s.mesh_vertices.size(), nt = tris.size();
+    // Triangles around each vertex, in index order.
+    std::vector<uint32_t> first(nv + 1, 0);
+    for (size_t t = 0; t < nt; ++t)
+        if (!mn.degenerate[t])
+            for (int k = 0; k < 3; ++k) ++first[size_t(tris[t][size_t(k)]) + 1];
+    for (size_t v = 0; v < nv; ++v) first[v + 1] += first[v];
+    std::vector<uint32_t> around(first[nv]);
+    {
+        std::vector<uint32_t> fill(first.begin(), first.end() - 1);
+        for (size_t t = 0; t < nt; ++t)
+            if (!mn.degenerate[t])
+                for (int k = 0; k < 3; ++k)
+                    around[fill[size_t(tris[t][size_t(k)])]++] = uint32_t(t);
+    }
+    std::vector<int> nb(3 * nt, -1);
+    for_blocks(nt, [&](size_t b, size_t e) {
+        for (size_t t = b; t < e; ++t) {
+            if (mn.degenerate[t]) continue;
+            for (int k = 0; k < 3; ++k) {
+                int a = tris[t][size_t(k)], c = tris[t][size_t((k + 1) % 3)];
+                int found = -1, count = 0;
+                for (uint32_t q = first[size_t(a)]; q < first[size_t(a) + 1]; ++q) {
+                    uint32_t u = around[q];
+                    if (u == t) continue;
+                    const auto& tu = tris[u];
+                    if (tu[0] == c || tu[1] == c || tu[2] == c) {
+                        found = int(u);
+                        ++count;
+                    }
+                }
+                if (count == 1) nb[3 * t + size_t(k)] = found;
+            }
+        }
+    });
+    return nb;
+}
+
+// A chart's outline as loops of vertex indices with the chart on their left: its triangles'
+// edges (in their own direction: the triangles wind counter-clockwise about the axis, which
+// their normals are within 90 degrees of) that have no neighbour in the chart, chained.
+struct Loop {
+    std::vector<int> vertices, across;
 };
 
-TriangleGroups coplanar_groups(const Surface& s, const MeshNormals& mn, double extent) {
+void chart_loops(const Surface& s, const MeshCharts& mc, const MeshNormals& mn,
+                 const std::vector<int>& nb, int c, std::vector<Loop>& loops) {
+    const auto& tris = s.mesh_triangles;
+    const double seam_cos = std::cos(kSeamDegrees * kPi / 180);
+    struct Edge {
+        int from, to, across;
+        bool operator<(const Edge& o) const {
+            return from != o.from ? from < o.from : to != o.to ? to < o.to : across < o.across;
+        }
+    };
+    std::vector<Edge> edges;  // sorted by `from`
+    for (int q = mc.start[size_t(c)]; q < mc.start[size_t(c) + 1]; ++q) {
+        int t = mc.tris[size_t(q)];
+        for (int k = 0; k < 3; ++k) {
+            int u = nb[3 * size_t(t) + size_t(k)];
+            if (u >= 0 && mc.chart_of[size_t(u)] == c) continue;
+            int across = u >= 0 && dot(mn.normal[size_t(t)], mn.normal[size_t(u)]) >= seam_cos
+                             ? mc.chart_of[size_t(u)]
+                             : -1;
+            edges.push_back(
+                {tris[size_t(t)][size_t(k)], tris[size_t(t)][size_t((k + 1) % 3)], across});
+        }
+    }
+    std::sort(edges.begin(), edges.end());
+    std::vector<uint8_t> used(edges.size(), 0);
+    for (size_t e0 = 0; e0 < edges.size(); ++e0) {
+        if (used[e0]) continue;
+        Loop loop;
+        size_t e = e0;
+        while (true) {
+            used[e] = 1;
+            loop.vertices.push_back(edges[e].from);
+            loop.across.push_back(edges[e].across);
+            int to = edges[e].to;
+            // The next unused edge from `to` (at a pinch vertex, the first in order).
+            auto it = std::lower_bound(edges.begin(), edges.end(), Edge{to, INT32_MIN, INT32_MIN});
+            size_t next = edges.size();
+            for (; it != edges.end() && it->from == to; ++it)
+                if (!used[size_t(it - edges.begin())]) {
+                    next = size_t(it - edges.begin());
+                    break;
+                }
+            if (next == edges.size()) break;  // back at the start (or an open chain)
+            e = next;
+        }
+        loops.push_back(std::move(loop));
+    }
+}
+
+MeshCharts grow_charts(const Surface& s) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
     size_t nt = tris.size();
-    // Shared edges: sort (edge key, triangle) pairs.
-    std::vector<std::pair<uint64_t, int>> edges;
-    edges.reserve(nt * 3);
-    for (size_t i = 0; i < nt; ++i) {
-        if (mn.degenerate[i]) continue;
-        for (int k = 0; k < 3; ++k)
-            edges.push_back({edge_key(tris[i][size_t(k)], tris[i][size_t((k + 1) % 3)]), int(i)});
-    }
-    std::sort(edges.begin(), edges.end());
-    std::vector<int> parent(nt);
-    std::iota(parent.begin(), parent.end(), 0);
-    auto coplanar = [&](int a, int b) {
-        const Vec3& na = mn.normal[size_t(a)];
-        if (dot(na, mn.normal[size_t(b)]) < kCoplanarCos) return false;
-        for (int k = 0; k < 3; ++k) {
-            Vec3 d = verts[size_t(tris[size_t(b)][size_t(k)])] - verts[size_t(tris[size_t(a)][0])];
-            if (std::abs(dot(d, na)) > kCoplanarDistance * extent) return false;
-        }
-        return true;
-    };
-    for (size_t k = 0; k + 1 < edges.size(); ++k) {
-        for (size_t l = k + 1; l < edges.size() && edges[l].first == edges[k].first; ++l) {
-            int a = edges[k].second, b = edges[l].second;
-            int ra = find_root(parent, a), rb = find_root(parent, b);
-            // Against the roots too, so a gently curved mesh does not chain into one chart.
-            if (ra != rb && coplanar(a, b) && coplanar(ra, rb))
-                parent[size_t(std::max(ra, rb))] = std::min(ra, rb);
+    double extent = std::max(map_extent(s), 1e-300);
+    MeshNormals mn = triangle_normals(s, extent);
+    std::vector<int> nb = triangle_neighbours(s, mn);
+    MeshCharts mc;
+    mc.chart_of.assign(nt, -1);
+    const double cos_cone = std::cos(kChartConeDegrees * kPi / 180);
+    std::vector<int> queue;
+    for (size_t seed = 0; seed < nt; ++seed) {
+        if (mn.degenerate[seed] || mc.chart_of[seed] >= 0) continue;
+        int c = mc.count();
+        Vec3 axis = mn.normal[seed];
+        mc.axis.push_back(axis);
+        mc.chart_of[seed] = c;
+        queue.assign(1, int(seed));
+        for (size_t head = 0; head < queue.size(); ++head) {
+            size_t t = size_t(queue[head]);
+            for (int k = 0; k < 3; ++k) {
+                int u = nb[3 * t + size_t(k)];
+                if (u < 0 || mc.chart_of[size_t(u)] >= 0) continue;
+                if (dot(mn.normal[size_t(u)], axis) < cos_cone) continue;
+                mc.chart_of[size_t(u)] = c;
+                queue.push_back(u);
+            }
         }
     }
-    TriangleGroups g;
-    std::vector<int> group_of_root(nt, -1);
-    g.group_of.assign(nt, -1);
-    for (size_t i = 0; i < nt; ++i) {
-        if (mn.degenerate[i]) continue;
-        int r = find_root(parent, int(i));
-        if (group_of_root[size_t(r)] < 0) {
-            group_of_root[size_t(r)] = int(g.members.size());
-            g.members.emplace_back();
-        }
-        g.group_of[i] = group_of_root[size_t(r)];
-        g.members[size_t(g.group_of[i])].push_back(int(i));
+    // Each chart's triangles in index order.
+    size_t charts = size_t(mc.count());
+    mc.start.assign(charts + 1, 0);
+    for (size_t t = 0; t < nt; ++t)
+        if (mc.chart_of[t] >= 0) ++mc.start[size_t(mc.chart_of[t]) + 1];
+    for (size_t c = 0; c < charts; ++c) mc.start[c + 1] += mc.start[c];
+    mc.tris.resize(size_t(mc.start[charts]));
+    {
+        std::vector<int> fill(mc.start.begin(), mc.start.end() - 1);
+        for (size_t t = 0; t < nt; ++t)
+            if (mc.chart_of[t] >= 0) mc.tris[size_t(fill[size_t(mc.chart_of[t])]++)] = int(t);
     }
-    return g;
+    // The x axis: the longest outline edge (the lowest vertex pair among equals), from its
+    // lower vertex index to its higher; a rectangle's grid then matches its sides.
+    mc.x_dir.assign(charts, Vec3(0.0));
+    std::vector<std::vector<Loop>> loops(charts);
+    parallel_for(charts, 0, [&](size_t c) {
+        chart_loops(s, mc, mn, nb, int(c), loops[c]);
+        double best = -1;
+        uint64_t best_key = 0;
+        for (const Loop& loop : loops[c])
+            for (size_t q = 0; q < loop.vertices.size(); ++q) {
+                int a = loop.vertices[q], b = loop.vertices[(q + 1) % loop.vertices.size()];
+                int lo = std::min(a, b), hi = std::max(a, b);
+                Vec3 e = verts[size_t(hi)] - verts[size_t(lo)];
+                double l2 = length_squared(e);
+                uint64_t key = uint64_t(uint32_t(lo)) << 32 | uint32_t(hi);
+                if (l2 > best || (l2 == best && key < best_key)) {
+                    best = l2;
+                    best_key = key;
+                    mc.x_dir[c] = e;
+                }
+            }
+        if (!(best > 0)) mc.x_dir[c] = Frame(mc.axis[c]).s;
+    });
+    for (size_t c = 0; c < charts; ++c) {
+        for (const Loop& loop : loops[c]) {
+            mc.loop_vertices.insert(mc.loop_vertices.end(), loop.vertices.begin(),
+                                    loop.vertices.end());
+            mc.loop_across.insert(mc.loop_across.end(), loop.across.begin(), loop.across.end());
+            mc.loop_start.push_back(int(mc.loop_vertices.size()));
+        }
+        mc.chart_loops.push_back(int(mc.loop_start.size()) - 1);
+    }
+    return mc;
 }
 
-// The chart of one group of coplanar triangles at texel size h, its x axis along the longest
-// boundary edge; `texels` receives its planned texel count. Edges used by one triangle of
-// the group (by vertex index) become the chart's outline.
-PlanarChart group_chart(const Surface& s, const std::vector<int>& group, Vec3 n, double h,
-                        double* texels) {
-    const auto& tris = s.mesh_triangles;
-    const auto& verts = s.mesh_vertices;
-    std::vector<Vec3> pts;
-    std::vector<int> starts{0};
-    std::vector<std::pair<uint64_t, int>> ge;  // (edge, index of its first point in pts)
-    for (int ti : group)
-        for (int k = 0; k < 3; ++k) {
-            int a = tris[size_t(ti)][size_t(k)], b = tris[size_t(ti)][size_t((k + 1) % 3)];
-            ge.push_back({edge_key(a, b), int(pts.size())});
-            pts.push_back(verts[size_t(a)]);
-        }
-    for (size_t k = 0; k < group.size(); ++k) starts.push_back(int(3 * (k + 1)));
-    std::sort(ge.begin(), ge.end());
-    auto boundary = [&](size_t k) {
-        return !(k > 0 && ge[k - 1].first == ge[k].first) &&
-               !(k + 1 < ge.size() && ge[k + 1].first == ge[k].first);
-    };
-    Vec3 s_dir;
+// Douglas-Peucker on the closed polygon `p`: the indices of the corners kept, the outline
+// within `tol` of them. Corners where `tag` (of the edge leaving each corner) changes are
+// kept, so every simplified edge stands for edges of one tag.
+std::vector<size_t> simplify_loop(const std::vector<Vec2>& p, const std::vector<int>& tag,
+                                  double tol) {
+    size_t n = p.size();
+    std::vector<size_t> all(n);
+    std::iota(all.begin(), all.end(), size_t(0));
+    if (n <= 3) return all;
+    // Corner 0, the corner farthest from it, and the tag changes.
+    size_t far = 0;
     double best = -1;
-    for (size_t k = 0; k < ge.size(); ++k) {
-        if (!boundary(k)) continue;
-        Vec3 e = verts[size_t(ge[k].first & 0xffffffffu)] - verts[size_t(ge[k].first >> 32)];
-        if (length_squared(e) > best) {
-            best = length_squared(e);
-            s_dir = e;
+    for (size_t k = 1; k < n; ++k) {
+        Vec2 d = p[k] - p[0];
+        double d2 = d.x * d.x + d.y * d.y;
+        if (d2 > best) {
+            best = d2;
+            far = k;
         }
     }
-    if (best <= 0) s_dir = Frame(n).s;
-    PlanarChart chart = make_chart(pts, starts, n, s_dir, h, kGutter, texels);
-    if (chart.rect.w == 0) return chart;
-    for (size_t k = 0; k < ge.size(); ++k)
-        if (boundary(k)) add_border(chart, ge[k].second / 3, ge[k].second);
-    return chart;
+    std::vector<uint8_t> keep(n, 0);
+    keep[0] = keep[far] = 1;
+    for (size_t k = 0; k < n; ++k)
+        if (tag[k] != tag[(k + n - 1) % n]) keep[k] = 1;
+    std::vector<std::pair<size_t, size_t>> stack;
+    for (size_t a = 0; a < n;) {
+        size_t b = a + 1;
+        while (b < n && !keep[b]) ++b;
+        stack.push_back({a, b});  // b == n stands for corner 0
+        a = b;
+    }
+    while (!stack.empty()) {
+        auto [a, b] = stack.back();
+        stack.pop_back();
+        if (b - a < 2) continue;
+        Vec2 pa = p[a], pb = p[b % n], e = pb - pa;
+        double len = std::sqrt(e.x * e.x + e.y * e.y);
+        size_t worst = a;
+        double dmax = -1;
+        for (size_t k = a + 1; k < b; ++k) {
+            Vec2 d = p[k] - pa;
+            double dist =
+                len > 0 ? std::abs(e.x * d.y - e.y * d.x) / len : std::sqrt(d.x * d.x + d.y * d.y);
+            if (dist > dmax) {
+                dmax = dist;
+                worst = k;
+            }
+        }
+        if (dmax > tol) {
+            keep[worst] = 1;
+            stack.push_back({a, worst});
+            stack.push_back({worst, b});
+        }
+    }
+    std::vector<size_t> out;
+    for (size_t k = 0; k < n; ++k)
+        if (keep[k]) out.push_back(k);
+    return out.size() >= 3 ? out : all;
+}
+
+// Chart c of a mesh at texel size h: the bounding rectangle of its triangles projected along
+// its axis (x along x_dir), stretched to whole texels as make_chart does, with a gutter; the
+// outline simplified in texel coordinates. `texels` receives its planned texel count.
+PlanarChart mesh_chart(const Surface& s, const MeshCharts& mc, int ci, double h, double* texels) {
+    const auto& tris = s.mesh_triangles;
+    const auto& verts = s.mesh_vertices;
+    PlanarChart c;
+    c.n = mc.axis[size_t(ci)];
+    Vec3 sd = mc.x_dir[size_t(ci)];
+    c.s = normalize(sd - c.n * dot(sd, c.n));
+    c.t = cross(c.n, c.s);
+    const int first = mc.tris[size_t(mc.start[size_t(ci)])];
+    Vec3 o = verts[size_t(tris[size_t(first)][0])];
+    double umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
+    for (int q = mc.start[size_t(ci)]; q < mc.start[size_t(ci) + 1]; ++q)
+        for (int k = 0; k < 3; ++k) {
+            Vec3 d = verts[size_t(tris[size_t(mc.tris[size_t(q)])][size_t(k)])] - o;
+            double u = dot(d, c.s), v = dot(d, c.t);
+            umin = std::min(umin, u);
+            umax = std::max(umax, u);
+            vmin = std::min(vmin, v);
+            vmax = std::max(vmax, v);
+        }
+    double lu = umax - umin, lv = vmax - vmin;
+    double w = std::max(1.0, std::ceil(lu / h - 1e-9));
+    double hh = std::max(1.0, std::ceil(lv / h - 1e-9));
+    *texels = (w + 2 * kGutter) * (hh + 2 * kGutter);
+    if (w > kMaxSide || hh > kMaxSide) return c;
+    c.hu = lu > 0 ? lu / w : h;
+    c.hv = lv > 0 ? lv / hh : h;
+    c.rect = {0, 0, int(w) + 2 * kGutter, int(hh) + 2 * kGutter};
+    c.origin = o + c.s * (umin - kGutter * c.hu) + c.t * (vmin - kGutter * c.hv);
+    std::vector<Vec2> pts;
+    std::vector<int> across;
+    for (int l = mc.chart_loops[size_t(ci)]; l < mc.chart_loops[size_t(ci) + 1]; ++l) {
+        pts.clear();
+        across.clear();
+        for (int q = mc.loop_start[size_t(l)]; q < mc.loop_start[size_t(l) + 1]; ++q) {
+            Vec3 d = verts[size_t(mc.loop_vertices[size_t(q)])] - c.origin;
+            pts.push_back({dot(d, c.s) / c.hu, dot(d, c.t) / c.hv});
+            across.push_back(mc.loop_across[size_t(q)]);
+        }
+        std::vector<size_t> kept = simplify_loop(pts, across, kOutlineTolerance);
+        for (size_t q = 0; q < kept.size(); ++q)
+            if (kept.size() > 2 || q == 0)
+                c.borders.push_back(
+                    {pts[kept[q]], pts[kept[(q + 1) % kept.size()]], across[kept[q]]});
+    }
+    return c;
 }
 
 // Shelf packing of a mesh's charts into one atlas, tallest charts first.
@@ -330,52 +517,105 @@ void pack_charts(SurfaceMap& m, double total_texels) {
     m.planned_texels = double(m.width) * double(m.height);
 }
 
-// Groups edge-connected coplanar triangles into charts: a quad split along its diagonal, or a
-// floor of many triangles, is one chart, so kernels cross those inner edges freely.
-void plan_mesh(SurfaceMap& m, const Surface& s, double h) {
-    double extent = std::max(map_extent(s), 1e-300);
-    MeshNormals mn = triangle_normals(s, extent);
-    TriangleGroups groups = coplanar_groups(s, mn, extent);
-    m.prim_chart = groups.group_of;
+// Plans a mesh's map: its charts (segmenting it unless the segmentation is given), packed.
+void plan_mesh(SurfaceMap& m, const Surface& s, double h, std::shared_ptr<const MeshCharts> mc) {
+    m.mesh = mc ? std::move(mc) : segment_mesh(s);
+    int count = m.mesh->count();
+    m.charts.resize(size_t(count));
+    std::vector<double> texels(size_t(count), 0.0);
+    parallel_for(size_t(count), 0,
+                 [&](size_t c) { m.charts[c] = mesh_chart(s, *m.mesh, int(c), h, &texels[c]); });
     double total = 0;
-    for (const auto& group : groups.members) {
-        double texels = 0;
-        m.charts.push_back(group_chart(s, group, mn.normal[size_t(group[0])], h, &texels));
-        total += texels;
-        if (m.charts.back().rect.w == 0 || total > kMaxPlannedTexels) {
-            m.planned_texels = std::max(total, kMaxPlannedTexels + 1);
-            return;
-        }
+    bool unbuilt = false;
+    for (int c = 0; c < count; ++c) {
+        total += texels[size_t(c)];
+        unbuilt = unbuilt || m.charts[size_t(c)].rect.w == 0;
+    }
+    if (unbuilt || total > kMaxPlannedTexels) {
+        m.planned_texels = std::max(total, kMaxPlannedTexels + 1);
+        return;
     }
     m.planned_texels = total;
     pack_charts(m, total);
 }
 
-// Integrates each texel's effective area (see build_tables) over one chart.
-void build_planar_chart(SurfaceMap& m, int ci) {
+// The pieces of a chart's domain in chart texel coordinates, each with its surface area per
+// unit of chart area: a polygon's convex pieces (1), or a mesh chart's triangles projected
+// along the axis (1 / cos of the angle between the triangle's normal and the axis).
+struct ChartPieces {
+    const SurfaceMap& m;
+    const PlanarChart& c;
+    const Surface& s;
+    int ci;
+    int count() const {
+        return m.mesh ? m.mesh->start[size_t(ci) + 1] - m.mesh->start[size_t(ci)] : c.piece_count();
+    }
+    // Piece k's corners into `out` (count returned) and its area scale.
+    int get(int k, Vec2* out, double* scale) const {
+        if (!m.mesh) {
+            int first = c.piece_start[size_t(k)], n = c.piece_start[size_t(k + 1)] - first;
+            std::copy(c.piece_points.begin() + first, c.piece_points.begin() + first + n, out);
+            *scale = 1;
+            return n;
+        }
+        const auto& tri =
+            s.mesh_triangles[size_t(m.mesh->tris[size_t(m.mesh->start[size_t(ci)] + k)])];
+        Vec3 v[3];
+        for (int q = 0; q < 3; ++q) {
+            v[q] = s.mesh_vertices[size_t(tri[size_t(q)])];
+            Vec3 d = v[q] - c.origin;
+            out[q] = {dot(d, c.s) / c.hu, dot(d, c.t) / c.hv};
+        }
+        Vec3 nrm = cross(v[1] - v[0], v[2] - v[0]);
+        double cosine = dot(nrm, c.n) / length(nrm);
+        *scale = cosine > kFlatCos ? 1.0 : 1 / std::max(cosine, 1e-3);
+        return 3;
+    }
+};
+
+// Integrates each texel's effective area (see build_tables) over one chart; true if the chart
+// is curved (some piece's area scale is not 1).
+bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci) {
     PlanarChart& c = m.charts[size_t(ci)];
     const GridRect r = c.rect;
+    const ChartPieces pieces{m, c, s, ci};
     auto local = [&](int i, int j) { return size_t(j) * size_t(r.w) + size_t(i); };
-    std::vector<double> cov(size_t(r.w) * size_t(r.h), 0.0);
-    auto piece_bbox = [&](int k, int* i0, int* j0, int* i1, int* j1) {
-        double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
-        for (int q = c.piece_start[size_t(k)]; q < c.piece_start[size_t(k + 1)]; ++q) {
-            x0 = std::min(x0, c.piece_points[size_t(q)].x);
-            y0 = std::min(y0, c.piece_points[size_t(q)].y);
-            x1 = std::max(x1, c.piece_points[size_t(q)].x);
-            y1 = std::max(y1, c.piece_points[size_t(q)].y);
-        }
-        *i0 = std::clamp(int(std::floor(x0)), 0, r.w - 1);
-        *j0 = std::clamp(int(std::floor(y0)), 0, r.h - 1);
-        *i1 = std::clamp(int(std::ceil(x1)) - 1, 0, r.w - 1);
-        *j1 = std::clamp(int(std::ceil(y1)) - 1, 0, r.h - 1);
-    };
-    for (int k = 0; k < c.piece_count(); ++k) {
-        const Vec2* pts = c.piece_points.data() + c.piece_start[size_t(k)];
-        int n = c.piece_start[size_t(k + 1)] - c.piece_start[size_t(k)];
+    // Coverage (the fraction of each texel's square on the surface, as projected) and the
+    // surface area in it, in units of the chart's texel area.
+    std::vector<double> cov(size_t(r.w) * size_t(r.h), 0.0), surf(cov.size(), 0.0);
+    struct Box {
+        double x0, y0, x1, y1;
         int i0, j0, i1, j1;
-        piece_bbox(k, &i0, &j0, &i1, &j1);
-        for (int j = j0; j <= j1; ++j) {
+    };
+    auto box_of = [&](const Vec2* pts, int n) {
+        Box b{INFINITY, INFINITY, -INFINITY, -INFINITY, 0, 0, 0, 0};
+        for (int q = 0; q < n; ++q) {
+            b.x0 = std::min(b.x0, pts[q].x);
+            b.y0 = std::min(b.y0, pts[q].y);
+            b.x1 = std::max(b.x1, pts[q].x);
+            b.y1 = std::max(b.y1, pts[q].y);
+        }
+        b.i0 = std::clamp(int(std::floor(b.x0)), 0, r.w - 1);
+        b.j0 = std::clamp(int(std::floor(b.y0)), 0, r.h - 1);
+        b.i1 = std::clamp(int(std::ceil(b.x1)) - 1, 0, r.w - 1);
+        b.j1 = std::clamp(int(std::ceil(b.y1)) - 1, 0, r.h - 1);
+        return b;
+    };
+    Vec2 pts[kMaxClipCorners];
+    bool curved = false;
+    for (int k = 0; k < pieces.count(); ++k) {
+        double scale = 1;
+        int n = pieces.get(k, pts, &scale);
+        curved = curved || scale != 1;
+        Box b = box_of(pts, n);
+        if (b.i0 == b.i1 && b.j0 == b.j1) {
+            // Within one texel (a dense mesh's triangles): its own area.
+            double a = clip_to_rect(pts, n, b.i0, b.j0, b.i0 + 1, b.j0 + 1, nullptr);
+            cov[local(b.i0, b.j0)] += a;
+            surf[local(b.i0, b.j0)] += a * scale;
+            continue;
+        }
+        for (int j = b.j0; j <= b.j1; ++j) {
             // A convex piece's left edge is convex and its right edge concave in y, so over
             // the row its narrowest span is at the row's top or bottom: texels within that
             // span are wholly inside and need no clipping.
@@ -383,10 +623,13 @@ void build_planar_chart(SurfaceMap& m, int ci) {
             row_span(pts, n, j, lo0, hi0);
             row_span(pts, n, j + 1, lo1, hi1);
             double lo = std::max(lo0, lo1) + 1e-9, hi = std::min(hi0, hi1) - 1e-9;
-            for (int i = i0; i <= i1; ++i)
-                cov[local(i, j)] += i >= lo && i + 1 <= hi
-                                        ? 1.0
-                                        : clip_to_rect(pts, n, i, j, i + 1, j + 1, nullptr);
+            for (int i = b.i0; i <= b.i1; ++i) {
+                double a = i >= lo && i + 1 <= hi
+                               ? 1.0
+                               : clip_to_rect(pts, n, i, j, i + 1, j + 1, nullptr);
+                cov[local(i, j)] += a;
+                surf[local(i, j)] += a * scale;
+            }
         }
     }
     // Validity first (bilinear_taps reads it while the areas are integrated).
@@ -400,32 +643,39 @@ void build_planar_chart(SurfaceMap& m, int ci) {
     std::vector<char> simple(cov.size(), 0);
     // Where a texel and its 8 neighbours are wholly on the surface, every point in it has all
     // four bilinear taps valid, so its area spreads by the fixed integrals of the tent basis:
-    // 3/4 and 1/8 per axis.
+    // 3/4 and 1/8 per axis. (With a surface density that varies across the texel, a curved
+    // chart's, the error is of second order: a linear variation cancels between the
+    // neighbours on either side.)
     static constexpr double kSpread[3] = {0.125, 0.75, 0.125};
     for (int j = 0; j < r.h; ++j)
         for (int i = 0; i < r.w; ++i) {
-            bool s = true;
-            for (int dj = -1; dj <= 1 && s; ++dj)
-                for (int di = -1; di <= 1 && s; ++di) s = full(i + di, j + dj);
-            if (!s) continue;
+            bool ok = true;
+            for (int dj = -1; dj <= 1 && ok; ++dj)
+                for (int di = -1; di <= 1 && ok; ++di) ok = full(i + di, j + dj);
+            if (!ok) continue;
             simple[local(i, j)] = 1;
+            double a = surf[local(i, j)];
             for (int dj = -1; dj <= 1; ++dj)
                 for (int di = -1; di <= 1; ++di)
-                    eff[local(i + di, j + dj)] += kSpread[di + 1] * kSpread[dj + 1];
+                    eff[local(i + di, j + dj)] += kSpread[di + 1] * kSpread[dj + 1] * a;
         }
     // Elsewhere integrate the renormalised taps over the part of the texel on the surface.
-    for (int k = 0; k < c.piece_count(); ++k) {
-        const Vec2* pts = c.piece_points.data() + c.piece_start[size_t(k)];
-        int n = c.piece_start[size_t(k + 1)] - c.piece_start[size_t(k)];
-        int i0, j0, i1, j1;
-        piece_bbox(k, &i0, &j0, &i1, &j1);
-        for (int j = j0; j <= j1; ++j)
-            for (int i = i0; i <= i1; ++i) {
+    for (int k = 0; k < pieces.count(); ++k) {
+        double scale = 1;
+        int n = pieces.get(k, pts, &scale);
+        Box b = box_of(pts, n);
+        for (int j = b.j0; j <= b.j1; ++j)
+            for (int i = b.i0; i <= b.i1; ++i) {
                 if (simple[local(i, j)] || cov[local(i, j)] <= 1e-12) continue;
                 constexpr double d = 1.0 / kSubcells;
-                for (int b = 0; b < kSubcells; ++b)
-                    for (int a = 0; a < kSubcells; ++a) {
-                        double x0 = i + a * d, y0 = j + b * d;
+                // Only the sub-cells the piece's bounding box reaches.
+                int a0 = std::max(0, int(std::floor((b.x0 - i) * kSubcells)));
+                int a1 = std::min(kSubcells - 1, int(std::ceil((b.x1 - i) * kSubcells)) - 1);
+                int b0 = std::max(0, int(std::floor((b.y0 - j) * kSubcells)));
+                int b1 = std::min(kSubcells - 1, int(std::ceil((b.y1 - j) * kSubcells)) - 1);
+                for (int sb = b0; sb <= b1; ++sb)
+                    for (int sa = a0; sa <= a1; ++sa) {
+                        double x0 = i + sa * d, y0 = j + sb * d;
                         Vec2 centroid;
                         double area = clip_to_rect(pts, n, x0, y0, x0 + d, y0 + d, &centroid);
                         if (area <= 0) continue;
@@ -434,7 +684,7 @@ void build_planar_chart(SurfaceMap& m, int ci) {
                             size_t g = taps.index[size_t(q)];
                             int gi = int(g % size_t(m.width)) - r.x0;
                             int gj = int(g / size_t(m.width)) - r.y0;
-                            eff[local(gi, gj)] += area * taps.weight[size_t(q)];
+                            eff[local(gi, gj)] += area * scale * taps.weight[size_t(q)];
                         }
                     }
             }
@@ -443,7 +693,15 @@ void build_planar_chart(SurfaceMap& m, int ci) {
         for (int i = 0; i < r.w; ++i) {
             size_t g = m.texel_index(ci, i, j);
             m.area_rel[g] = m.area_rel[g] > 0 ? float(eff[local(i, j)]) : 0.0f;
+            if (m.whole.empty()) continue;
+            bool w = true;
+            for (int dj = -1; dj <= 1 && w; ++dj)
+                for (int di = -1; di <= 1 && w; ++di)
+                    w = i + di >= 0 && j + dj >= 0 && i + di < r.w && j + dj < r.h &&
+                        simple[local(i + di, j + dj)];
+            m.whole[g] = w;
         }
+    return curved;
 }
 
 // Moments of the cube map's area density J = (1 + u^2 + v^2)^(-3/2) over [0,u] x [0,v]:
@@ -533,7 +791,8 @@ double SurfaceMap::texel_area(int chart, size_t index) const {
 
 size_t SurfaceMap::table_bytes() const {
     size_t bytes = area_rel.capacity() * sizeof(float) + face_area.capacity() * sizeof(double) +
-                   disc_xy.capacity() * sizeof(float) + prim_chart.capacity() * sizeof(int);
+                   disc_xy.capacity() * sizeof(float) + whole.capacity() +
+                   (mesh && owns_mesh_tables ? mesh->bytes() : 0);
     for (const auto& c : charts)
         bytes += sizeof(PlanarChart) + c.piece_points.capacity() * sizeof(Vec2) +
                  c.piece_start.capacity() * sizeof(int) +
@@ -541,9 +800,21 @@ size_t SurfaceMap::table_bytes() const {
     return bytes;
 }
 
+size_t MeshCharts::bytes() const {
+    return (chart_of.capacity() + start.capacity() + tris.capacity() + chart_loops.capacity() +
+            loop_start.capacity() + loop_vertices.capacity() + loop_across.capacity()) *
+               sizeof(int) +
+           (axis.capacity() + x_dir.capacity()) * sizeof(Vec3);
+}
+
+std::shared_ptr<const MeshCharts> segment_mesh(const Surface& s) {
+    return std::make_shared<const MeshCharts>(grow_charts(s));
+}
+
 // --- Planning and tables ---------------------------------------------------------------------
 
-SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution) {
+SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution,
+                            std::shared_ptr<const MeshCharts> charts) {
     assert(resolution >= 1);
     SurfaceMap m;
     m.surface = surface_index;
@@ -560,7 +831,7 @@ SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution)
             break;
         case SurfaceKind::Mesh:
             m.kind = MapKind::Planar;
-            plan_mesh(m, s, h);
+            plan_mesh(m, s, h, std::move(charts));
             break;
         case SurfaceKind::Disc:
             m.kind = MapKind::Disc;
@@ -596,7 +867,7 @@ SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution)
     return m;
 }
 
-void build_tables(SurfaceMap& m) {
+void build_tables(SurfaceMap& m, const Surface& s) {
     assert(!m.too_large);
     if (m.kind == MapKind::Cube) {
         int r = m.resolution;
@@ -630,7 +901,15 @@ void build_tables(SurfaceMap& m) {
         });
     } else if (m.kind == MapKind::Planar) {
         m.area_rel.assign(m.texel_count(), 0.0f);
-        for (int c = 0; c < int(m.charts.size()); ++c) build_planar_chart(m, c);
+        if (m.mesh) m.whole.assign(m.texel_count(), 0);
+        std::vector<uint8_t> curved(m.charts.size(), 0);
+        // Charts own disjoint texels, and a chart's lookups stay in it.
+        parallel_for(m.charts.size(), 0,
+                     [&](size_t c) { curved[c] = build_planar_chart(m, s, int(c)); });
+        if (std::find(curved.begin(), curved.end(), 1) == curved.end()) {
+            m.whole.clear();  // flat charts: area_rel == 1 says which texels are whole
+            m.whole.shrink_to_fit();
+        }
     }
 }
 
@@ -682,10 +961,7 @@ double cube_solid_angle(double u0, double v0, double u1, double v1) {
 MapCoord to_map(const SurfaceMap& m, Vec3 p, int prim) {
     switch (m.kind) {
         case MapKind::Planar: {
-            int chart = m.prim_chart.empty() ? 0
-                        : (prim >= 0 && size_t(prim) < m.prim_chart.size())
-                            ? m.prim_chart[size_t(prim)]
-                            : -1;
+            int chart = m.chart_of_prim(prim);
             if (chart < 0) return {-1, 0, 0};
             const PlanarChart& c = m.charts[size_t(chart)];
             Vec3 d = p - c.origin;

@@ -3,8 +3,12 @@
 // texels are on the surface and how much surface area each one stands for.
 //
 //   Polygon   one planar chart: parallel projection onto the polygon's plane.
-//   Mesh      planar charts (groups of edge-connected coplanar triangles) packed into an
-//             atlas with a one-texel gutter; a kernel never leaves its chart.
+//   Mesh      charts that follow the surface (segment_mesh): edge-connected triangles whose
+//             normals lie within kChartCone of the chart's axis, projected in parallel onto
+//             the plane across that axis, packed into an atlas with a one-texel gutter. The
+//             projection shrinks a triangle's area by at most cos(kChartCone); each texel's
+//             area counts the surface it stands for, so areas stay exact. A kernel never
+//             leaves its chart. A flat mesh is one chart, as exactly as a polygon.
 //   Disc      the concentric square-to-disc map (Shirley and Chiu 1997), exactly area
 //             preserving: every texel has area pi r^2 / R^2.
 //   Band      unrolled: x = phi (wraps), y = height; every texel has the same area.
@@ -18,6 +22,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "core/math.h"
@@ -33,9 +38,12 @@ struct GridRect {
 
 // A straight piece of a chart's outline (an edge of its domain not shared with another of its
 // triangles), in chart texel coordinates, oriented so that the surface lies on its left.
-// Splats reflect the part of a kernel that falls across it back onto the surface (splat.h).
+// Splats reflect the part of a kernel that falls across it back onto the surface (splat.h),
+// unless it is a seam: the surface continues smoothly into chart `across` there, and kernels
+// continue into it.
 struct ChartBorder {
     Vec2 a, b;
+    int across = -1;
 };
 
 // A planar chart: a rectangle of texels onto which coplanar triangles (or one convex polygon)
@@ -53,6 +61,32 @@ struct PlanarChart {
     int piece_count() const { return int(piece_start.size()) - 1; }
     double texel_area() const { return hu * hv; }
 };
+
+// A mesh cut into charts, once for all the levels of its map (the segmentation does not depend
+// on the texel size). Chart c's triangles are tris[start[c] .. start[c + 1]), in index order;
+// its outline is loops of vertex indices, each walked with the chart on its left,
+// loop_vertices[loop_start[l] .. loop_start[l + 1]) for l in [chart_loops[c],
+// chart_loops[c + 1]).
+struct MeshCharts {
+    std::vector<int> chart_of;  // per triangle; -1 for degenerate ones
+    std::vector<int> start{0}, tris;
+    std::vector<Vec3> axis;   // per chart: the unit normal it is projected along
+    std::vector<Vec3> x_dir;  // per chart: its x axis (before projection onto the plane)
+    std::vector<int> chart_loops{0}, loop_start{0}, loop_vertices;
+    // Per loop vertex: the chart across the outline edge from it to the next vertex where the
+    // surface continues smoothly (normals within kSeamDegrees), else -1 (an open edge or a
+    // crease).
+    std::vector<int> loop_across;
+    int count() const { return int(axis.size()); }
+    size_t bytes() const;
+};
+
+// The charts of a mesh: grown from seeds in triangle order over shared edges (edges used by
+// exactly two triangles), taking a triangle while its normal is within kChartCone of the
+// seed's. Deterministic and linear in the triangle count.
+constexpr double kChartConeDegrees = 30;
+constexpr double kSeamDegrees = 20;
+std::shared_ptr<const MeshCharts> segment_mesh(const Surface& surface);
 
 // Where a point lies on a map: `chart` is the planar chart (Planar), the cube face (Cube) or 0.
 struct MapCoord {
@@ -82,9 +116,13 @@ struct SurfaceMap {
     double radius = 0;
     double length = 0;  // band height
 
-    // Planar: charts, and the chart of each triangle (-1 for degenerate ones).
+    // Planar: charts; a mesh's map also shares its segmentation with its other levels.
     std::vector<PlanarChart> charts;
-    std::vector<int> prim_chart;
+    std::shared_ptr<const MeshCharts> mesh;
+    bool owns_mesh_tables = true;  // counts the segmentation's bytes (one level of a pyramid)
+    // Planar maps of curved charts: 1 where a texel and its 8 neighbours are wholly on the
+    // surface (elsewhere area_rel == 1 says as much for flat charts). Empty for flat maps.
+    std::vector<uint8_t> whole;
 
     // Effective texel areas. The lookup is a renormalised bilinear basis, so the area a texel
     // stands for is the integral over the surface of its lookup weight, not the area of its
@@ -100,6 +138,16 @@ struct SurfaceMap {
     std::array<Vec3, 6> face_axis{}, face_s{}, face_t{};
 
     size_t texel_count() const { return size_t(width) * size_t(height); }
+    // The chart of a mesh's triangle (-1 for degenerate ones); 0 on a polygon.
+    int chart_of_prim(int prim) const {
+        if (!mesh) return 0;
+        return prim >= 0 && size_t(prim) < mesh->chart_of.size() ? mesh->chart_of[size_t(prim)]
+                                                                 : -1;
+    }
+    // Whether the texel and its 8 neighbours are wholly on the surface (a planar map).
+    bool whole_texel(size_t index) const {
+        return whole.empty() ? area_rel[index] == 1.0f : whole[index] != 0;
+    }
     GridRect chart_rect(int chart) const;
     // Index into the map's texels of texel (i, j) of a chart (i, j already inside it).
     size_t texel_index(int chart, int i, int j) const {
@@ -113,11 +161,14 @@ struct SurfaceMap {
 };
 
 // Dimensions and geometry of a map at resolution R, without per-texel tables (cheap: used to
-// check the memory cap before anything large is allocated).
-SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resolution);
+// check the memory cap before anything large is allocated). A mesh is segmented unless its
+// segmentation is given (the other levels of its pyramid).
+SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resolution,
+                            std::shared_ptr<const MeshCharts> charts = nullptr);
 
-// Per-texel tables: planar coverage and effective areas, the cube map's area tables.
-void build_tables(SurfaceMap& map);
+// Per-texel tables: planar coverage and effective areas, the cube map's area tables. `surface`
+// is the one the map was planned from (a mesh's triangles are read again).
+void build_tables(SurfaceMap& map, const Surface& surface);
 
 // World point -> map coordinates. For meshes `prim` selects the chart; points are projected
 // onto the surface first.

@@ -32,7 +32,7 @@ TEST(Parameterisation, ConcentricMapIsInvertibleAndAreaPreserving) {
 TEST(Parameterisation, CubeTexelAreasAreExact) {
     Surface s = make_sphere();
     SurfaceMap m = plan_surface_map(s, 0, 16);
-    build_tables(m);
+    build_tables(m, s);
     double sum = 0;
     for (double a : m.face_area) sum += a;
     EXPECT_NEAR(6 * sum, s.area, 1e-12 * s.area);
@@ -59,7 +59,7 @@ TEST(Parameterisation, PlanarAreasSumToTheSurfaceArea) {
     for (const Surface& s : {make_quad(), make_triangle(), make_mesh()}) {
         for (int r : {4, 16, 64}) {
             SurfaceMap m = plan_surface_map(s, 0, r);
-            build_tables(m);
+            build_tables(m, s);
             double sum = 0;
             for (int c = 0; c < int(m.charts.size()); ++c) {
                 GridRect g = m.chart_rect(c);
@@ -75,7 +75,7 @@ TEST(Parameterisation, PlanarAreasSumToTheSurfaceArea) {
 TEST(Parameterisation, RectanglesHaveNoPartialTexels) {
     Surface s = make_quad();
     SurfaceMap m = plan_surface_map(s, 0, 32);
-    build_tables(m);
+    build_tables(m, s);
     EXPECT_EQ(m.width, 32);
     EXPECT_EQ(m.height, 16);
     for (float a : m.area_rel) EXPECT_NEAR(a, 1.0, 1e-6);
@@ -87,9 +87,9 @@ TEST(Parameterisation, RectanglesHaveNoPartialTexels) {
 TEST(Parameterisation, MeshChartsArePackedWithGutters) {
     Surface s = make_mesh();
     SurfaceMap m = plan_surface_map(s, 0, 16);
-    build_tables(m);
+    build_tables(m, s);
     ASSERT_EQ(m.charts.size(), 5u);
-    EXPECT_EQ(m.prim_chart[0], m.prim_chart[1]);
+    EXPECT_EQ(m.chart_of_prim(0), m.chart_of_prim(1));
     for (size_t a = 0; a < m.charts.size(); ++a) {
         GridRect r = m.charts[a].rect;
         EXPECT_LE(r.x0 + r.w, m.width);
@@ -112,7 +112,7 @@ TEST(Parameterisation, MeshChartsArePackedWithGutters) {
 TEST(Parameterisation, ToMapAndFromMapRoundTrip) {
     for (const Surface& s : all_surfaces()) {
         SurfaceMap m = plan_surface_map(s, 0, 16);
-        build_tables(m);
+        build_tables(m, s);
         for (const AreaSample& at : random_points(s, 300, 5)) {
             MapCoord c = to_map(m, at.p, at.prim);
             ASSERT_GE(c.chart, 0);
@@ -126,7 +126,7 @@ TEST(Parameterisation, ToMapAndFromMapRoundTrip) {
 TEST(Parameterisation, CubeTexelsPastAnEdgeResolveToTheNeighbouringFace) {
     Surface s = make_sphere();
     SurfaceMap m = plan_surface_map(s, 0, 8);
-    build_tables(m);
+    build_tables(m, s);
     Rng rng(2);
     for (int f = 0; f < 6; ++f)
         for (int j = 0; j < 8; ++j) {

@@ -164,6 +164,7 @@ Mirrors find_mirrors(const SurfaceMap& m, int chart, const GridKernel& k) {
         3 * std::sqrt(0.5 * (qxx + qyy) + std::sqrt(0.25 * (qxx - qyy) * (qxx - qyy) + qxy * qxy));
     Vec2 p{k.cx * hu, k.cy * hv};
     for (const ChartBorder& b : c.borders) {
+        if (b.across >= 0) continue;  // a seam: the kernel continues there (gather_on_level)
         Vec2 a{b.a.x * hu, b.a.y * hv}, e{(b.b.x - b.a.x) * hu, (b.b.y - b.a.y) * hv};
         double len = std::sqrt(e.x * e.x + e.y * e.y);
         if (!(len > 0)) continue;
@@ -756,10 +757,11 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
     return lk;
 }
 
-// The weights of a splat on one level, at the point's coordinates c and tangent frame f there.
+// The weights of a splat on one level, at the point's coordinates c and tangent frame f there,
+// added to s. With `fallback`, a kernel that found no texel takes the bilinear taps at c.
 void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame& f,
-            const LevelKernel& lk, SplatKernel kernel, Scratch& s) {
-    s.clear();
+            const LevelKernel& lk, SplatKernel kernel, Scratch& s, bool fallback = true) {
+    size_t before = s.weight.size();
     KernelShape k = deblurred(lk.gauss);
     if (lk.has_disc) {
         grid_disc(m, c, k, lk.disc, s);
@@ -777,11 +779,46 @@ void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame
                 break;
         }
     }
-    if (s.weight.empty()) {
+    if (fallback && s.weight.size() == before) {
         // Sub-texel kernels, and any kernel that found no texel on the surface (its point a
         // rounding error off it): the lookup's own bilinear weights.
         Taps t = bilinear_taps(m, c);
         for (int q = 0; q < t.count; ++q) s.push(t.index[size_t(q)], t.weight[size_t(q)]);
+    }
+}
+
+// A mesh chart's seams (ChartBorder::across): the part of a kernel past a seam lands on the
+// chart beyond it. That chart's projection is defined for any point, so the splat is laid on
+// it as on its own chart, at the point's coordinates there and with its footprint projected
+// along that chart's axis, and only that chart's texels (its side of the seam) take weight.
+// The weights join the splat's own before they are normalised, so the deposit stays exact.
+// Only the charts adjacent to the splat's own are reached (a kernel wider than its
+// neighbours loses the third ring to the renormalisation).
+constexpr int kMaxSeamCharts = 8;
+void gather_across_seams(const SurfaceMap& m, const Splat& sp, MapCoord c, const LevelKernel& lk,
+                         SplatKernel kernel, Scratch& s) {
+    const PlanarChart& own = m.charts[size_t(c.chart)];
+    double reach = 3 * major_sigma(lk.gauss) + (lk.has_disc ? lk.disc.major : 0.0) + 1;
+    std::array<int, kMaxSeamCharts> seen{};
+    int count = 0;
+    for (const ChartBorder& b : own.borders) {
+        if (b.across < 0) continue;
+        // Distance from the kernel's centre to the border segment, in texels.
+        Vec2 e = b.b - b.a, d{c.x - b.a.x, c.y - b.a.y};
+        double len2 = e.x * e.x + e.y * e.y;
+        double t = len2 > 0 ? std::clamp((d.x * e.x + d.y * e.y) / len2, 0.0, 1.0) : 0.0;
+        Vec2 q{d.x - e.x * t, d.y - e.y * t};
+        if (q.x * q.x + q.y * q.y > reach * reach) continue;
+        if (std::find(seen.begin(), seen.begin() + count, b.across) != seen.begin() + count)
+            continue;
+        if (count == kMaxSeamCharts) break;
+        seen[size_t(count++)] = b.across;
+        const PlanarChart& other = m.charts[size_t(b.across)];
+        Vec3 o = sp.p - other.origin;
+        MapCoord cb{b.across, dot(o, other.s) / other.hu, dot(o, other.t) / other.hv};
+        TangentFrame fb = tangent_frame(m, sp.p, cb);
+        LevelKernel lkb = level_kernel(m, fb, sp, kernel);
+        if (!lkb.gauss.bilinear) gather(m, sp, cb, fb, lkb, kernel, s, false);
     }
 }
 
@@ -791,7 +828,10 @@ void gather_on_level(std::span<const SurfaceMap* const> levels, int level, const
     const SurfaceMap& m = *levels[size_t(level)];
     MapCoord c = level == 0 ? c0 : to_level(*levels[0], m, c0);
     TangentFrame f = tangent_frame(m, sp.p, c);
-    gather(m, sp, c, f, level_kernel(m, f, sp, kernel), kernel, s);
+    LevelKernel lk = level_kernel(m, f, sp, kernel);
+    s.clear();
+    gather(m, sp, c, f, lk, kernel, s);
+    if (m.mesh && !lk.gauss.bilinear) gather_across_seams(m, sp, c, lk, kernel, s);
 }
 
 }  // namespace

@@ -73,13 +73,13 @@ TEST(Splat, KernelsNeverCrossChartBorders) {
     IlluminationMaps maps = build_maps(surfaces, 5);
     const SurfaceMap& m = *maps.map(0);
     ASSERT_EQ(m.charts.size(), 5u);  // base (2 triangles) + 4 sides
-    EXPECT_EQ(m.prim_chart[0], m.prim_chart[1]);
+    EXPECT_EQ(m.chart_of_prim(0), m.chart_of_prim(1));
     // Point on triangle 2 (a side), right at its shared edge with the base.
     Vec3 a = surfaces[0].mesh_vertices[0], b = surfaces[0].mesh_vertices[1];
     AreaSample at{(a + b) * 0.5 + Vec3(0, 1e-6, 0), 2, 0};
     Splat sp = make_splat(maps, 0, at, 6, 6, 0, Vec3(1, 2, 3));
     maps.splat(sp, SplatKernel::Elliptical);
-    int chart = m.prim_chart[2];
+    int chart = m.chart_of_prim(2);
     Vec3 on_chart(0.0), elsewhere(0.0);
     ASSERT_GT(maps.levels(0), 1);
     for (int l = 0; l < maps.levels(0); ++l) {
