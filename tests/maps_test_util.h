@@ -90,6 +90,51 @@ inline Surface make_mesh() {
     return s;
 }
 
+// A latitude-longitude sphere of `rows` rows and 2 rows columns (4 rows^2 - 4 rows triangles,
+// the pole rows fans), wound counter-clockwise seen from outside.
+inline void uv_sphere(Vec3 centre, double radius, int rows, std::vector<Vec3>* vertices,
+                      std::vector<std::array<int, 3>>* triangles) {
+    int cols = 2 * rows;
+    vertices->clear();
+    triangles->clear();
+    vertices->push_back(centre + Vec3(0, radius, 0));
+    for (int j = 1; j < rows; ++j) {
+        double th = kPi * j / rows;
+        for (int i = 0; i < cols; ++i) {
+            double ph = 2 * kPi * i / cols;
+            vertices->push_back(centre + Vec3(std::sin(th) * std::cos(ph), std::cos(th),
+                                              std::sin(th) * std::sin(ph)) *
+                                             radius);
+        }
+    }
+    vertices->push_back(centre - Vec3(0, radius, 0));
+    int south = int(vertices->size()) - 1;
+    auto ring = [&](int j, int i) { return 1 + (j - 1) * cols + i % cols; };
+    for (int i = 0; i < cols; ++i) triangles->push_back({0, ring(1, i + 1), ring(1, i)});
+    for (int j = 1; j < rows - 1; ++j)
+        for (int i = 0; i < cols; ++i) {
+            int a = ring(j, i), b = ring(j, i + 1), c = ring(j + 1, i), d = ring(j + 1, i + 1);
+            triangles->push_back({a, b, d});
+            triangles->push_back({a, d, c});
+        }
+    for (int i = 0; i < cols; ++i)
+        triangles->push_back({south, ring(rows - 1, i), ring(rows - 1, i + 1)});
+}
+
+inline Surface make_sphere_mesh(int rows) {
+    Surface s;
+    s.kind = SurfaceKind::Mesh;
+    s.name = "ball";
+    uv_sphere(Vec3(0.2, 0.4, -0.1), 0.6, rows, &s.mesh_vertices, &s.mesh_triangles);
+    s.area = 0;
+    for (const auto& t : s.mesh_triangles)
+        s.area +=
+            0.5 * length(cross(s.mesh_vertices[size_t(t[1])] - s.mesh_vertices[size_t(t[0])],
+                               s.mesh_vertices[size_t(t[2])] - s.mesh_vertices[size_t(t[0])]));
+    s.closed = true;
+    return s;
+}
+
 inline std::vector<Surface> all_surfaces() {
     return {make_quad(), make_triangle(), make_disc(), make_band(), make_sphere(), make_mesh()};
 }

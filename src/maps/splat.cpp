@@ -791,34 +791,53 @@ void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame
 // chart beyond it. That chart's projection is defined for any point, so the splat is laid on
 // it as on its own chart, at the point's coordinates there and with its footprint projected
 // along that chart's axis, and only that chart's texels (its side of the seam) take weight.
-// The weights join the splat's own before they are normalised, so the deposit stays exact.
-// Only the charts adjacent to the splat's own are reached (a kernel wider than its
-// neighbours loses the third ring to the renormalisation).
-constexpr int kMaxSeamCharts = 8;
+// The weights join the splat's own (as world areas) before they are normalised, so the
+// deposit stays exact.
+// Charts are reached from chart to chart across the seams the kernel's support reaches
+// (measured in each chart's own coordinates), so a kernel runs through a small chart into
+// the ones beyond it; up to kMaxSeamCharts charts in all.
+constexpr int kMaxSeamCharts = 12;
 void gather_across_seams(const SurfaceMap& m, const Splat& sp, MapCoord c, const LevelKernel& lk,
                          SplatKernel kernel, Scratch& s) {
-    const PlanarChart& own = m.charts[size_t(c.chart)];
-    double reach = 3 * major_sigma(lk.gauss) + (lk.has_disc ? lk.disc.major : 0.0) + 1;
     std::array<int, kMaxSeamCharts> seen{};
-    int count = 0;
-    for (const ChartBorder& b : own.borders) {
-        if (b.across < 0) continue;
-        // Distance from the kernel's centre to the border segment, in texels.
-        Vec2 e = b.b - b.a, d{c.x - b.a.x, c.y - b.a.y};
-        double len2 = e.x * e.x + e.y * e.y;
-        double t = len2 > 0 ? std::clamp((d.x * e.x + d.y * e.y) / len2, 0.0, 1.0) : 0.0;
-        Vec2 q{d.x - e.x * t, d.y - e.y * t};
-        if (q.x * q.x + q.y * q.y > reach * reach) continue;
-        if (std::find(seen.begin(), seen.begin() + count, b.across) != seen.begin() + count)
-            continue;
-        if (count == kMaxSeamCharts) break;
-        seen[size_t(count++)] = b.across;
-        const PlanarChart& other = m.charts[size_t(b.across)];
-        Vec3 o = sp.p - other.origin;
-        MapCoord cb{b.across, dot(o, other.s) / other.hu, dot(o, other.t) / other.hv};
-        TangentFrame fb = tangent_frame(m, sp.p, cb);
-        LevelKernel lkb = level_kernel(m, fb, sp, kernel);
-        if (!lkb.gauss.bilinear) gather(m, sp, cb, fb, lkb, kernel, s, false);
+    std::array<MapCoord, kMaxSeamCharts> at{};
+    std::array<double, kMaxSeamCharts> reach{};
+    seen[0] = c.chart;
+    at[0] = c;
+    reach[0] = 3 * major_sigma(lk.gauss) + (lk.has_disc ? lk.disc.major : 0.0) + 1;
+    int count = 1;
+    for (int k = 0; k < count; ++k) {
+        const PlanarChart& chart = m.charts[size_t(seen[size_t(k)])];
+        MapCoord ck = at[size_t(k)];
+        for (const ChartBorder& b : chart.borders) {
+            if (b.across < 0 || count == kMaxSeamCharts) continue;
+            // Distance from the kernel's centre to the border segment, in texels.
+            Vec2 e = b.b - b.a, d{ck.x - b.a.x, ck.y - b.a.y};
+            double len2 = e.x * e.x + e.y * e.y;
+            double t = len2 > 0 ? std::clamp((d.x * e.x + d.y * e.y) / len2, 0.0, 1.0) : 0.0;
+            Vec2 q{d.x - e.x * t, d.y - e.y * t};
+            double r = reach[size_t(k)];
+            if (q.x * q.x + q.y * q.y > r * r) continue;
+            if (std::find(seen.begin(), seen.begin() + count, b.across) != seen.begin() + count)
+                continue;
+            const PlanarChart& other = m.charts[size_t(b.across)];
+            Vec3 o = sp.p - other.origin;
+            MapCoord cb{b.across, dot(o, other.s) / other.hu, dot(o, other.t) / other.hv};
+            TangentFrame fb = tangent_frame(m, sp.p, cb);
+            LevelKernel lkb = level_kernel(m, fb, sp, kernel);
+            seen[size_t(count)] = b.across;
+            at[size_t(count)] = cb;
+            reach[size_t(count)] =
+                3 * major_sigma(lkb.gauss) + (lkb.has_disc ? lkb.disc.major : 0.0) + 1;
+            ++count;
+            if (lkb.gauss.bilinear) continue;
+            // Weights are texel areas (times the Gaussian) in units of each chart's own texel
+            // area, and charts' texels differ (their grids are stretched to whole texels).
+            size_t first = s.weight.size();
+            gather(m, sp, cb, fb, lkb, kernel, s, false);
+            double ratio = other.texel_area() / m.charts[size_t(c.chart)].texel_area();
+            for (size_t q = first; q < s.weight.size(); ++q) s.weight[q] *= ratio;
+        }
     }
 }
 
