@@ -76,13 +76,13 @@ TEST(HardeningLimits, LightRaysAreBoundedAndTheGridCannotOverflow) {
 }
 
 TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
-    // 20,000 triangles in strips: each its own chart.
+    // 200,000 triangles in a strip.
     MeshShape mesh;
-    for (int i = 0; i <= 10000; ++i) {
+    for (int i = 0; i <= 100000; ++i) {
         mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
         mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
     }
-    for (int i = 0; i < 10000; ++i) {
+    for (int i = 0; i < 100000; ++i) {
         mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
         mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
     }
@@ -92,15 +92,18 @@ TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
     s.light_rays = 4096;
     s.memory_limit_mb = 4;
     EXPECT_CONTAINS(limit_error(scene, s),
-                    "the meshes' 20000 triangles (the largest: 'strip', 20000 triangles) need "
-                    "about 6.1 MiB");
+                    "the meshes' 200000 triangles (the largest: 'strip', 200000 triangles) need "
+                    "about 61.0 MiB");
     s.memory_limit_mb = 8192;
+    // The charts' tables, 8 bytes a triangle (1.5 MiB), in every form: 3 map sets in the
+    // ratio form (occluded, unoccluded, indirect), 1 in the negative form.
     s.map_memory_mb = 1;
-    // 3 map sets in the ratio form (occluded, unoccluded, indirect), 1 in the negative form.
-    EXPECT_CONTAINS(limit_error(scene, s), "(3 map sets, a chart per triangle");
+    EXPECT_CONTAINS(limit_error(scene, s), "need at least 1.5 MiB (3 map sets, the charts'");
     s.shadow_form = ShadowForm::Negative;
-    EXPECT_CONTAINS(limit_error(scene, s), "(1 map set, a chart per triangle");
+    EXPECT_CONTAINS(limit_error(scene, s), "need at least 1.5 MiB (1 map set, the charts'");
     EXPECT_CONTAINS(limit_error(scene, s), "over the cap of 1.0 MiB (--map-memory");
+    s.map_memory_mb = 2;
+    EXPECT_NO_THROW(check_limits(scene, s));
 }
 
 TEST(HardeningLimits, LuminaireCountIsCappedAndALongLightPassIsWarnedOf) {

@@ -156,13 +156,11 @@ double nominal_texel_size(const SurfaceMap& m) {
 }  // namespace
 
 double min_mesh_map_bytes(size_t triangles, int texel_sets) {
-    // One texel and its gutter ring (3 x 3), its power in every set and its area, and the
-    // chart's own record with a triangle's corners and outline.
-    constexpr double kTexels = (1 + 2 * 1) * (1 + 2 * 1);
-    double per_chart = kTexels * (double(texel_sets) * sizeof(TexelPower) + sizeof(float)) +
-                       sizeof(PlanarChart) + 3 * sizeof(Vec2) + 2 * sizeof(int) +
-                       3 * sizeof(ChartBorder) + sizeof(int);
-    return double(triangles) * per_chart;
+    // The segmentation's two tables (MeshCharts): each triangle's chart, and the charts' lists
+    // of their triangles, shared by every set and level. Texels depend on the area, not on the
+    // triangle count, and are left to the planned estimate.
+    (void)texel_sets;
+    return double(triangles) * 2 * sizeof(int);
 }
 
 IlluminationMaps::IlluminationMaps()

@@ -67,9 +67,9 @@ struct MapImage {
                        // texel shows the irradiance of all levels summed at its centre.
 };
 
-// A lower bound on the map memory of a mesh of `triangles` whose triangles are each their own
-// chart (no two coplanar neighbours: scans and curved meshes), at the coarsest resolution, with
-// `texel_sets` map sets. Checked before any map is planned, since planning such a mesh is slow.
+// A lower bound on the map memory of a mesh of `triangles`, with `texel_sets` map sets: the
+// tables of its charts, a few bytes a triangle whatever the charts. Checked before the mesh
+// is read or segmented.
 double min_mesh_map_bytes(size_t triangles, int texel_sets);
 
 // A point located on a map, for reading several sets on the same layout (the eye pass reads

@@ -69,6 +69,21 @@ double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1,
     return std::abs(area2) * 0.5;
 }
 
+// Area and centroid of a convex polygon (a piece that needs no clipping).
+double polygon_area(const Vec2* pts, int count, Vec2* centroid) {
+    double area2 = 0, cx = 0, cy = 0;
+    for (int i = 0; i < count; ++i) {
+        Vec2 p = pts[i], q = pts[(i + 1) % count];
+        double c = p.x * q.y - q.x * p.y;
+        area2 += c;
+        cx += (p.x + q.x) * c;
+        cy += (p.y + q.y) * c;
+    }
+    if (area2 == 0) return 0;
+    if (centroid) *centroid = {cx / (3 * area2), cy / (3 * area2)};
+    return std::abs(area2) * 0.5;
+}
+
 // Where the horizontal line at height y crosses a convex polygon: [lo, hi], empty (lo > hi)
 // if it misses.
 void row_span(const Vec2* pts, int count, double y, double& lo, double& hi) {
@@ -610,7 +625,7 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci) {
         Box b = box_of(pts, n);
         if (b.i0 == b.i1 && b.j0 == b.j1) {
             // Within one texel (a dense mesh's triangles): its own area.
-            double a = clip_to_rect(pts, n, b.i0, b.j0, b.i0 + 1, b.j0 + 1, nullptr);
+            double a = polygon_area(pts, n, nullptr);
             cov[local(b.i0, b.j0)] += a;
             surf[local(b.i0, b.j0)] += a * scale;
             continue;
@@ -673,11 +688,17 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci) {
                 int a1 = std::min(kSubcells - 1, int(std::ceil((b.x1 - i) * kSubcells)) - 1);
                 int b0 = std::max(0, int(std::floor((b.y0 - j) * kSubcells)));
                 int b1 = std::min(kSubcells - 1, int(std::ceil((b.y1 - j) * kSubcells)) - 1);
+                // Within one sub-cell: the piece itself, unclipped.
+                bool inside = a0 == a1 && b0 == b1 && b.x0 >= i + a0 * d &&
+                              b.x1 <= i + (a0 + 1) * d && b.y0 >= j + b0 * d &&
+                              b.y1 <= j + (b0 + 1) * d;
                 for (int sb = b0; sb <= b1; ++sb)
                     for (int sa = a0; sa <= a1; ++sa) {
                         double x0 = i + sa * d, y0 = j + sb * d;
                         Vec2 centroid;
-                        double area = clip_to_rect(pts, n, x0, y0, x0 + d, y0 + d, &centroid);
+                        double area = inside
+                                          ? polygon_area(pts, n, &centroid)
+                                          : clip_to_rect(pts, n, x0, y0, x0 + d, y0 + d, &centroid);
                         if (area <= 0) continue;
                         Taps taps = bilinear_taps(m, {ci, centroid.x, centroid.y});
                         for (int q = 0; q < taps.count; ++q) {

@@ -122,10 +122,10 @@ std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& 
         throw LimitError("illumination maps of the diffuse meshes" + meshes + " need at least " +
                          bytes_text(e.min_map_bytes) + " (" + std::to_string(e.map_sets) +
                          " map set" + (e.map_sets == 1 ? "" : "s") +
-                         ", a chart per triangle at the coarsest resolution), over the cap of " +
+                         ", the charts' tables of 8 bytes a triangle alone), over the cap of " +
                          bytes_text(map_cap) +
-                         " (--map-memory, render.map_memory_mb); raise it, use fewer triangles, "
-                         "or --shadow-form negative (one map set)");
+                         " (--map-memory, render.map_memory_mb); raise it, or use fewer "
+                         "triangles");
     }
     if (e.pencils > kLongLightPassPencils) {
         warnings.push_back("the light pass will trace about " + number_text(e.pencils) +

@@ -29,7 +29,7 @@ struct ResourceEstimate {
     double image_bytes = 0;
     double grid_bytes = 0;     // light pass, one luminaire at a time
     double scene_bytes = 0;    // meshes and the acceleration structure
-    double min_map_bytes = 0;  // two-pass: lower bound from meshes (each triangle a chart)
+    double min_map_bytes = 0;  // two-pass: lower bound from meshes (their charts' tables)
     double pencils = 0;        // light pass: luminaires x light_rays
     int map_sets = 1;          // two-pass: map sets sharing one layout
     // The mesh with the most triangles ("shapes[2] 'bunny' (bunny.ply)"), for messages, and
