@@ -1,6 +1,7 @@
 #include "io/scene_parser.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -791,7 +792,10 @@ MeshShape read_mesh(const Context& ctx, const ObjectReader& obj, const std::stri
                 mesh.counted_vertices = counts.vertices;
                 mesh.counted_triangles = counts.triangles;
             } else {
+                auto t0 = std::chrono::steady_clock::now();
                 mesh = load_mesh(path.string());
+                mesh.load_seconds =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             }
         } catch (const MeshError& e) {
             ctx.fail(*file, "cannot load mesh '" + name + "': " + e.what());

@@ -231,6 +231,13 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
                            ? render_bdpt(used, *traceable, settings, progress)
                            : render_twopass(used, *traceable, settings, progress, deadline);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
+    // Reading the mesh files came before the render (the scene arrives loaded): reported
+    // first, and not in the render's own total.
+    double load = 0;
+    for (const Shape& shape : scene.shapes)
+        if (const auto* m = std::get_if<MeshShape>(&shape.geometry)) load += m->load_seconds;
+    if (load > 0)
+        out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"mesh load", load});
     out.stats.warnings.insert(out.stats.warnings.begin(), warnings.begin(), warnings.end());
     return out;
 }

@@ -77,6 +77,7 @@ struct MeshShape {
     // A mesh file not read yet: what it holds, counted from its header or its lines, so the
     // limits can refuse it before it is read (load_scene's before_mesh_files). 0 once read.
     uint64_t counted_vertices = 0, counted_triangles = 0;
+    double load_seconds = 0;  // reading and checking its file (0 for inline meshes)
 };
 
 using ShapeGeometry =
