@@ -27,13 +27,15 @@ constexpr double kMaxSide = 0x1p26;
 
 constexpr int kMaxClipCorners = 72;
 
+template <int N>
 struct ClipPoly {
     int n = 0;
-    std::array<Vec2, kMaxClipCorners> p;
+    std::array<Vec2, N> p;
 };
 
 // Keeps the part with sign * (coordinate - value) >= 0 (Sutherland-Hodgman, one plane).
-void clip_plane(const ClipPoly& in, ClipPoly& out, bool y_axis, double value, double sign) {
+template <int N>
+void clip_plane(const ClipPoly<N>& in, ClipPoly<N>& out, bool y_axis, double value, double sign) {
     out.n = 0;
     for (int i = 0; i < in.n; ++i) {
         Vec2 a = in.p[size_t(i)], b = in.p[size_t((i + 1) % in.n)];
@@ -44,11 +46,13 @@ void clip_plane(const ClipPoly& in, ClipPoly& out, bool y_axis, double value, do
     }
 }
 
-// Area of a convex polygon inside [x0,x1] x [y0,y1], and the centroid of that part.
-double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1, double y1,
-                    Vec2* centroid) {
-    assert(count + 4 <= kMaxClipCorners);
-    ClipPoly a, b;
+// Area of a convex polygon inside [x0,x1] x [y0,y1], and the centroid of that part, with
+// room for N corners (the polygon's and four more).
+template <int N>
+double clip_to_rect_n(const Vec2* pts, int count, double x0, double y0, double x1, double y1,
+                      Vec2* centroid) {
+    assert(count + 4 <= N);
+    ClipPoly<N> a, b;
     a.n = count;
     std::copy(pts, pts + count, a.p.begin());
     clip_plane(a, b, false, x0, 1);
@@ -67,6 +71,14 @@ double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1,
     if (area2 == 0) return 0;
     if (centroid) *centroid = {cx / (3 * area2), cy / (3 * area2)};
     return std::abs(area2) * 0.5;
+}
+
+// Triangles (a mesh's pieces) clip in a small buffer: the large one cost more to fill than
+// the clipping itself.
+double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1, double y1,
+                    Vec2* centroid) {
+    return count <= 4 ? clip_to_rect_n<8>(pts, count, x0, y0, x1, y1, centroid)
+                      : clip_to_rect_n<kMaxClipCorners>(pts, count, x0, y0, x1, y1, centroid);
 }
 
 // Area and centroid of a convex polygon (a piece that needs no clipping).
