@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <cstdlib>
 
 #include "optics/luminaire.h"
 #include "tests/maps_test_util.h"

@@ -4,11 +4,15 @@
 //
 //   Polygon   one planar chart: parallel projection onto the polygon's plane.
 //   Mesh      charts that follow the surface (segment_mesh): edge-connected triangles whose
-//             normals lie within kChartCone of the chart's axis, projected in parallel onto
-//             the plane across that axis, packed into an atlas with a one-texel gutter. The
-//             projection shrinks a triangle's area by at most cos(kChartCone); each texel's
-//             area counts the surface it stands for, so areas stay exact. A kernel never
-//             leaves its chart. A flat mesh is one chart, as exactly as a polygon.
+//             normals lie within kChartConeDegrees of the chart's axis, projected in parallel
+//             onto the plane across that axis, packed into an atlas with a one-texel gutter.
+//             The projection shrinks a triangle's area by at most cos(kChartConeDegrees); each
+//             texel's area counts the surface it stands for, so areas stay exact. Kernels fold
+//             back at a mesh's open edges and creases and continue across the seams between
+//             charts where the surface is smooth (ChartBorder::across, splat.cpp). A flat mesh
+//             is one chart, as exact as a polygon's. from_map gives the point on a chart's
+//             plane, which for a curved chart lies off the surface (by up to the chart's
+//             sagitta).
 //   Disc      the concentric square-to-disc map (Shirley and Chiu 1997), exactly area
 //             preserving: every texel has area pi r^2 / R^2.
 //   Band      unrolled: x = phi (wraps), y = height; every texel has the same area.
