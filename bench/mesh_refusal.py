@@ -6,9 +6,10 @@ Usage (paths relative to the repository):
     bench/mesh_refusal.py [--side 2237] [--binary build/penumbra] [--runs 3]
 
 Writes a grid mesh of 2 (side - 1)^2 triangles (2237: 9,999,392) as a binary PLY file and as
-an OBJ file into a temporary folder, then renders each with the default two-pass method,
-whose maps cannot hold it under the default --map-memory, and prints the wall-clock seconds,
-the CPU seconds and the peak memory of each refusal (the largest of the runs so far), with
+an OBJ file into a temporary folder, then renders each with the default two-pass method under
+--memory-limit 1024 (tracing 10 M triangles needs about 3 GB; the maps' own lower bound,
+8 bytes a triangle since mesh charts follow the surface, no longer refuses it), and prints the
+wall-clock seconds, the CPU seconds and the peak memory of each refusal (the largest of the runs so far), with
 the refusal's message. The files were just written, so they are read from the page cache; an
 OBJ file read cold from disk costs its reading time on top (the count must scan it all). The limits
 see the counts in the file (a PLY header, a scan of the OBJ lines) before it is read; before
@@ -93,7 +94,8 @@ def main():
                 before = resource.getrusage(resource.RUSAGE_CHILDREN)
                 t0 = time.monotonic()
                 r = subprocess.run([binary, "render", path, "-o", os.path.join(folder, "o.exr"),
-                                    "--quiet"], capture_output=True, text=True)
+                                    "--quiet", "--memory-limit", "1024"],
+                                   capture_output=True, text=True)
                 wall = time.monotonic() - t0
                 after = resource.getrusage(resource.RUSAGE_CHILDREN)
                 cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
