@@ -94,8 +94,10 @@ void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
         for (int y = 0; y < h; ++y)
             for (int x = 0; x < w; ++x)
                 for (int s = 0; s < 4; ++s)  // the default 4 samples, on a 2 x 2 grid
-                    sum += eye.radiance(
-                        camera.ray(x + 0.25 + 0.5 * (s & 1), y + 0.25 + 0.5 * (s >> 1)), counts);
+                    sum +=
+                        eye.sample(camera.ray(x + 0.25 + 0.5 * (s & 1), y + 0.25 + 0.5 * (s >> 1)),
+                                   counts)
+                            .radiance;
         pass_s += since(t);
         p.traceable->set_ray_log(nullptr);
         benchmark::DoNotOptimize(sum);

@@ -87,15 +87,22 @@ EyePass::PartImages EyePass::map_images() const {
     return out;
 }
 
-Rgb EyePass::radiance(const Ray& ray, RayCounts& counts, int* first_surface) const {
-    if (first_surface) *first_surface = -1;
-    return trace(ray, 0, Rgb(1.0), counts, first_surface);
+EyeSample EyePass::sample(const Ray& ray, RayCounts& counts) const {
+    EyeSample out;
+    out.radiance = trace(ray, 0, Rgb(1.0), counts, out);
+    return out;
 }
 
-Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int* first) const {
+Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, EyeSample& out) const {
     Hit hit = scene_.intersect(ray);
     ++counts.camera;
-    if (first && depth == 0) *first = hit.surface;
+    if (depth == 0) out.first_surface = hit.surface;
+    // Surfaces count from 1, luminaires from 2^32, a miss is 0; the depth keeps a chain's
+    // order (a mirror seen in glass is not glass seen in a mirror).
+    uint64_t what = hit.hit_surface()     ? uint64_t(hit.surface) + 1
+                    : hit.hit_luminaire() ? (uint64_t(hit.luminaire) + 1) << 32
+                                          : 0;
+    out.path = mix64(out.path ^ (what + (uint64_t(depth) << 56) + 0x9e3779b97f4a7c15ULL));
     if (!hit.hit_anything()) return Rgb(0.0);
     if (hit.hit_luminaire()) return luminaire_radiance(scene_.luminaires()[size_t(hit.luminaire)]);
     // As in the path tracer: max_depth scattering events, then only emission is seen.
@@ -109,7 +116,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
             Rgb w = weight * m.reflectance;
             if (max_component(w) < kMinWeight) return Rgb(0.0);
             return m.reflectance * trace(scene_.spawn_ray(hit, reflect(ray.direction, n)),
-                                         depth + 1, w, counts, first);
+                                         depth + 1, w, counts, out);
         }
         case MaterialType::Dielectric: {
             DielectricSplit split = split_dielectric(m, ray.direction, hit.ng);
@@ -121,7 +128,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int
                 Rgb w = weight * b->weight;
                 if (max_component(w) < kMinWeight) continue;
                 sum += b->weight *
-                       trace(scene_.spawn_ray(hit, b->direction), depth + 1, w, counts, first);
+                       trace(scene_.spawn_ray(hit, b->direction), depth + 1, w, counts, out);
             }
             return sum;
         }

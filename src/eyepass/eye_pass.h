@@ -23,13 +23,23 @@ struct IrradianceParts {
     Rgb interreflection{0.0};  // diffuse interreflection
 };
 
+// One camera ray's answer: its radiance and what it saw.
+struct EyeSample {
+    Rgb radiance{0.0};
+    int first_surface = -1;  // the surface the camera ray hit first (-1: a luminaire, nothing)
+    // A hash of what the ray and its specular continuations hit, surface or luminaire, in
+    // order: two samples with different hashes see different things (an outline, a luminaire's
+    // edge, a specular boundary), which adaptive anti-aliasing looks for.
+    uint64_t path = 0;
+};
+
 class EyePass {
   public:
     // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth).
     EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth);
 
-    // Radiance along a camera ray; `first_surface` receives the surface the ray hit first.
-    Rgb radiance(const Ray& ray, RayCounts& counts, int* first_surface = nullptr) const;
+    // Radiance along a camera ray, with what it hit.
+    EyeSample sample(const Ray& ray, RayCounts& counts) const;
 
     // Irradiance on the diffuse side of a hit that a ray arriving along `direction` sees.
     Rgb irradiance(const Hit& hit, Vec3 direction) const;
@@ -46,7 +56,7 @@ class EyePass {
     // Irradiance on map `map` (one side of a surface) at p, with normal n.
     Rgb irradiance_at(int map, Vec3 p, int prim, Vec3 n) const;
     IrradianceParts parts_at(int map, Vec3 p, int prim, Vec3 n) const;
-    Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, int* first) const;
+    Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, EyeSample& out) const;
 
     // Specular branches weaker than this are not followed: they could change a pixel by
     // less than 1e-4 of the light they carry.

@@ -12,6 +12,7 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
+#include "render/anti_aliasing.h"
 #include "render/enclosure.h"
 #include "render/limits.h"
 #include "render/render_bdpt.h"
@@ -159,21 +160,49 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
                                       traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
+    PixelAgreement agreement(pass.width, pass.height);
     auto t1 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
         pass,
         [&](int x, int y, int p, Rng& rng, SampleCounts& counts) {
             Vec2 f = stratified(p, pass.spp, rng.uniform2());
-            int first = -1;
-            Rgb v = eye.radiance(camera.ray(x + f.x, y + f.y), counts.rays, &first);
+            EyeSample e = eye.sample(camera.ray(x + f.x, y + f.y), counts.rays);
+            agreement.add(x, y, e.radiance, e.path);
             if (p == 0) {
                 Hit h = traceable.intersect(camera.ray(x + 0.5, y + 0.5));
                 coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] = h.surface;
             }
-            return v;
+            return e.radiance;
         },
         progress);
     out.stats.add_phase("eye pass", seconds_since(t1));
+
+    // Adaptive anti-aliasing, once every pixel has all its first samples (a pass cut short by
+    // a stop request leaves some with one fewer, and the image as it is).
+    RefineResult aa;
+    std::vector<uint32_t> refine;
+    if (settings.anti_aliasing && !r.interrupted && !deadline.expired()) {
+        auto t2 = std::chrono::steady_clock::now();
+        refine = agreement.disagreeing(settings.aa_contrast);
+        RefineSettings rs;
+        rs.width = pass.width;
+        rs.samples = settings.aa_spp;
+        rs.threads = settings.threads;
+        rs.seed = settings.seed;
+        rs.stream = pass.stream;
+        aa = refine_pixels(
+            r.image, r.passes, refine, rs,
+            [&](int x, int y, Vec2 f, RayCounts& rays) {
+                return eye.sample(camera.ray(x + f.x, y + f.y), rays).radiance;
+            },
+            deadline, progress);
+        out.stats.add_phase("anti-aliasing", seconds_since(t2));
+        r.rays += aa.rays;
+        if (aa.cut_short)
+            out.stats.warnings.push_back(
+                "time limit reached in anti-aliasing: " + std::to_string(aa.pixels) + " of " +
+                std::to_string(refine.size()) + " pixels were given more samples");
+    }
 
     out.image = std::move(r.image);
     out.stats.samples_per_pixel = r.passes;
@@ -181,6 +210,14 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.rays = lp.rays;
     out.stats.rays += r.rays;
     add_twopass_figures(out.stats, lp, maps, r, pass.width * pass.height);
+    double pixels = double(pass.width) * pass.height;
+    out.stats.add_figure("aa_pixels_flagged", double(refine.size()));
+    out.stats.add_figure("aa_pixels_refined", double(aa.pixels));
+    out.stats.add_figure("aa_samples_added", double(aa.samples));
+    out.stats.add_figure("aa_max_samples_per_pixel",
+                         r.passes + (aa.pixels > 0 ? settings.aa_spp : 0));
+    out.stats.add_figure("eye_samples_per_pixel_mean",
+                         (double(r.passes) * pixels + double(aa.samples)) / pixels);
     coverage.count_into(out.stats, traceable, lp.shadow_rays_by_surface);
     const SidedMaps& sides = maps.sides();
     for (const MapInfo& info : sides.maps().info()) {

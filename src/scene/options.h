@@ -82,11 +82,13 @@ inline constexpr OptionRange between(double lo, double hi) { return {lo, hi, fal
 //   overflowed the stack;
 // - max_refine: each level about doubles the light pass's time along shadow edges (8 levels
 //   with --refine-texels 1e-300 took 120 s where 3 took 2 s), and 2^8 cells a side within an
-//   initial cell is finer than any map can show.
+//   initial cell is finer than any map can show;
+// - aa_spp: samples added per refined pixel; 2^20 is far more than any outline needs.
 constexpr int kMaxThreads = 1024;
 constexpr int kMaxDepthLimit = 1024;
 constexpr int kMaxBounces = 100;
 constexpr int kMaxRefineLevels = 8;
+constexpr int kMaxAaSpp = 1 << 20;
 
 // One row per option: member (also the scene key), C++ type, default, flag, range, help.
 // A bool option whose default is true gets a "--no-" flag that turns it off. An option whose
@@ -108,6 +110,16 @@ constexpr int kMaxRefineLevels = 8;
       "Scattering events per path (path, bdpt) or specular bounces per eye ray (twopass)")        \
     X(exposure, double, 0, "--exposure", kAnyValue,                                               \
       "PNG exposure in stops (the EXR is never scaled)")                                          \
+    X(anti_aliasing, bool, true, "--no-anti-aliasing", kAnyValue,                                 \
+      "Two-pass: adaptive anti-aliasing, --aa-spp more eye samples in pixels whose first "        \
+      "samples disagree")                                                                         \
+    X(aa_spp, int, 64, "--aa-spp", between(1, kMaxAaSpp),                                         \
+      "Two-pass: eye samples added to a pixel whose samples, or whose neighbours' first "        \
+      "samples, hit different surfaces or luminaires (outlines, luminaire edges, specular "      \
+      "boundaries), or differ in radiance by more than --aa-contrast")                           \
+    X(aa_contrast, double, 0.05, "--aa-contrast", kPositive,                                      \
+      "Two-pass: contrast (max - min) / (max + min) of a pixel's sample radiances, in any "      \
+      "channel, above which it gets --aa-spp more samples")                                      \
     X(light_rays, int64_t, 1 << 20, "--light-rays", at_least(1),                                  \
       "Two-pass: pencils per luminaire on the initial direction grid")                            \
     X(kernel, SplatKernel, SplatKernel::Elliptical, "--kernel", kAnyValue,                        \
