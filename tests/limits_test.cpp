@@ -276,7 +276,8 @@ TEST(HardeningStop, TheTimeLimitCoversTheLightPass) {
     EXPECT_FALSE(r.stats.complete);
     EXPECT_EQ(r.stats.samples_per_pixel, 1);  // the eye pass still makes its one pass
     ASSERT_FALSE(r.stats.warnings.empty());
-    EXPECT_CONTAINS(r.stats.warnings[0], "time limit reached in the light pass: 0 of 45 rows");
+    // Under a time limit the first round has 2^10 pencils: 23 rows (45 at the 4096 asked for).
+    EXPECT_CONTAINS(r.stats.warnings[0], "time limit reached in the light pass: 0 of 23 rows");
     s.time_limit = 0;
     RenderResult full = render(scene, s);
     EXPECT_TRUE(full.stats.complete);

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <optional>
+#include <string_view>
 
 #include "core/interrupt.h"
 #include "eyepass/eye_pass.h"
@@ -240,6 +242,117 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     return out;
 }
 
+double phase_seconds(const RenderStats& s, std::string_view name) {
+    for (const auto& [n, v] : s.phase_seconds)
+        if (n == name) return v;
+    return 0;
+}
+
+double figure_of(const RenderStats& s, std::string_view name) {
+    for (const auto& [n, v] : s.figures)
+        if (n == name) return v;
+    return 0;
+}
+
+// A round that did all it was asked for: the whole light pass, every eye pass, every pixel
+// anti-aliasing asked for.
+bool round_complete(const RenderResult& r, const RenderSettings& s) {
+    return r.stats.complete && r.stats.samples_per_pixel == s.effective_spp() &&
+           figure_of(r.stats, "aa_pixels_refined") == figure_of(r.stats, "aa_pixels_flagged");
+}
+
+// The two-pass method under a time budget: rounds of whole renders, each with kRoundGrowth
+// times the pencils of the one before (from kFirstRoundPencils, or --light-rays if fewer),
+// so the pencil kernels narrow with the spacing of their grid. Round k is the render without
+// a time limit at --light-rays kFirstRoundPencils x kRoundGrowth^(k-1). A round starts only
+// when the rounds before predict it ends within the budget; the last round that finished
+// everything is the image, so a round the deadline cuts short costs time, not completeness.
+// The rounds done depend on the machine's speed; with the same rounds the image is the same.
+// - 2^10 pencils: the demo's first round at 96 x 72 took 1.5 s on 2 threads (2^14: 4.9 s),
+//   so a budget of 2 s still gets a complete image.
+// - Growth 4: the light pass grows much slower than its pencils (0.9, 2.1, 4.2, 5.8 s for
+//   2^10, 2^12, 2^14, 2^16 on the demo), so with growth 2 the rounds before the last cost
+//   more than the last.
+constexpr int64_t kFirstRoundPencils = 1 << 10;
+constexpr double kRoundGrowth = 4;
+// A round's light pass (with its fold) against its pencils, as a power law t ~ pencils^p
+// fitted to the last two rounds, p in [0.5, 1]; after one round p = 0.6. The light pass
+// grows slower than its pencils, as refinement and the kernels' texels depend on the
+// receivers more than on the grid (the demo: p = 0.61 from 2^10 to 2^12 pencils, 0.50 from
+// 2^12 to 2^14, 0.23 from 2^14 to 2^16). A prediction too low costs a round cut short, not
+// the image.
+constexpr double kFirstGrowthExponent = 0.6;
+
+double predicted_light_seconds(double pencils, double last_pencils, double last,
+                               double before_pencils, double before) {
+    double p = kFirstGrowthExponent;
+    if (before_pencils > 0 && before > 0 && last > 0 && last_pencils > before_pencils)
+        p = std::clamp(std::log(last / before) / std::log(last_pencils / before_pencils), 0.5, 1.0);
+    return last * std::pow(pencils / last_pencils, p);
+}
+
+RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& traceable,
+                                   const RenderSettings& settings, const ProgressFn& progress,
+                                   const Deadline& deadline) {
+    RenderSettings round = settings;
+    round.light_rays = std::min(settings.light_rays, kFirstRoundPencils);
+    RenderResult kept;
+    int rounds = 0;
+    int64_t kept_pencils = 0;
+    double earlier = 0, kept_seconds = 0, discarded = 0;
+    double before_pencils = 0, before_light = 0;  // the round before the kept one
+    RayCounts all_rays;
+    while (true) {
+        std::string prefix = "round " + std::to_string(rounds + 1) + ": ";
+        ProgressFn round_progress;
+        if (progress)
+            round_progress = [&](const char* phase, double f) {
+                progress((prefix + phase).c_str(), f);
+            };
+        auto t = std::chrono::steady_clock::now();
+        RenderResult r = render_twopass(scene, traceable, round, round_progress, deadline);
+        double seconds = seconds_since(t);
+        all_rays += r.stats.rays;
+        bool done = round_complete(r, round);
+        if (rounds > 0 && !done) {
+            discarded = seconds;
+            break;
+        }
+        earlier += kept_seconds;
+        kept = std::move(r);
+        kept_seconds = seconds;
+        kept_pencils = round.light_rays;
+        ++rounds;
+        if (!done || deadline.expired()) break;
+        // The light pass and its fold grow with the pencils; layout and eye pass do not.
+        RenderSettings next = round;
+        next.light_rays = int64_t(double(round.light_rays) * kRoundGrowth);
+        double light =
+            phase_seconds(kept.stats, "light pass") + phase_seconds(kept.stats, "map fold");
+        double predicted =
+            seconds - light +
+            predicted_light_seconds(double(next.light_rays), double(round.light_rays), light,
+                                    before_pencils, before_light);
+        before_pencils = double(round.light_rays);
+        before_light = light;
+        if (predicted > deadline.remaining()) break;
+        try {
+            check_limits(scene, next);
+        } catch (const LimitError&) {
+            break;  // the next grid would not fit in --memory-limit
+        }
+        round = next;
+    }
+    // The kept round's own phases, and what the rounds before it (and one cut short) cost.
+    auto& phases = kept.stats.phase_seconds;
+    phases.insert(phases.begin(), {"earlier rounds", earlier});
+    if (discarded > 0) phases.emplace_back("round cut short", discarded);
+    kept.stats.add_figure("rounds", rounds);
+    kept.stats.add_figure("round_light_rays", double(kept_pencils));
+    kept.stats.add_figure("rays_all_rounds", double(all_rays.total()));
+    return kept;
+}
+
 }  // namespace
 
 RenderResult render(const Scene& scene, const RenderSettings& settings,
@@ -262,10 +375,11 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     }
     const Scene& used = pruned ? *pruned : scene;
     double build = seconds_since(t0);
-    RenderResult out = settings.method == Method::Path
-                           ? render_path(used, *traceable, settings, progress, deadline)
-                       : settings.method == Method::Bdpt
-                           ? render_bdpt(used, *traceable, settings, progress)
+    RenderResult out =
+        settings.method == Method::Path
+            ? render_path(used, *traceable, settings, progress, deadline)
+        : settings.method == Method::Bdpt ? render_bdpt(used, *traceable, settings, progress)
+        : deadline.timed() ? render_twopass_rounds(used, *traceable, settings, progress, deadline)
                            : render_twopass(used, *traceable, settings, progress, deadline);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
     out.stats.warnings.insert(out.stats.warnings.begin(), warnings.begin(), warnings.end());
