@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <string_view>
 
@@ -125,10 +126,18 @@ void add_twopass_figures(RenderStats& stats, const LightPassResult& lp, const Ma
     stats.add_figure("shadow_rays_per_pixel", double(lp.rays.shadow) / double(pixels));
 }
 
-RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
-                            const RenderSettings& settings, const ProgressFn& progress,
-                            const Deadline& deadline) {
-    RenderResult out;
+// A light pass's maps, with the statistics of its layout and pass.
+struct LitMaps {
+    RenderStats stats;
+    std::unique_ptr<MapSets> maps;
+    LightPassResult lp;
+};
+
+// The two-pass method's first half: map layout, light pass and fold.
+LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
+                    const RenderSettings& settings, const ProgressFn& progress,
+                    const Deadline& deadline) {
+    LitMaps out;
     out.stats.method = "twopass";
 
     auto t0 = std::chrono::steady_clock::now();
@@ -138,12 +147,13 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     double total_power = 0;
     for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
     ms.reference_power = std::max(total_power, 1e-30);
-    MapSets maps(traceable, scene.camera, ms,
-                 MapSetOptions{settings.shadow_form, false, settings.keep_maps});
+    out.maps =
+        std::make_unique<MapSets>(traceable, scene.camera, ms,
+                                  MapSetOptions{settings.shadow_form, false, settings.keep_maps});
     out.stats.add_phase("map layout", seconds_since(t0));
 
-    LightPassResult lp =
-        run_light_pass(traceable, maps, settings, LightPassTuning{}, progress, deadline);
+    out.lp = run_light_pass(traceable, *out.maps, settings, LightPassTuning{}, progress, deadline);
+    const LightPassResult& lp = out.lp;
     out.stats.add_phase("light pass", lp.seconds - lp.fold_seconds);
     out.stats.add_phase("map fold", lp.fold_seconds);
     if (!lp.complete()) {
@@ -156,7 +166,17 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
             "carry no caustics or interreflection, so the image shows too much direct light "
             "there");
     }
+    return out;
+}
 
+// The second half: the eye pass and its anti-aliasing over the maps of `lit`.
+RenderResult eye_stage(const Scene& scene, const TraceableScene& traceable,
+                       const RenderSettings& settings, LitMaps lit, const ProgressFn& progress,
+                       const Deadline& deadline) {
+    RenderResult out;
+    out.stats = std::move(lit.stats);
+    const MapSets& maps = *lit.maps;
+    const LightPassResult& lp = lit.lp;
     EyePass eye(traceable, maps, settings.max_depth);
     PinholeCamera camera(scene.camera);
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
@@ -242,6 +262,14 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     return out;
 }
 
+RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
+                            const RenderSettings& settings, const ProgressFn& progress,
+                            const Deadline& deadline) {
+    return eye_stage(scene, traceable, settings,
+                     light_stage(scene, traceable, settings, progress, deadline), progress,
+                     deadline);
+}
+
 double phase_seconds(const RenderStats& s, std::string_view name) {
     for (const auto& [n, v] : s.phase_seconds)
         if (n == name) return v;
@@ -261,15 +289,19 @@ bool round_complete(const RenderResult& r, const RenderSettings& s) {
            figure_of(r.stats, "aa_pixels_refined") == figure_of(r.stats, "aa_pixels_flagged");
 }
 
-// The two-pass method under a time budget: rounds of whole renders, each with kRoundGrowth
-// times the pencils of the one before (from kFirstRoundPencils, or --light-rays if fewer),
-// so the pencil kernels narrow with the spacing of their grid. Round k is the render without
-// a time limit at --light-rays kFirstRoundPencils x kRoundGrowth^(k-1). A round starts only
-// when the rounds before predict it ends within the budget; the last round that finished
-// everything is the image, so a round the deadline cuts short costs time, not completeness.
-// The rounds done depend on the machine's speed; with the same rounds the image is the same.
+// The two-pass method under a time budget: rounds of kRoundGrowth times the pencils of the
+// one before (from kFirstRoundPencils, or --light-rays if fewer), so the pencil kernels narrow
+// with the spacing of their grid.
+// - Round 1 is a whole render; its image is the fallback.
+// - Later rounds run the light stage alone (layout, light pass, fold). When the next round is
+//   predicted not to fit, the eye stage runs once, on the last round's maps: the prediction
+//   counts the eye stage's time measured in round 1.
+// - One round's maps exist at a time (a round's are freed before the next is laid out), so a
+//   later round the deadline cuts short leaves round 1's image, complete.
+// With the same rounds the image is that of the render without a time limit at --light-rays
+// kFirstRoundPencils x kRoundGrowth^(rounds - 1); how many rounds fit depends on the machine.
 // - 2^10 pencils: the demo's first round at 96 x 72 took 1.5 s on 2 threads (2^14: 4.9 s),
-//   so a budget of 2 s still gets a complete image.
+//   so a budget of 2 s can still get a complete image.
 // - Growth 4: the light pass grows much slower than its pencils (0.9, 2.1, 4.2, 5.8 s for
 //   2^10, 2^12, 2^14, 2^16 on the demo), so with growth 2 the rounds before the last cost
 //   more than the last.
@@ -291,65 +323,93 @@ double predicted_light_seconds(double pencils, double last_pencils, double last,
     return last * std::pow(pencils / last_pencils, p);
 }
 
+// A predicted round is started only if it fits this many times over: a round cut short
+// costs the image of every round after the first.
+constexpr double kPredictionMargin = 1.2;
+
 RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& traceable,
                                    const RenderSettings& settings, const ProgressFn& progress,
                                    const Deadline& deadline) {
+    auto labelled = [&](int k) -> ProgressFn {
+        if (!progress) return {};
+        return [&progress, k](const char* phase, double f) {
+            progress(("round " + std::to_string(k) + ": " + phase).c_str(), f);
+        };
+    };
+    auto light_of = [](const RenderStats& s) {
+        return phase_seconds(s, "light pass") + phase_seconds(s, "map fold");
+    };
     RenderSettings round = settings;
     round.light_rays = std::min(settings.light_rays, kFirstRoundPencils);
-    RenderResult kept;
-    int rounds = 0;
-    int64_t kept_pencils = 0;
-    double earlier = 0, kept_seconds = 0, discarded = 0;
-    double before_pencils = 0, before_light = 0;  // the round before the kept one
-    RayCounts all_rays;
-    while (true) {
-        std::string prefix = "round " + std::to_string(rounds + 1) + ": ";
-        ProgressFn round_progress;
-        if (progress)
-            round_progress = [&](const char* phase, double f) {
-                progress((prefix + phase).c_str(), f);
-            };
-        auto t = std::chrono::steady_clock::now();
-        RenderResult r = render_twopass(scene, traceable, round, round_progress, deadline);
-        double seconds = seconds_since(t);
-        all_rays += r.stats.rays;
-        bool done = round_complete(r, round);
-        if (rounds > 0 && !done) {
-            discarded = seconds;
-            break;
-        }
-        earlier += kept_seconds;
-        kept = std::move(r);
-        kept_seconds = seconds;
-        kept_pencils = round.light_rays;
-        ++rounds;
-        if (!done || deadline.expired()) break;
-        // The light pass and its fold grow with the pencils; layout and eye pass do not.
+    auto t = std::chrono::steady_clock::now();
+    RenderResult first = render_twopass(scene, traceable, round, labelled(1), deadline);
+    double first_seconds = seconds_since(t);
+    uint64_t all_rays = first.stats.rays.total();
+    double eye_seconds =
+        phase_seconds(first.stats, "eye pass") + phase_seconds(first.stats, "anti-aliasing");
+    double layout = phase_seconds(first.stats, "map layout"), light = light_of(first.stats);
+    double before_pencils = 0, before_light = 0, lit_seconds = 0, earlier = 0, discarded = 0;
+    int rounds = 1;
+    LitMaps lit;  // the last later round's maps, when one completed
+    RenderSettings lit_settings = round;
+    bool have_lit = false;
+    bool first_complete = round_complete(first, round);
+    while (first_complete && !deadline.expired()) {
         RenderSettings next = round;
         next.light_rays = int64_t(double(round.light_rays) * kRoundGrowth);
-        double light =
-            phase_seconds(kept.stats, "light pass") + phase_seconds(kept.stats, "map fold");
         double predicted =
-            seconds - light +
+            layout + eye_seconds +
             predicted_light_seconds(double(next.light_rays), double(round.light_rays), light,
                                     before_pencils, before_light);
-        before_pencils = double(round.light_rays);
-        before_light = light;
-        if (predicted > deadline.remaining()) break;
+        if (kPredictionMargin * predicted > deadline.remaining()) break;
         try {
             check_limits(scene, next);
         } catch (const LimitError&) {
             break;  // the next grid would not fit in --memory-limit
         }
+        lit = LitMaps{};  // free the last round's maps before laying out the next
+        if (have_lit) earlier += lit_seconds;
+        have_lit = false;
+        auto t2 = std::chrono::steady_clock::now();
+        LitMaps candidate = light_stage(scene, traceable, next, labelled(rounds + 1), deadline);
+        double seconds = seconds_since(t2);
+        all_rays += candidate.lp.rays.total();
+        if (!candidate.lp.complete()) {
+            discarded = seconds;
+            break;
+        }
+        lit = std::move(candidate);
+        have_lit = true;
+        lit_seconds = seconds;
+        lit_settings = next;
+        before_pencils = double(round.light_rays);
+        before_light = light;
+        layout = phase_seconds(lit.stats, "map layout");
+        light = light_of(lit.stats);
         round = next;
+        ++rounds;
     }
-    // The kept round's own phases, and what the rounds before it (and one cut short) cost.
+    RenderResult kept;
+    int kept_round = 1;
+    int64_t kept_pencils = std::min(settings.light_rays, kFirstRoundPencils);
+    if (have_lit) {
+        uint64_t lit_rays = lit.lp.rays.total();
+        kept =
+            eye_stage(scene, traceable, lit_settings, std::move(lit), labelled(rounds), deadline);
+        all_rays += kept.stats.rays.total() - lit_rays;
+        earlier += first_seconds;
+        kept_round = rounds;
+        kept_pencils = lit_settings.light_rays;
+    } else {
+        kept = std::move(first);  // no later round, or the last one was cut short
+    }
+    // The kept round's own phases, and what the other rounds cost.
     auto& phases = kept.stats.phase_seconds;
     phases.insert(phases.begin(), {"earlier rounds", earlier});
     if (discarded > 0) phases.emplace_back("round cut short", discarded);
-    kept.stats.add_figure("rounds", rounds);
+    kept.stats.add_figure("rounds", kept_round);
     kept.stats.add_figure("round_light_rays", double(kept_pencils));
-    kept.stats.add_figure("rays_all_rounds", double(all_rays.total()));
+    kept.stats.add_figure("rays_all_rounds", double(all_rays));
     return kept;
 }
 
