@@ -101,8 +101,8 @@ constexpr int kMaxAaSpp = 1 << 20;
       "Eye samples per pixel (default 4 for twopass, 64 for path and bdpt)")                      \
     X(time_limit, double, 0, "--time-limit", at_least(0),                                         \
       "Stop after this many seconds; with --spp, whichever comes first; 0 = none. Two-pass: "    \
-      "rounds of 4x more pencils from 2^10, the last complete round kept (docs/scene-format.md, " \
-      "Stopping early)")                                                                          \
+      "rounds of 4x more pencils from 2^10, the eye pass once on the last round's maps "         \
+      "(docs/scene-format.md, Stopping early)")                                                   \
     X(threads, int, 0, "--threads", between(0, kMaxThreads),                                      \
       "Threads, 0 = all cores; the image is identical for every count")                           \
     X(seed, uint64_t, 1, "--seed", at_least(0),                                                   \
