@@ -296,8 +296,9 @@ bool round_complete(const RenderResult& r, const RenderSettings& s) {
 // - Later rounds run the light stage alone (layout, light pass, fold). When the next round is
 //   predicted not to fit, the eye stage runs once, on the last round's maps: the prediction
 //   counts the eye stage's time measured in round 1.
-// - One round's maps exist at a time (a round's are freed before the next is laid out), so a
-//   later round the deadline cuts short leaves round 1's image, complete.
+// - A round's light stage stops early enough to leave the eye stage its time. If it is cut
+//   short, the round before is the image: its maps are kept until the next round completes
+//   when both fit in --map-memory, else they are freed first and round 1's image is kept.
 // With the same rounds the image is that of the render without a time limit at --light-rays
 // kFirstRoundPencils x kRoundGrowth^(rounds - 1); how many rounds fit depends on the machine.
 // - 2^10 pencils: the demo's first round at 96 x 72 took 1.5 s on 2 threads (2^14: 4.9 s),
@@ -323,8 +324,8 @@ double predicted_light_seconds(double pencils, double last_pencils, double last,
     return last * std::pow(pencils / last_pencils, p);
 }
 
-// A predicted round is started only if it fits this many times over: a round cut short
-// costs the image of every round after the first.
+// A predicted round is started only if it fits this many times over, and the eye stage gets
+// this many times its round-1 time.
 constexpr double kPredictionMargin = 1.2;
 
 RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& traceable,
@@ -354,6 +355,7 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
     RenderSettings lit_settings = round;
     bool have_lit = false;
     bool first_complete = round_complete(first, round);
+    const double map_cap = std::min(settings.map_memory_mb, 1e9) * 1024 * 1024;
     while (first_complete && !deadline.expired()) {
         RenderSettings next = round;
         next.light_rays = int64_t(double(round.light_rays) * kRoundGrowth);
@@ -367,17 +369,26 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
         } catch (const LimitError&) {
             break;  // the next grid would not fit in --memory-limit
         }
-        lit = LitMaps{};  // free the last round's maps before laying out the next
-        if (have_lit) earlier += lit_seconds;
-        have_lit = false;
+        // The last round's maps stay until the next is complete when both fit in
+        // --map-memory (a layout's size follows the view, not the pencils); else they go first.
+        if (have_lit && 2.0 * double(lit.maps->totals().memory_bytes) > map_cap) {
+            lit = LitMaps{};
+            earlier += lit_seconds;
+            have_lit = false;
+        }
+        // The light stage stops in time to leave the eye stage its time.
+        Deadline light_deadline =
+            Deadline::after(std::max(1e-9, deadline.remaining() - kPredictionMargin * eye_seconds));
         auto t2 = std::chrono::steady_clock::now();
-        LitMaps candidate = light_stage(scene, traceable, next, labelled(rounds + 1), deadline);
+        LitMaps candidate =
+            light_stage(scene, traceable, next, labelled(rounds + 1), light_deadline);
         double seconds = seconds_since(t2);
         all_rays += candidate.lp.rays.total();
         if (!candidate.lp.complete()) {
             discarded = seconds;
             break;
         }
+        if (have_lit) earlier += lit_seconds;
         lit = std::move(candidate);
         have_lit = true;
         lit_seconds = seconds;
