@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <memory>
 #include <optional>
+#include <string_view>
 
 #include "core/interrupt.h"
 #include "eyepass/eye_pass.h"
@@ -12,6 +15,7 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/sided_maps.h"
 #include "reference/path_tracer.h"
+#include "render/anti_aliasing.h"
 #include "render/enclosure.h"
 #include "render/limits.h"
 #include "render/render_bdpt.h"
@@ -122,10 +126,18 @@ void add_twopass_figures(RenderStats& stats, const LightPassResult& lp, const Ma
     stats.add_figure("shadow_rays_per_pixel", double(lp.rays.shadow) / double(pixels));
 }
 
-RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
-                            const RenderSettings& settings, const ProgressFn& progress,
-                            const Deadline& deadline) {
-    RenderResult out;
+// A light pass's maps, with the statistics of its layout and pass.
+struct LitMaps {
+    RenderStats stats;
+    std::unique_ptr<MapSets> maps;
+    LightPassResult lp;
+};
+
+// The two-pass method's first half: map layout, light pass and fold.
+LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
+                    const RenderSettings& settings, const ProgressFn& progress,
+                    const Deadline& deadline) {
+    LitMaps out;
     out.stats.method = "twopass";
 
     auto t0 = std::chrono::steady_clock::now();
@@ -135,12 +147,13 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     double total_power = 0;
     for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
     ms.reference_power = std::max(total_power, 1e-30);
-    MapSets maps(traceable, scene.camera, ms,
-                 MapSetOptions{settings.shadow_form, false, settings.keep_maps});
+    out.maps =
+        std::make_unique<MapSets>(traceable, scene.camera, ms,
+                                  MapSetOptions{settings.shadow_form, false, settings.keep_maps});
     out.stats.add_phase("map layout", seconds_since(t0));
 
-    LightPassResult lp =
-        run_light_pass(traceable, maps, settings, LightPassTuning{}, progress, deadline);
+    out.lp = run_light_pass(traceable, *out.maps, settings, LightPassTuning{}, progress, deadline);
+    const LightPassResult& lp = out.lp;
     out.stats.add_phase("light pass", lp.seconds - lp.fold_seconds);
     out.stats.add_phase("map fold", lp.fold_seconds);
     if (!lp.complete()) {
@@ -153,27 +166,65 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
             "carry no caustics or interreflection, so the image shows too much direct light "
             "there");
     }
+    return out;
+}
 
+// The second half: the eye pass and its anti-aliasing over the maps of `lit`.
+RenderResult eye_stage(const Scene& scene, const TraceableScene& traceable,
+                       const RenderSettings& settings, LitMaps lit, const ProgressFn& progress,
+                       const Deadline& deadline) {
+    RenderResult out;
+    out.stats = std::move(lit.stats);
+    const MapSets& maps = *lit.maps;
+    const LightPassResult& lp = lit.lp;
     EyePass eye(traceable, maps, settings.max_depth);
     PinholeCamera camera(scene.camera);
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
                                       traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
+    PixelAgreement agreement(pass.width, pass.height);
     auto t1 = std::chrono::steady_clock::now();
     PassResult r = render_passes(
         pass,
         [&](int x, int y, int p, Rng& rng, SampleCounts& counts) {
             Vec2 f = stratified(p, pass.spp, rng.uniform2());
-            int first = -1;
-            Rgb v = eye.radiance(camera.ray(x + f.x, y + f.y), counts.rays, &first);
+            EyeSample e = eye.sample(camera.ray(x + f.x, y + f.y), counts.rays);
+            agreement.add(x, y, e.radiance, e.path);
             if (p == 0) {
                 Hit h = traceable.intersect(camera.ray(x + 0.5, y + 0.5));
                 coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] = h.surface;
             }
-            return v;
+            return e.radiance;
         },
         progress);
     out.stats.add_phase("eye pass", seconds_since(t1));
+
+    // Adaptive anti-aliasing, once every pixel has all its first samples (a pass cut short by
+    // a stop request leaves some with one fewer, and the image as it is).
+    RefineResult aa;
+    std::vector<uint32_t> refine;
+    if (settings.anti_aliasing && !r.interrupted && !deadline.expired()) {
+        auto t2 = std::chrono::steady_clock::now();
+        refine = agreement.disagreeing(settings.aa_contrast);
+        RefineSettings rs;
+        rs.width = pass.width;
+        rs.samples = settings.aa_spp;
+        rs.threads = settings.threads;
+        rs.seed = settings.seed;
+        rs.stream = pass.stream;
+        aa = refine_pixels(
+            r.image, r.passes, refine, rs,
+            [&](int x, int y, Vec2 f, RayCounts& rays) {
+                return eye.sample(camera.ray(x + f.x, y + f.y), rays).radiance;
+            },
+            deadline, progress);
+        out.stats.add_phase("anti-aliasing", seconds_since(t2));
+        r.rays += aa.rays;
+        if (aa.cut_short)
+            out.stats.warnings.push_back(
+                "time limit reached in anti-aliasing: " + std::to_string(aa.pixels) + " of " +
+                std::to_string(refine.size()) + " pixels were given more samples");
+    }
 
     out.image = std::move(r.image);
     out.stats.samples_per_pixel = r.passes;
@@ -181,6 +232,14 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
     out.stats.rays = lp.rays;
     out.stats.rays += r.rays;
     add_twopass_figures(out.stats, lp, maps, r, pass.width * pass.height);
+    double pixels = double(pass.width) * pass.height;
+    out.stats.add_figure("aa_pixels_flagged", double(refine.size()));
+    out.stats.add_figure("aa_pixels_refined", double(aa.pixels));
+    out.stats.add_figure("aa_samples_added", double(aa.samples));
+    out.stats.add_figure("aa_max_samples_per_pixel",
+                         r.passes + (aa.pixels > 0 ? settings.aa_spp : 0));
+    out.stats.add_figure("eye_samples_per_pixel_mean",
+                         (double(r.passes) * pixels + double(aa.samples)) / pixels);
     coverage.count_into(out.stats, traceable, lp.shadow_rays_by_surface);
     const SidedMaps& sides = maps.sides();
     for (const MapInfo& info : sides.maps().info()) {
@@ -201,6 +260,168 @@ RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
         keep(parts.interreflection, "interreflection");
     }
     return out;
+}
+
+RenderResult render_twopass(const Scene& scene, const TraceableScene& traceable,
+                            const RenderSettings& settings, const ProgressFn& progress,
+                            const Deadline& deadline) {
+    return eye_stage(scene, traceable, settings,
+                     light_stage(scene, traceable, settings, progress, deadline), progress,
+                     deadline);
+}
+
+double phase_seconds(const RenderStats& s, std::string_view name) {
+    for (const auto& [n, v] : s.phase_seconds)
+        if (n == name) return v;
+    return 0;
+}
+
+double figure_of(const RenderStats& s, std::string_view name) {
+    for (const auto& [n, v] : s.figures)
+        if (n == name) return v;
+    return 0;
+}
+
+// A round that did all it was asked for: the whole light pass, every eye pass, every pixel
+// anti-aliasing asked for.
+bool round_complete(const RenderResult& r, const RenderSettings& s) {
+    return r.stats.complete && r.stats.samples_per_pixel == s.effective_spp() &&
+           figure_of(r.stats, "aa_pixels_refined") == figure_of(r.stats, "aa_pixels_flagged");
+}
+
+// The two-pass method under a time budget: rounds of kRoundGrowth times the pencils of the
+// one before (from kFirstRoundPencils, or --light-rays if fewer), so the pencil kernels narrow
+// with the spacing of their grid.
+// - Round 1 is a whole render; its image is the fallback.
+// - Later rounds run the light stage alone (layout, light pass, fold). When the next round is
+//   predicted not to fit, the eye stage runs once, on the last round's maps: the prediction
+//   counts the eye stage's time measured in round 1.
+// - A round's light stage stops early enough to leave the eye stage its time. If it is cut
+//   short, the round before is the image: its maps are kept until the next round completes
+//   when both fit in --map-memory, else they are freed first and round 1's image is kept.
+// With the same rounds the image is that of the render without a time limit at --light-rays
+// kFirstRoundPencils x kRoundGrowth^(rounds - 1); how many rounds fit depends on the machine.
+// - 2^10 pencils: the demo's first round at 96 x 72 took 1.5 s on 2 threads (2^14: 4.9 s),
+//   so a budget of 2 s can still get a complete image.
+// - Growth 4: the light pass grows much slower than its pencils (0.9, 2.1, 4.2, 5.8 s for
+//   2^10, 2^12, 2^14, 2^16 on the demo), so with growth 2 the rounds before the last cost
+//   more than the last.
+constexpr int64_t kFirstRoundPencils = 1 << 10;
+constexpr double kRoundGrowth = 4;
+// A round's light pass (with its fold) against its pencils, as a power law t ~ pencils^p
+// fitted to the last two rounds, p in [0.5, 1]; after one round p = 0.6. The light pass
+// grows slower than its pencils, as refinement and the kernels' texels depend on the
+// receivers more than on the grid (the demo: p = 0.61 from 2^10 to 2^12 pencils, 0.50 from
+// 2^12 to 2^14, 0.23 from 2^14 to 2^16). A prediction too low costs a round cut short, not
+// the image.
+constexpr double kFirstGrowthExponent = 0.6;
+
+double predicted_light_seconds(double pencils, double last_pencils, double last,
+                               double before_pencils, double before) {
+    double p = kFirstGrowthExponent;
+    if (before_pencils > 0 && before > 0 && last > 0 && last_pencils > before_pencils)
+        p = std::clamp(std::log(last / before) / std::log(last_pencils / before_pencils), 0.5, 1.0);
+    return last * std::pow(pencils / last_pencils, p);
+}
+
+// A predicted round is started only if it fits this many times over, and the eye stage gets
+// this many times its round-1 time.
+constexpr double kPredictionMargin = 1.2;
+
+RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& traceable,
+                                   const RenderSettings& settings, const ProgressFn& progress,
+                                   const Deadline& deadline) {
+    auto labelled = [&](int k) -> ProgressFn {
+        if (!progress) return {};
+        return [&progress, k](const char* phase, double f) {
+            progress(("round " + std::to_string(k) + ": " + phase).c_str(), f);
+        };
+    };
+    auto light_of = [](const RenderStats& s) {
+        return phase_seconds(s, "light pass") + phase_seconds(s, "map fold");
+    };
+    RenderSettings round = settings;
+    round.light_rays = std::min(settings.light_rays, kFirstRoundPencils);
+    auto t = std::chrono::steady_clock::now();
+    RenderResult first = render_twopass(scene, traceable, round, labelled(1), deadline);
+    double first_seconds = seconds_since(t);
+    uint64_t all_rays = first.stats.rays.total();
+    double eye_seconds =
+        phase_seconds(first.stats, "eye pass") + phase_seconds(first.stats, "anti-aliasing");
+    double layout = phase_seconds(first.stats, "map layout"), light = light_of(first.stats);
+    double before_pencils = 0, before_light = 0, lit_seconds = 0, earlier = 0, discarded = 0;
+    int rounds = 1;
+    LitMaps lit;  // the last later round's maps, when one completed
+    RenderSettings lit_settings = round;
+    bool have_lit = false;
+    bool first_complete = round_complete(first, round);
+    const double map_cap = std::min(settings.map_memory_mb, 1e9) * 1024 * 1024;
+    while (first_complete && !deadline.expired()) {
+        RenderSettings next = round;
+        next.light_rays = int64_t(double(round.light_rays) * kRoundGrowth);
+        double predicted =
+            layout + eye_seconds +
+            predicted_light_seconds(double(next.light_rays), double(round.light_rays), light,
+                                    before_pencils, before_light);
+        if (kPredictionMargin * predicted > deadline.remaining()) break;
+        try {
+            check_limits(scene, next);
+        } catch (const LimitError&) {
+            break;  // the next grid would not fit in --memory-limit
+        }
+        // The last round's maps stay until the next is complete when both fit in
+        // --map-memory (a layout's size follows the view, not the pencils); else they go first.
+        if (have_lit && 2.0 * double(lit.maps->totals().memory_bytes) > map_cap) {
+            lit = LitMaps{};
+            earlier += lit_seconds;
+            have_lit = false;
+        }
+        // The light stage stops in time to leave the eye stage its time.
+        Deadline light_deadline =
+            Deadline::after(std::max(1e-9, deadline.remaining() - kPredictionMargin * eye_seconds));
+        auto t2 = std::chrono::steady_clock::now();
+        LitMaps candidate =
+            light_stage(scene, traceable, next, labelled(rounds + 1), light_deadline);
+        double seconds = seconds_since(t2);
+        all_rays += candidate.lp.rays.total();
+        if (!candidate.lp.complete()) {
+            discarded = seconds;
+            break;
+        }
+        if (have_lit) earlier += lit_seconds;
+        lit = std::move(candidate);
+        have_lit = true;
+        lit_seconds = seconds;
+        lit_settings = next;
+        before_pencils = double(round.light_rays);
+        before_light = light;
+        layout = phase_seconds(lit.stats, "map layout");
+        light = light_of(lit.stats);
+        round = next;
+        ++rounds;
+    }
+    RenderResult kept;
+    int kept_round = 1;
+    int64_t kept_pencils = std::min(settings.light_rays, kFirstRoundPencils);
+    if (have_lit) {
+        uint64_t lit_rays = lit.lp.rays.total();
+        kept =
+            eye_stage(scene, traceable, lit_settings, std::move(lit), labelled(rounds), deadline);
+        all_rays += kept.stats.rays.total() - lit_rays;
+        earlier += first_seconds;
+        kept_round = rounds;
+        kept_pencils = lit_settings.light_rays;
+    } else {
+        kept = std::move(first);  // no later round, or the last one was cut short
+    }
+    // The kept round's own phases, and what the other rounds cost.
+    auto& phases = kept.stats.phase_seconds;
+    phases.insert(phases.begin(), {"earlier rounds", earlier});
+    if (discarded > 0) phases.emplace_back("round cut short", discarded);
+    kept.stats.add_figure("rounds", kept_round);
+    kept.stats.add_figure("round_light_rays", double(kept_pencils));
+    kept.stats.add_figure("rays_all_rounds", double(all_rays));
+    return kept;
 }
 
 }  // namespace
@@ -225,10 +446,11 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     }
     const Scene& used = pruned ? *pruned : scene;
     double build = seconds_since(t0);
-    RenderResult out = settings.method == Method::Path
-                           ? render_path(used, *traceable, settings, progress, deadline)
-                       : settings.method == Method::Bdpt
-                           ? render_bdpt(used, *traceable, settings, progress)
+    RenderResult out =
+        settings.method == Method::Path
+            ? render_path(used, *traceable, settings, progress, deadline)
+        : settings.method == Method::Bdpt ? render_bdpt(used, *traceable, settings, progress)
+        : deadline.timed() ? render_twopass_rounds(used, *traceable, settings, progress, deadline)
                            : render_twopass(used, *traceable, settings, progress, deadline);
     out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"scene build", build});
     // Reading the mesh files came before the render (the scene arrives loaded): reported
