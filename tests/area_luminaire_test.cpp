@@ -15,7 +15,7 @@
 #include "reference/path_tracer.h"
 #include "render/render.h"
 #include "tests/exactness.h"
-#include "tests/luminaire_mask.h"
+#include "tests/room.h"
 #include "tests/test_scenes.h"
 
 namespace penumbra {
@@ -290,18 +290,7 @@ TEST(AreaLuminaires, PenumbraOfASphereMatchesQuadrature) {
 // A box standing on the floor under a panel: its shadow, and no light at the contact.
 TEST(AreaLuminaires, BoxUnderAPanelKeepsItsContactDark) {
     Scene s = panel_floor(panel({-1.2, 2.4, 0}, 0.6, 0.4, 400));
-    MeshShape box;
-    Vec3 lo{-0.4, 0, -0.4}, hi{0.4, 0.8, 0.4};
-    for (int i = 0; i < 8; ++i)
-        box.vertices.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
-    int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-    for (auto& f : faces) {
-        box.triangles.push_back({f[0], f[1], f[2]});
-        box.triangles.push_back({f[0], f[2], f[3]});
-    }
-    box.source = "inline";
-    s.shapes.push_back(Shape{box, 0, "box"});
+    s.shapes.push_back(Shape{testing::box_mesh({-0.4, 0, -0.4}, {0.4, 0.8, 0.4}), 0, "box"});
     TwoPass tp = direct_two_pass(s);
     Emitter e = tp.scene->luminaires()[0];
     ShadowErrors err =
@@ -438,36 +427,12 @@ TEST(AreaLuminaires, CausticOfAGlassBallUnderADisc) {
     EXPECT_LT(err / level, 0.07);
 }
 
-// A closed box room lit by a ceiling panel, with coloured walls and a ball: every pencil of
-// the light pass lands on a wall, so the unoccluded map holds exactly the panel's power; and
-// the two-pass image, interreflection included, agrees with the path tracer's.
-Scene panel_room(int size) {
-    Scene s;
-    s.camera.position = {0, 1.2, 1.8};
-    s.camera.look_at = {0, 0.9, -1};
-    s.camera.up = {0, 1, 0};
-    s.camera.fov_degrees = 70;
-    s.camera.width = s.camera.height = size;
-    s.materials.push_back(testing::diffuse("white", 0.7));
-    Material red = testing::diffuse("red", 0.7);
-    red.reflectance = {0.75, 0.2, 0.15};
-    s.materials.push_back(red);
-    const double w = 1.2, h = 2.2, z0 = -1.2, z1 = 2.0;
-    // Just below the ceiling, facing down.
-    s.luminaires.push_back(panel({0.1, h - 0.01, -0.2}, 0.4, 0.3, 60));
-    auto quad = [](Vec3 a, Vec3 b, Vec3 c, Vec3 d) { return QuadShape{{a, b, c, d}}; };
-    s.shapes.push_back({quad({-w, 0, z0}, {-w, 0, z1}, {w, 0, z1}, {w, 0, z0}), 0, "floor"});
-    s.shapes.push_back({quad({-w, h, z0}, {w, h, z0}, {w, h, z1}, {-w, h, z1}), 0, "ceiling"});
-    s.shapes.push_back({quad({-w, 0, z0}, {w, 0, z0}, {w, h, z0}, {-w, h, z0}), 0, "back"});
-    s.shapes.push_back({quad({-w, 0, z1}, {-w, h, z1}, {w, h, z1}, {w, 0, z1}), 0, "front"});
-    s.shapes.push_back({quad({-w, 0, z0}, {-w, h, z0}, {-w, h, z1}, {-w, 0, z1}), 1, "left"});
-    s.shapes.push_back({quad({w, 0, z0}, {w, 0, z1}, {w, h, z1}, {w, h, z0}), 0, "right"});
-    s.shapes.push_back({SphereShape{{-0.4, 0.4, -0.5}, 0.4}, 0, "ball"});
-    return s;
-}
-
+// The full-transport tests' closed room lit by a ceiling panel: every pencil of the light pass
+// lands on a wall, so the unoccluded map holds exactly the panel's power; and the two-pass
+// image, interreflection included, agrees with the path tracer's.
 TEST(AreaLuminaires, ClosedRoomUnderACeilingPanel) {
-    Scene s = panel_room(40);
+    // Just below the ceiling, facing down.
+    Scene s = testing::closed_room(40, panel({0.1, 2.19, -0.2}, 0.4, 0.3, 60));
     {
         // Without the ball every line crosses one lit side only (the unoccluded map takes
         // every crossing).
@@ -481,28 +446,15 @@ TEST(AreaLuminaires, ClosedRoomUnderACeilingPanel) {
         std::printf("panel room: unoccluded map holds %.5f of the panel's power\n", u / 60);
         EXPECT_NEAR(u, 60, 60 * 2e-3);
     }
-    RenderSettings rs;
-    rs.method = Method::Path;
-    rs.spp = 1024;
-    rs.max_depth = 12;
-    Image reference = render(s, rs).image;
-    rs.method = Method::TwoPass;
-    rs.spp = 4;
-    rs.bounces = 10;
-    rs.light_rays = 1 << 18;
-    Image twopass = render(s, rs).image;
-    ImageError e = testing::compare_off_luminaire(s, twopass, reference);
-    rs.bounces = 0;
-    ImageError direct = testing::compare_off_luminaire(s, render(s, rs).image, reference);
-    std::printf("panel room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", e.rel_mse,
-                direct.rel_mse, e.mean_a, e.mean_b);
-    // Missed: relMSE 0.0066 against the sphere-lit room's bound of 0.005 (FullTransport), the
-    // two-pass mean 1.3% low. The direct light alone agrees (bounces 0 against max_depth 1:
-    // means within 0.05%), and an 11th bounce changes little: it is the interreflection's
-    // density estimate, 0.7% low in the sphere-lit room too, here with more of the light.
-    EXPECT_LT(e.rel_mse, 7.5e-3);
-    EXPECT_NEAR(e.mean_a, e.mean_b, 0.03 * e.mean_b);
-    EXPECT_GT(direct.rel_mse, 5 * e.rel_mse);
+    testing::RoomComparison c = testing::compare_room_with_the_path_tracer(s, 1 << 18);
+    std::printf("panel room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", c.full.rel_mse,
+                c.direct.rel_mse, c.full.mean_a, c.full.mean_b);
+    // relMSE 0.0038 (the sphere-lit room's 0.0030), the two-pass mean 0.9% low (0.6% there).
+    // The direct light alone agrees (bounces 0 against max_depth 1: means within 0.05%); the
+    // deficit is the interreflection's density estimate, here with more of the light.
+    EXPECT_LT(c.full.rel_mse, 5e-3);
+    EXPECT_NEAR(c.full.mean_a, c.full.mean_b, 0.03 * c.full.mean_b);
+    EXPECT_GT(c.direct.rel_mse, 5 * c.full.rel_mse);
 }
 
 }  // namespace

@@ -19,20 +19,6 @@ namespace {
 using testing::ShadowErrors;
 using testing::TwoPass;
 
-MeshShape box_mesh(Vec3 lo, Vec3 hi) {
-    MeshShape m;
-    for (int i = 0; i < 8; ++i)
-        m.vertices.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
-    int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-    for (auto& f : faces) {
-        m.triangles.push_back({f[0], f[1], f[2]});
-        m.triangles.push_back({f[0], f[2], f[3]});
-    }
-    m.source = "inline";
-    return m;
-}
-
 RenderSettings direct_only(int64_t light_rays = 1 << 18) {
     RenderSettings options;
     options.light_rays = light_rays;
@@ -147,7 +133,7 @@ TEST(Exactness, ThinDiscOccluder) {
 // shadow side (the exact visible fraction is 0 there).
 TEST(Exactness, BoxOnTheFloor) {
     Scene s = small_floor({-2, 3, 0}, 0.3);
-    s.shapes.push_back(Shape{box_mesh({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
+    s.shapes.push_back(Shape{testing::box_mesh({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
     TwoPass tp = two_pass(s);
     // The floor beside the box on every side and the shadow behind it, the box's base left out.
     const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);

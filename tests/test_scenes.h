@@ -54,4 +54,19 @@ inline Scene lit_floor(double rho, Vec3 light, double radius, Rgb power, int siz
     return s;
 }
 
+// An axis-aligned box from lo to hi as a closed mesh of 12 triangles, faces wound outward.
+inline MeshShape box_mesh(Vec3 lo, Vec3 hi) {
+    MeshShape m;
+    for (int i = 0; i < 8; ++i)
+        m.vertices.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
+    int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+    for (auto& f : faces) {
+        m.triangles.push_back({f[0], f[1], f[2]});
+        m.triangles.push_back({f[0], f[2], f[3]});
+    }
+    m.source = "inline";
+    return m;
+}
+
 }  // namespace penumbra::testing

@@ -8,63 +8,21 @@
 #include "io/image_io.h"
 #include "io/scene_parser.h"
 #include "render/render.h"
-#include "tests/luminaire_mask.h"
+#include "tests/room.h"
 #include "tests/test_scenes.h"
 
 namespace penumbra {
 namespace {
 
-// A closed box room (six quads) with coloured walls, a luminaire inside, and a diffuse
-// block; everything the camera sees is lit directly and by light that bounced.
-Scene closed_room(int size) {
-    Scene s;
-    s.camera.position = {0, 1.2, 1.8};
-    s.camera.look_at = {0, 0.9, -1};
-    s.camera.up = {0, 1, 0};
-    s.camera.fov_degrees = 70;
-    s.camera.width = s.camera.height = size;
-    s.materials.push_back(testing::diffuse("white", 0.7));
-    Material red = testing::diffuse("red", 0.7);
-    red.reflectance = {0.75, 0.2, 0.15};
-    s.materials.push_back(red);
-    Material green = testing::diffuse("green", 0.7);
-    green.reflectance = {0.15, 0.65, 0.2};
-    s.materials.push_back(green);
-    s.luminaires.push_back(SphereLuminaire{{0.3, 1.6, -0.3}, 0.15, Rgb(60.0)});
-    auto quad = [](Vec3 a, Vec3 b, Vec3 c, Vec3 d) { return QuadShape{{a, b, c, d}}; };
-    const double w = 1.2, h = 2.2, z0 = -1.2, z1 = 2.0;
-    s.shapes.push_back({quad({-w, 0, z0}, {-w, 0, z1}, {w, 0, z1}, {w, 0, z0}), 0, "floor"});
-    s.shapes.push_back({quad({-w, h, z0}, {w, h, z0}, {w, h, z1}, {-w, h, z1}), 0, "ceiling"});
-    s.shapes.push_back({quad({-w, 0, z0}, {w, 0, z0}, {w, h, z0}, {-w, h, z0}), 0, "back"});
-    s.shapes.push_back({quad({-w, 0, z1}, {-w, h, z1}, {w, h, z1}, {w, 0, z1}), 0, "front"});
-    s.shapes.push_back({quad({-w, 0, z0}, {-w, h, z0}, {-w, h, z1}, {-w, 0, z1}), 1, "left"});
-    s.shapes.push_back({quad({w, 0, z0}, {w, 0, z1}, {w, h, z1}, {w, h, z0}), 2, "right"});
-    s.shapes.push_back({SphereShape{{-0.4, 0.4, -0.5}, 0.4}, 0, "ball"});
-    return s;
-}
-
-using testing::compare_off_luminaire;
-
 TEST(FullTransport, ClosedRoomInterreflectionMatchesThePathTracer) {
-    Scene s = closed_room(40);
-    RenderSettings rs;
-    rs.method = Method::Path;
-    rs.spp = 1024;
-    rs.max_depth = 12;
-    Image reference = render(s, rs).image;
-    rs.method = Method::TwoPass;
-    rs.spp = 4;
-    rs.bounces = 10;
-    RenderResult tp = render(s, rs);
-    ImageError e = compare_off_luminaire(s, tp.image, reference);
+    testing::RoomComparison c = testing::compare_room_with_the_path_tracer(
+        testing::closed_room(40, SphereLuminaire{{0.3, 1.6, -0.3}, 0.15, Rgb(60.0)}));
+    std::printf("closed room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", c.full.rel_mse,
+                c.direct.rel_mse, c.full.mean_a, c.full.mean_b);
+    EXPECT_LT(c.full.rel_mse, 5e-3);
+    EXPECT_NEAR(c.full.mean_a, c.full.mean_b, 0.03 * c.full.mean_b);
     // Direct light alone would be far darker: the test can tell interreflection is there.
-    rs.bounces = 0;
-    ImageError direct = compare_off_luminaire(s, render(s, rs).image, reference);
-    std::printf("closed room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", e.rel_mse,
-                direct.rel_mse, e.mean_a, e.mean_b);
-    EXPECT_LT(e.rel_mse, 5e-3);
-    EXPECT_NEAR(e.mean_a, e.mean_b, 0.03 * e.mean_b);
-    EXPECT_GT(direct.rel_mse, 5 * e.rel_mse);
+    EXPECT_GT(c.direct.rel_mse, 5 * c.full.rel_mse);
 }
 
 }  // namespace
