@@ -447,14 +447,10 @@ TEST(AreaLuminaires, ClosedRoomUnderACeilingPanel) {
         EXPECT_NEAR(u, 60, 60 * 2e-3);
     }
     testing::RoomComparison c = testing::compare_room_with_the_path_tracer(s, 1 << 18);
-    std::printf("panel room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", c.full.rel_mse,
-                c.direct.rel_mse, c.full.mean_a, c.full.mean_b);
     // relMSE 0.0038 (the sphere-lit room's 0.0030), the two-pass mean 0.9% low (0.6% there).
     // The direct light alone agrees (bounces 0 against max_depth 1: means within 0.05%); the
     // deficit is the interreflection's density estimate, here with more of the light.
-    EXPECT_LT(c.full.rel_mse, 5e-3);
-    EXPECT_NEAR(c.full.mean_a, c.full.mean_b, 0.03 * c.full.mean_b);
-    EXPECT_GT(c.direct.rel_mse, 5 * c.full.rel_mse);
+    testing::expect_room_matches("panel room", c, 5e-3);
 }
 
 }  // namespace

@@ -3,6 +3,10 @@
 // each against a path-traced reference, over the pixels that do not see a luminaire.
 #pragma once
 
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
 #include "render/render.h"
 #include "tests/luminaire_mask.h"
 #include "tests/test_scenes.h"
@@ -57,6 +61,16 @@ inline RoomComparison compare_room_with_the_path_tracer(const Scene& s, int64_t 
     rs.bounces = 0;
     out.direct = compare_off_luminaire(s, render(s, rs).image, reference);
     return out;
+}
+
+// Prints the comparison and checks it: relMSE under `bound`, the means within 3%, and the
+// direct light alone far off (so the test can tell interreflection is there).
+inline void expect_room_matches(const char* name, const RoomComparison& c, double bound) {
+    std::printf("%s: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", name, c.full.rel_mse,
+                c.direct.rel_mse, c.full.mean_a, c.full.mean_b);
+    EXPECT_LT(c.full.rel_mse, bound) << name;
+    EXPECT_NEAR(c.full.mean_a, c.full.mean_b, 0.03 * c.full.mean_b) << name;
+    EXPECT_GT(c.direct.rel_mse, 5 * c.full.rel_mse) << name;
 }
 
 }  // namespace penumbra::testing

@@ -17,12 +17,7 @@ namespace {
 TEST(FullTransport, ClosedRoomInterreflectionMatchesThePathTracer) {
     testing::RoomComparison c = testing::compare_room_with_the_path_tracer(
         testing::closed_room(40, SphereLuminaire{{0.3, 1.6, -0.3}, 0.15, Rgb(60.0)}));
-    std::printf("closed room: relMSE %.3g (direct only %.3g), mean %.4f vs %.4f\n", c.full.rel_mse,
-                c.direct.rel_mse, c.full.mean_a, c.full.mean_b);
-    EXPECT_LT(c.full.rel_mse, 5e-3);
-    EXPECT_NEAR(c.full.mean_a, c.full.mean_b, 0.03 * c.full.mean_b);
-    // Direct light alone would be far darker: the test can tell interreflection is there.
-    EXPECT_GT(c.direct.rel_mse, 5 * c.full.rel_mse);
+    testing::expect_room_matches("closed room", c, 5e-3);
 }
 
 }  // namespace

@@ -125,24 +125,9 @@ TEST(TwoPass, PenumbraMatchesTheExactVisibleFraction) {
     }
 }
 
-MeshShape box(Vec3 lo, Vec3 hi) {
-    MeshShape m;
-    for (int i = 0; i < 8; ++i)
-        m.vertices.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
-    // Outward-wound faces, two triangles each.
-    int faces[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                       {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-    for (auto& f : faces) {
-        m.triangles.push_back({f[0], f[1], f[2]});
-        m.triangles.push_back({f[0], f[2], f[3]});
-    }
-    m.source = "inline";
-    return m;
-}
-
 TEST(TwoPass, BoxOnTheFloorShowsNoLeakAtTheContact) {
     Scene s = testing::lit_floor(0.5, {-2, 3, 0}, 0.3, Rgb(400.0), 64);
-    s.shapes.push_back(Shape{box({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
+    s.shapes.push_back(Shape{testing::box_mesh({-0.5, 0, -0.5}, {0.5, 1, 0.5}), 0, "box"});
     RenderSettings lps;
     lps.light_rays = 1 << 20;
     lps.bounces = 0;
