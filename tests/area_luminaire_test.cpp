@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "lightpass/pencil_tracer.h"
 #include "optics/area_light.h"
 #include "optics/bsdf.h"
 #include "optics/luminaire.h"
@@ -156,6 +157,54 @@ TEST(AreaIrradiance, LightSamplingEstimatesTheIrradianceWithoutBias) {
         std::printf("light sampling: estimate %.5f +- %.5f, exact %.5f\n", mean, sd, exact);
         EXPECT_NEAR(mean, exact, 4 * sd + 1e-4 * exact);
     }
+}
+
+// A luminaire's patches carry its power, centred on its centroid, and tile its second moments;
+// a many-sided polygon cut finely is held to kMaxPatches sources.
+TEST(AreaLuminaires, PatchesCarryThePowerAndTheShape) {
+    std::vector<Vec3> ring;
+    for (int k = 0; k < 1000; ++k) {
+        double a = 2 * kPi * k / 1000;
+        ring.push_back({std::cos(a), 2, -std::sin(a)});  // emits down
+    }
+    const Luminaire lights[] = {
+        panel({0.2, 2, 0.1}, 0.6, 0.3, 90),
+        DiscLuminaire{{0, 2, 0}, normalize(Vec3(0.2, -1, 0)), 0.5, Rgb(90.0), false},
+        PolygonLuminaire{{Vec3(0, 2, 0), Vec3(1, 2, 0.2), Vec3(0.3, 2, 0.9)}, Rgb(90.0), false},
+        PolygonLuminaire{ring, Rgb(90.0), true},
+    };
+    for (const Luminaire& l : lights)
+        for (int n : {1, 3, 64}) {
+            Emitter e = make_emitter(l);
+            std::vector<PencilSource> sources = pencil_sources(e, n);
+            EXPECT_LE(sources.size(), kMaxPatches);
+            Rgb power(0.0);
+            Vec3 centre(0.0);
+            double second = 0;  // the trace of the second moment about the centroid, per watt
+            for (const PencilSource& s : sources) {
+                power += s.power;
+                centre += s.origin * s.power.x;
+                Vec3 d = s.origin - e.center;
+                second +=
+                    s.power.x *
+                    (dot(d, d) + 0.25 * (dot(s.patch_a, s.patch_a) + dot(s.patch_b, s.patch_b)));
+                EXPECT_NEAR(dot(s.origin - e.center, e.frame.n), 0, 1e-12);
+            }
+            EXPECT_NEAR(power.x, 90, 1e-9);
+            EXPECT_NEAR(length(centre / power.x - e.center), 0, 1e-9);
+            // The whole luminaire's polar moment per unit area, by quadrature over a fine
+            // cut (n = 1 is the luminaire's own ellipse, which has the same moments).
+            double whole = 0;
+            for (const PencilSource& s : pencil_sources(e, 1)) {
+                Vec3 d = s.origin - e.center;
+                whole +=
+                    s.power.x *
+                    (dot(d, d) + 0.25 * (dot(s.patch_a, s.patch_a) + dot(s.patch_b, s.patch_b)));
+            }
+            EXPECT_NEAR(second, whole, 1e-9 * whole) << sources.size() << " patches";
+        }
+    Emitter big = make_emitter(lights[3]);
+    EXPECT_EQ(pencil_sources(big, 64).size(), 998u);  // n = 1 for each of 998 fan triangles
 }
 
 // A floor under a quad, a tilted disc and a triangle: the two-pass method's irradiance and

@@ -99,6 +99,11 @@ std::vector<PencilSource> pencil_sources(const Emitter& e, int patches) {
     // and 2 times as long with 2 and 3 as with 1 at 2^20 light rays (each patch's coarser grid
     // has wider pencil kernels), up to 6 times at 2^18.
     int n = patches > 0 ? patches : 3;
+    // At most kMaxPatches sources a luminaire: each costs a grid's set-up (its pole's probe
+    // and feeler rays), so a 1024-gon cut 64 x 64 a triangle would never finish.
+    const size_t pieces =
+        e.kind == EmitterKind::Polygon && e.vertices.size() != 4 ? e.vertices.size() - 2 : 1;
+    while (n > 1 && size_t(n) * size_t(n) * pieces > kMaxPatches) --n;
     auto plane = [&](Vec3 p) {
         return Vec2(dot(p - e.center, e.frame.s), dot(p - e.center, e.frame.t));
     };

@@ -122,7 +122,9 @@ struct PencilSource {
 };
 
 // The sources of luminaire `e`: a sphere's centre, or `patches` x `patches` patches of a
-// planar luminaire (0: the default, 3), pencil_sources.cpp.
+// planar luminaire (0: the default, 3), fewer where that would make more than kMaxPatches
+// (pencil_sources.cpp).
+inline constexpr size_t kMaxPatches = 1024;
 std::vector<PencilSource> pencil_sources(const Emitter& e, int patches);
 
 class PencilTracer {

@@ -144,7 +144,8 @@ constexpr int kMaxAaSpp = 1 << 20;
       "Two-pass: refine until kernels are about this many map texels")                            \
     X(area_patches, int, 0, "--area-patches", between(0, 64),                                     \
       "Two-pass: a planar luminaire's pencils start from N x N patches of it (of each fan "      \
-      "triangle of a polygon other than a quad); 0 = the default, 3")                           \
+      "triangle of a polygon other than a quad; fewer where that makes over 1024); 0 = the "    \
+      "default, 3")                                                                             \
     X(feeler, bool, true, "--no-feeler", kAnyValue,                                               \
       "Two-pass: skip directions a coarse feeler pass found empty")                               \
     X(feeler_block, int, 8, "--feeler-block", at_least(1),                                        \
