@@ -147,7 +147,7 @@ TEST(AreaIrradiance, LightSamplingEstimatesTheIrradianceWithoutBias) {
             auto s = sample_light(e, x, rng.uniform2());
             double v = 0;
             if (s) {
-                EXPECT_NEAR(light_pdf(e, x, s->point, s->normal), s->pdf, 1e-9 * s->pdf);
+                EXPECT_NEAR(light_pdf(e, x, s->point), s->pdf, 1e-9 * s->pdf);
                 v = luminaire_radiance(e).x * std::max(0.0, dot(s->direction, n)) / s->pdf;
             }
             sum += v;

@@ -117,6 +117,24 @@ void row_span(const Vec2* pts, int count, double y, double& lo, double& hi) {
 
 // --- Planar charts ---------------------------------------------------------------------------
 
+// The grid of a chart whose (s, t) bounds about o are [umin, umax] x [vmin, vmax]: whole
+// texels of nominal size h stretched to fit the bounds exactly, plus `gutter` texels all round.
+// `texels` receives the planned count; false (and c's grid unset) where a side would exceed
+// kMaxSide.
+bool fit_grid(PlanarChart& c, Vec3 o, double umin, double umax, double vmin, double vmax, double h,
+              int gutter, double* texels) {
+    double lu = umax - umin, lv = vmax - vmin;
+    double w = std::max(1.0, std::ceil(lu / h - 1e-9));
+    double hh = std::max(1.0, std::ceil(lv / h - 1e-9));
+    *texels = (w + 2 * gutter) * (hh + 2 * gutter);
+    if (w > kMaxSide || hh > kMaxSide) return false;
+    c.hu = lu > 0 ? lu / w : h;
+    c.hv = lv > 0 ? lv / hh : h;
+    c.rect = {0, 0, int(w) + 2 * gutter, int(hh) + 2 * gutter};
+    c.origin = o + c.s * (umin - gutter * c.hu) + c.t * (vmin - gutter * c.hv);
+    return true;
+}
+
 // Builds a chart for convex pieces (world corners, flattened with `starts`) in the plane with
 // normal n, x axis along `s_dir`. Texels are h x h nominally; the grid is stretched to fit the
 // domain's bounding box exactly (hu = Lu / W, hv = Lv / H, so texels are square to within a
@@ -137,15 +155,7 @@ PlanarChart make_chart(const std::vector<Vec3>& points, const std::vector<int>& 
         vmin = std::min(vmin, uv[k].y);
         vmax = std::max(vmax, uv[k].y);
     }
-    double lu = umax - umin, lv = vmax - vmin;
-    double w = std::max(1.0, std::ceil(lu / h - 1e-9));
-    double hh = std::max(1.0, std::ceil(lv / h - 1e-9));
-    *texels = (w + 2 * gutter) * (hh + 2 * gutter);
-    if (w > kMaxSide || hh > kMaxSide) return c;
-    c.hu = lu > 0 ? lu / w : h;
-    c.hv = lv > 0 ? lv / hh : h;
-    c.rect = {0, 0, int(w) + 2 * gutter, int(hh) + 2 * gutter};
-    c.origin = o + c.s * (umin - gutter * c.hu) + c.t * (vmin - gutter * c.hv);
+    if (!fit_grid(c, o, umin, umax, vmin, vmax, h, gutter, texels)) return c;
     c.piece_points.resize(points.size());
     for (size_t k = 0; k < points.size(); ++k)
         c.piece_points[k] = {(uv[k].x - umin) / c.hu + gutter, (uv[k].y - vmin) / c.hv + gutter};
@@ -484,15 +494,7 @@ PlanarChart mesh_chart(const Surface& s, const MeshCharts& mc, int ci, double h,
             vmin = std::min(vmin, v);
             vmax = std::max(vmax, v);
         }
-    double lu = umax - umin, lv = vmax - vmin;
-    double w = std::max(1.0, std::ceil(lu / h - 1e-9));
-    double hh = std::max(1.0, std::ceil(lv / h - 1e-9));
-    *texels = (w + 2 * kGutter) * (hh + 2 * kGutter);
-    if (w > kMaxSide || hh > kMaxSide) return c;
-    c.hu = lu > 0 ? lu / w : h;
-    c.hv = lv > 0 ? lv / hh : h;
-    c.rect = {0, 0, int(w) + 2 * kGutter, int(hh) + 2 * kGutter};
-    c.origin = o + c.s * (umin - kGutter * c.hu) + c.t * (vmin - kGutter * c.hv);
+    if (!fit_grid(c, o, umin, umax, vmin, vmax, h, kGutter, texels)) return c;
     std::vector<Vec2> pts;
     std::vector<int> across;
     for (int l = mc.chart_loops[size_t(ci)]; l < mc.chart_loops[size_t(ci) + 1]; ++l) {

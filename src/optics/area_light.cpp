@@ -148,20 +148,23 @@ std::optional<LightSample> sample_light(const Emitter& e, Vec3 x, Vec2 u) {
         ls.point = rect.sample(u);
         ls.pdf = 1 / rect.solid_angle();
     } else {
-        // A fan of spherical triangles: one chosen by solid angle, then a direction in it.
+        // A fan of spherical triangles: one chosen by solid angle, then a direction in it
+        // (the fan's solid angles summed once, then walked again: no allocation per sample).
         const auto& v = e.vertices;
         Vec3 a = normalize(v[0] - x);
-        std::vector<double> omega(v.size() - 2);
-        double total = 0;
-        for (size_t k = 0; k + 2 < v.size(); ++k) {
-            omega[k] = triangle_solid_angle(a, normalize(v[k + 1] - x), normalize(v[k + 2] - x));
-            total += omega[k];
-        }
+        auto omega = [&](size_t k) {
+            return triangle_solid_angle(a, normalize(v[k + 1] - x), normalize(v[k + 2] - x));
+        };
+        double total = polygon_solid_angle(x, v);
         if (!(total > 0)) return std::nullopt;
         double pick = u.x * total;
         size_t k = 0;
-        while (k + 1 < omega.size() && pick >= omega[k]) pick -= omega[k++];
-        Vec2 uu(std::clamp(pick / std::max(omega[k], 1e-300), 0.0, 1.0 - 1e-16), u.y);
+        double wk = omega(0);
+        while (k + 3 < v.size() && pick >= wk) {
+            pick -= wk;
+            wk = omega(++k);
+        }
+        Vec2 uu(std::clamp(pick / std::max(wk, 1e-300), 0.0, 1.0 - 1e-16), u.y);
         Vec3 w = sample_spherical_triangle(a, normalize(v[k + 1] - x), normalize(v[k + 2] - x), uu);
         double dn = dot(w, e.frame.n);
         if (dn == 0) return std::nullopt;
@@ -176,8 +179,7 @@ std::optional<LightSample> sample_light(const Emitter& e, Vec3 x, Vec2 u) {
     return ls;
 }
 
-double light_pdf(const Emitter& e, Vec3 x, Vec3 point, Vec3 normal) {
-    (void)normal;
+double light_pdf(const Emitter& e, Vec3 x, Vec3 point) {
     if (e.is_sphere()) {
         auto cone = sphere_cone(e.sphere(), x);
         return cone ? 1 / cone->solid_angle() : 0;

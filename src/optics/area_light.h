@@ -25,8 +25,8 @@ struct LightSample {
 // a one-sided planar emitter, or in its plane.
 std::optional<LightSample> sample_light(const Emitter& e, Vec3 x, Vec2 u);
 // The solid-angle density with which sample_light(e, x, .) picks the direction towards
-// `point` (on the emitter, with normal `normal`); 0 where it never does.
-double light_pdf(const Emitter& e, Vec3 x, Vec3 point, Vec3 normal);
+// `point` (on the emitter); 0 where it never does.
+double light_pdf(const Emitter& e, Vec3 x, Vec3 point);
 
 // Solid angle of a convex polygon seen from x (a fan of spherical triangles).
 double polygon_solid_angle(Vec3 x, const std::vector<Vec3>& corners);

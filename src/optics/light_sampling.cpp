@@ -109,7 +109,7 @@ double connection_pdf_area(const Emitter& e, Vec3 x, Vec3 point, Vec3 normal) {
     Vec3 d = point - x;
     double d2 = length_squared(d);
     double cos_l = std::abs(dot(e.frame.n, d)) / std::sqrt(d2);
-    return light_pdf(e, x, point, normal) * cos_l / d2;
+    return light_pdf(e, x, point) * cos_l / d2;
 }
 
 }  // namespace penumbra

@@ -60,8 +60,9 @@ Rgb luminaire_radiance(const Emitter& e) {
 
 double polygon_irradiance(Vec3 x, Vec3 n, const std::vector<Vec3>& corners) {
     // Clip to the half-space above the receiver's plane (Sutherland-Hodgman, one plane).
-    std::vector<Vec3> v;
-    v.reserve(corners.size() + 1);
+    // Called per eye sample and luminaire: the clipped corners reuse one buffer per thread.
+    thread_local std::vector<Vec3> v;
+    v.clear();
     const size_t k = corners.size();
     for (size_t i = 0; i < k; ++i) {
         Vec3 a = corners[i] - x, b = corners[(i + 1) % k] - x;

@@ -56,7 +56,7 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng, con
             const Emitter& l = scene.luminaires()[size_t(hit.luminaire)];
             double w = 1;
             if (!specular) {
-                double pdf = light_pdf(l, prev_point, hit.p, hit.ng);
+                double pdf = light_pdf(l, prev_point, hit.p);
                 if (pdf > 0) w = power_heuristic(bsdf_pdf, pdf);
             }
             radiance += beta * emitted_radiance(l, -ray.direction) * w;
