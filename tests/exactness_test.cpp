@@ -154,6 +154,40 @@ TEST(Exactness, BoxOnTheFloor) {
     EXPECT_LT(leak, 0.01);
 }
 
+// A ring standing on the floor (the band of plate4-band, open, one surface thick), the
+// luminaire low beside it. Inside, along the near wall, the floor is in the wall's umbra; just
+// outside it, fully lit. Kernels that reached across the wall's foot lit the umbra by a kernel's
+// width (0.16 to 0.50 of the unoccluded level half a texel in, on plate4-band) and darkened the
+// lit side; walls (splat.h) stop them there.
+TEST(Exactness, RingOnTheFloorKeepsItsContactHard) {
+    Scene s = small_floor({-2.6, 1.0, 0.2}, 0.05);
+    s.shapes.push_back(Shape{CylinderShape{{0, 0, 0}, {0, 0.5, 0}, 1.0, false}, 0, "ring"});
+    TwoPass tp = two_pass(s, direct_only(1 << 16));
+    const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
+    const double texel = 1 / kDensity;
+    double leak = 0, dark = 0;
+    for (double angle = -0.6; angle <= 0.6; angle += 0.1)
+        for (double d : {1.5, 3.0, 6.0})
+            for (double side : {-1.0, 1.0}) {  // inside, outside
+                double r = 1 + side * d * texel;
+                Vec3 x{-r * std::cos(angle), 0, r * std::sin(angle)};
+                double f = testing::visible_fraction(*tp.scene, l, x, {0, 1, 0}, 32, 0);
+                double v = testing::twopass_irradiance(tp, x, {0, 1, 0}) /
+                           unoccluded_irradiance(l, x, {0, 1, 0}).x;
+                if (side < 0) {
+                    ASSERT_EQ(f, 0) << "inside, at " << angle;
+                    leak = std::max(leak, v);
+                } else {
+                    ASSERT_EQ(f, 1) << "outside, at " << angle;
+                    dark = std::max(dark, 1 - v);
+                }
+            }
+    std::printf("ring on the floor: umbra leak inside %.4f, darkening outside %.4f\n", leak, dark);
+    // With --no-clip-walls: 0.57 and 0.47.
+    EXPECT_LT(leak, 0.01);
+    EXPECT_LT(dark, 0.01);
+}
+
 // A tilted receiver: a wall at x = 1.5 facing -x, a sphere before it, the luminaire low and to
 // the side so the light meets the wall obliquely (the confusion disc becomes an ellipse).
 TEST(Exactness, TiltedReceiver) {

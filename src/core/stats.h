@@ -18,6 +18,7 @@ struct RayCounts {
     uint64_t light = 0;    // light pass: axial and paraxial rays from luminaires
     uint64_t caustic = 0;  // light pass: rays continued through mirrors and glass
     uint64_t diffuse = 0;  // light pass: interreflection rays shot from diffuse hits
+    uint64_t wall = 0;     // light pass: short rays along a receiver that look for walls on it
 
     RayCounts& operator+=(const RayCounts& o) {
         camera += o.camera;
@@ -27,9 +28,12 @@ struct RayCounts {
         light += o.light;
         caustic += o.caustic;
         diffuse += o.diffuse;
+        wall += o.wall;
         return *this;
     }
-    uint64_t total() const { return camera + shadow + bounce + feeler + light + caustic + diffuse; }
+    uint64_t total() const {
+        return camera + shadow + bounce + feeler + light + caustic + diffuse + wall;
+    }
 };
 
 struct RenderStats {

@@ -21,6 +21,7 @@ std::string stats_to_json(const RenderStats& s, double total_seconds, long peak_
     rays["light"] = s.rays.light;
     rays["caustic"] = s.rays.caustic;
     rays["diffuse"] = s.rays.diffuse;
+    rays["wall"] = s.rays.wall;
     rays["total"] = s.rays.total();
     auto& phases = j["seconds"];
     for (const auto& [name, sec] : s.phase_seconds) phases[name] = sec;

@@ -146,6 +146,10 @@ PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
     for (const MapInfo& info : occluded_->info())
         if (info.surface >= 0 && info.surface < sides_.map_count())
             texel_size_[size_t(info.surface)] = info.texel_size;
+    clips_walls_.assign(size_t(sides_.map_count()), 0);
+    for (const MapInfo& info : occluded_->info())
+        if (info.surface >= 0 && info.surface < sides_.map_count())
+            clips_walls_[size_t(info.surface)] = info.kind == SurfaceKind::Polygon;
 }
 
 Tally& Tally::operator+=(const Tally& o) {
@@ -158,8 +162,10 @@ Tally& Tally::operator+=(const Tally& o) {
 }
 
 void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-                       const FootprintPair& fp, SplatList& list, const FootprintPair* disc) const {
+                       const FootprintPair& fp, SplatList& list, const Walls& walls,
+                       const FootprintPair* disc) const {
     Splat s;
+    s.walls = walls;
     s.surface = map;
     s.prim = hit.prim;
     s.p = hit.p;
@@ -301,6 +307,93 @@ FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, 
     return source_.disc(apex, axis, n, tau);
 }
 
+namespace {
+
+// The reach of a deposit's kernel in world units: 3 sigma of its Gaussian (a bound on the
+// major axis) plus the confusion disc's larger semi-axis.
+double kernel_reach(const FootprintPair& fp, const FootprintPair* disc) {
+    double r = 3 * std::sqrt(length_squared(fp.a) + length_squared(fp.b));
+    if (disc) r += std::sqrt(std::max(length_squared(disc->a), length_squared(disc->b)));
+    return r;
+}
+
+}  // namespace
+
+// Four rays along the tangent plane, just above it, look for a wall: a hit on another surface
+// steeper than 60 degrees to the receiver. Its foot is taken as the straight line through the
+// hit along the wall's own tangent, which is exact for a plane and close for a wall curved on
+// a scale above the kernel's (the band's ring). A straight foot within `reach` is always met:
+// the nearest of the four directions is within 45 degrees of its normal, hence the rays'
+// length of reach sqrt(2). Two more rays, cast back at the foot line a reach to either side,
+// make sure the wall goes on past the kernel: a thin post or a box's corner is not cut as if it
+// were an endless wall. There the kernel spreads as it did without walls, on both sides alike
+// (a corner seen from inside the box too), so the field stays even around it. Costly kernels
+// only: below 1.5 texels of reach the splat takes the bilinear taps, which walls do not clip.
+Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tally& tally) const {
+    Walls out;
+    if (!options_.clip_walls || map < 0 || !clips_walls_[size_t(map)]) return out;
+    double texel = texel_size_[size_t(map)];
+    if (!(reach > 1.5 * texel)) return out;
+    // The kernel as laid on the map is a little wider than its footprint: the minor-axis
+    // floor and coarser pyramid levels.
+    reach = 1.25 * reach + 2 * texel;
+    Vec3 origin = h.p + n * scene_.offset_scale(h.p);
+    Frame f(n);
+    struct Found {
+        double distance;
+        Wall wall;
+    };
+    std::array<Found, 4> found{};
+    int count = 0;
+    auto wall_at = [&](Vec3 from, Vec3 d, double tmax, Wall* wall) {
+        Hit w = scene_.intersect(Ray{from, d, tmax}, kLightQuery);
+        ++tally.rays.wall;
+        if (!w.hit_surface() || w.surface == h.surface) return false;
+        Vec3 g = w.ng - n * dot(w.ng, n);
+        double gl = length(g);
+        if (!(gl > 0.866 * length(w.ng))) return false;
+        g = g * (1 / gl);
+        if (dot(g, d) > 0) g = -g;
+        if (wall) *wall = {w.p - n * dot(w.p - h.p, n), g};
+        return true;
+    };
+    const Vec3 dirs[4] = {f.s, -f.s, f.t, -f.t};
+    for (const Vec3& d : dirs) {
+        Wall wall;
+        if (!wall_at(origin, d, reach * std::sqrt(2.0), &wall)) continue;
+        double distance = dot(h.p - wall.q, wall.w);
+        if (distance < reach) found[size_t(count++)] = {std::max(distance, 0.0), wall};
+    }
+    if (count == 0) return out;
+    out.reach = reach;
+    for (int k = 1; k < count; ++k)  // nearest first
+        for (int q = k; q > 0 && found[size_t(q)].distance < found[size_t(q - 1)].distance; --q)
+            std::swap(found[size_t(q)], found[size_t(q - 1)]);
+    for (int k = 0; k < count && out.count < kMaxWalls; ++k) {
+        const Wall& c = found[size_t(k)].wall;
+        bool kept = true;
+        for (int q = 0; q < out.count; ++q) {
+            const Wall& o = out.wall[size_t(q)];
+            // The same wall again, or one hidden behind a wall already kept.
+            if (std::abs(dot(c.w, o.w)) > 0.9 || dot(c.q - o.q, o.w) < 0) kept = false;
+        }
+        if (!kept) continue;
+        Vec3 along = cross(n, c.w);
+        bool extends = true;
+        for (double side : {1.0, -1.0}) {
+            // A ray back at the foot from a quarter of the reach in front of it, a reach along:
+            // it must meet the same wall (on the foot line within a quarter of the reach,
+            // facing the same way). Round a box's corner, or past a post, it does not.
+            Vec3 from = c.q + along * (side * reach) + c.w * (0.25 * reach) + (origin - h.p);
+            Wall there;
+            extends = extends && wall_at(from, -c.w, 0.5 * reach, &there) &&
+                      std::abs(dot(there.q - c.q, c.w)) < 0.25 * reach && dot(there.w, c.w) > 0.9;
+        }
+        if (extends) out.wall[size_t(out.count++)] = c;
+    }
+    return out;
+}
+
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
                                Sink& sink) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
@@ -322,25 +415,29 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         double t = length(h.p - source_.origin);
         const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
                                       footprint_on_plane(axis, dv, t, n)};
-        if (occluded_line) {
-            FootprintPair fp = pencil_fp, disc;
-            bool has_disc = false;
-            if (options_.confusion) {
-                disc = confusion_at(chord, h.p, axis, n);
-                if (options_.confusion_kernel == ConfusionKernel::Disc) {
-                    has_disc = true;
-                } else {
-                    // The Gaussian of the disc's variance: sigma is half the semi-axis.
-                    fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
-                }
+        FootprintPair fp = pencil_fp, disc;
+        bool has_disc = false;
+        if (occluded_line && options_.confusion) {
+            disc = confusion_at(chord, h.p, axis, n);
+            if (options_.confusion_kernel == ConfusionKernel::Disc) {
+                has_disc = true;
+            } else {
+                // The Gaussian of the disc's variance: sigma is half the semi-axis.
+                fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
             }
+        }
+        // O and U share the walls (found for the wider of their kernels), so O / U stays
+        // exact up to a wall's foot.
+        Walls walls =
+            walls_near(h, map, n, kernel_reach(fp, has_disc ? &disc : nullptr), sink.tally);
+        if (occluded_line) {
             bool negate = options_.shadow_form == ShadowForm::Negative;
-            add(*occluded_, map, h, negate ? -power : power, fp, sink.list,
+            add(*occluded_, map, h, negate ? -power : power, fp, sink.list, walls,
                 has_disc ? &disc : nullptr);
             ++sink.tally.counts.shadow_splats;
         }
         if (unoccluded_) {
-            add(*unoccluded_, map, h, power, pencil_fp, sink.list);
+            add(*unoccluded_, map, h, power, pencil_fp, sink.list, walls);
             ++sink.tally.counts.shadow_splats;
         }
         return true;
@@ -567,7 +664,8 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     if (!has_disc) spread = fp;
     const FootprintPair* disc_or_none = has_disc ? &disc : nullptr;
     if (map >= 0) {
-        add(*indirect_, map, hit, beam.power, fp, sink.list, disc_or_none);
+        Walls walls = walls_near(hit, map, nn, kernel_reach(fp, disc_or_none), sink.tally);
+        add(*indirect_, map, hit, beam.power, fp, sink.list, walls, disc_or_none);
         LightPassCounts& c = sink.tally.counts;
         if (beam.from_diffuse) {
             ++c.diffuse_splats;
@@ -579,7 +677,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         }
         // The copy --maps-out shows alone (not read by the eye pass).
         if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
-            add(*part, map, hit, beam.power, fp, sink.list, disc_or_none);
+            add(*part, map, hit, beam.power, fp, sink.list, walls, disc_or_none);
     }
     if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;

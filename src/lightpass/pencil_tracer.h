@@ -167,8 +167,11 @@ class PencilTracer {
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
                        Sink& sink) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-             const struct FootprintPair& fp, SplatList& list,
+             const struct FootprintPair& fp, SplatList& list, const Walls& walls,
              const struct FootprintPair* disc = nullptr) const;
+    // Walls standing on the receiver within `reach` of a deposit at h (Wall, splat.h), on map
+    // `map` whose side faces n; none where the map does not clip kernels or they are too small.
+    Walls walls_near(const Hit& h, int map, Vec3 n, double reach, Tally& tally) const;
 
     // The probes' pieces: the shadow line of an exact ray from the centre (every surface it
     // crosses, and with a pencil the widest footprint along it), then the strongest branch of
@@ -193,8 +196,9 @@ class PencilTracer {
     Frame grid_;
     size_t light_index_;
     double diffuse_rays_;
-    double shoot_probability_;        // of a first diffuse hit shooting an interreflection ray
-    std::vector<double> texel_size_;  // per map
+    double shoot_probability_;          // of a first diffuse hit shooting an interreflection ray
+    std::vector<double> texel_size_;    // per map
+    std::vector<uint8_t> clips_walls_;  // per map: a planar map whose kernels walls clip
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;
     IlluminationMaps* indirect_ = nullptr;

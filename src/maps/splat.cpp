@@ -191,12 +191,83 @@ Mirrors find_mirrors(const SurfaceMap& m, int chart, const GridKernel& k) {
     return out;
 }
 
+// The half-planes of a splat's walls in texel coordinates, h0 x + h1 y + h2 >= 0 on the kept
+// side, and the mirrors across their foot lines (Wall in splat.h).
+struct Clip {
+    int count = 0;
+    std::array<std::array<double, 3>, kMaxWalls> h{};
+    std::array<Mirror, kMaxWalls> mirror{};
+    bool keeps(double x, double y) const {
+        for (int q = 0; q < count; ++q) {
+            const auto& e = h[size_t(q)];
+            if (e[0] * x + e[1] * y + e[2] < 0) return false;
+        }
+        return true;
+    }
+    // Narrows the columns [i0, i1] of the row whose texel centres are at y to the kept side.
+    bool row(double y, int& i0, int& i1) const {
+        for (int q = 0; q < count; ++q) {
+            const auto& e = h[size_t(q)];
+            double rest = e[1] * y + e[2];
+            if (std::abs(e[0]) < 1e-12) {
+                if (rest < 0) return false;
+                continue;
+            }
+            double edge = -rest / e[0] - 0.5;  // column index where the line crosses
+            if (e[0] > 0)
+                i0 = std::max(i0, int(std::ceil(edge - 1e-9)));
+            else
+                i1 = std::min(i1, int(std::floor(edge + 1e-9)));
+        }
+        return i0 <= i1;
+    }
+};
+
+// The walls of a splat on a planar map of a quad or polygon, at map point c with frame f. A
+// wall whose foot lies along a border the kernel folds across already (find_mirrors) is
+// skipped, so the same mass is not folded back twice.
+Clip wall_clip(const SurfaceMap& m, MapCoord c, const TangentFrame& f, const Splat& sp,
+               double support_texels) {
+    Clip out;
+    if (m.kind != MapKind::Planar || m.mesh || sp.walls.count == 0) return out;
+    const PlanarChart& ch = m.charts[size_t(c.chart)];
+    if (support_texels * std::max(ch.hu, ch.hv) > sp.walls.reach) return out;
+    for (int q = 0; q < sp.walls.count; ++q) {
+        const Wall& wall = sp.walls.wall[size_t(q)];
+        double n1 = dot(wall.w, f.e1), n2 = dot(wall.w, f.e2);
+        double len = std::sqrt(n1 * n1 + n2 * n2);
+        if (!(len > 1e-6)) continue;  // a wall parallel to the surface is no wall
+        n1 /= len;
+        n2 /= len;
+        // In world-scaled coordinates X = (x hu, y hv) the foot is n . X + d0 = 0.
+        double d0 = -(n1 * c.x * ch.hu + n2 * c.y * ch.hv) - dot(wall.q - sp.p, wall.w) / len;
+        bool border = false;
+        for (const ChartBorder& b : ch.borders) {
+            if (b.across >= 0) continue;
+            // Both ends of the border on the foot line, within a tenth of a texel.
+            double ea = n1 * b.a.x * ch.hu + n2 * b.a.y * ch.hv + d0;
+            double eb = n1 * b.b.x * ch.hu + n2 * b.b.y * ch.hv + d0;
+            double tol = 0.1 * std::min(ch.hu, ch.hv);
+            if (std::abs(ea) < tol && std::abs(eb) < tol) border = true;
+        }
+        if (border) continue;
+        auto& e = out.h[size_t(out.count)];
+        e = {n1 * ch.hu, n2 * ch.hv, d0};
+        // X -> X - 2 (n . X + d0) n, conjugated to texels.
+        out.mirror[size_t(out.count)] = {
+            1 - 2 * n1 * n1, -2 * n1 * n2 * ch.hv / ch.hu, -2 * n1 * n2 * ch.hu / ch.hv,
+            1 - 2 * n2 * n2, -2 * n1 * d0 / ch.hu,         -2 * n2 * d0 / ch.hv};
+        ++out.count;
+    }
+    return out;
+}
+
 // Planar charts and bands: the map is affine (an isometry up to the axis scales), so the
 // Gaussian is evaluated directly in texel space, one row at a time. Along a row the exponent
 // is quadratic in the column, so consecutive weights follow a two-multiply recurrence and
 // only the first texel of each row needs an exp().
 void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKernel kernel,
-                 Scratch& s) {
+                 const Clip& clip, Scratch& s) {
     GridRect r = m.chart_rect(chart);
     bool wrap = m.kind == MapKind::Band;
     const float* area = m.kind == MapKind::Planar ? m.area_rel.data() : nullptr;
@@ -237,6 +308,7 @@ void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKerne
             double half = std::sqrt(rest * k.sxx);
             int i0 = std::max(c0, int(std::ceil(k.cx - half - 0.5)));
             int i1 = std::min(c1, int(std::floor(k.cx + half - 0.5)));
+            if (clip.count && !clip.row(j + 0.5, i0, i1)) continue;
             double gy = std::exp(-0.5 * dy * dy / k.syy);
             size_t row = size_t(r.y0 + j) * stride;
             for (int i = i0; i <= i1; ++i) {
@@ -259,7 +331,7 @@ void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKerne
         double lo = (-p.xy * dy - sq) / p.xx, hi = (-p.xy * dy + sq) / p.xx;
         int i0 = int(std::ceil(k.cx + lo - 0.5)), i1 = int(std::floor(k.cx + hi - 0.5));
         limit(i0, i1, k.cx + 0.5 * (lo + hi));
-        if (i1 < i0) continue;
+        if (i1 < i0 || (clip.count && !clip.row(j + 0.5, i0, i1))) continue;
         double dx = i0 + 0.5 - k.cx;
         double g = std::exp(-0.5 * (p.xx * dx * dx + 2 * p.xy * dx * dy + p.yy * dy * dy));
         double ratio = std::exp(-0.5 * (p.xx * (2 * dx + 1) + 2 * p.xy * dy));
@@ -276,13 +348,17 @@ void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKerne
 
 // The kernel and its mirror images across the borders it reaches. A texel under both gets
 // two entries; commit() adds them as it adds any other.
+// With walls (Clip), only texels on their kept side take weight, and the kernel's mirror
+// images across their foot lines are added too.
 void grid_gaussian(const SurfaceMap& m, MapCoord c, const KernelShape& ks, SplatKernel kernel,
-                   Scratch& s) {
+                   const Clip& clip, Scratch& s) {
     GridKernel k{c.x, c.y, ks.sxx, ks.sxy, ks.syy};
-    grid_kernel(m, c.chart, k, kernel, s);
+    grid_kernel(m, c.chart, k, kernel, clip, s);
     Mirrors mirrors = find_mirrors(m, c.chart, k);
     for (int q = 0; q < mirrors.count; ++q)
-        grid_kernel(m, c.chart, mirrored(k, mirrors.m[size_t(q)]), kernel, s);
+        grid_kernel(m, c.chart, mirrored(k, mirrors.m[size_t(q)]), kernel, clip, s);
+    for (int q = 0; q < clip.count; ++q)
+        grid_kernel(m, c.chart, mirrored(k, clip.mirror[size_t(q)]), kernel, clip, s);
 }
 
 // World-space covariance (2x2 on the tangent axes) from the texel-space one: discs and
@@ -542,7 +618,7 @@ double disc_spread(const DiscTexels& d, const KernelShape& k) {
 
 // Planar charts and bands: the disc kernel's weights, and its mirror images across borders.
 void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const DiscTexels& d,
-               Scratch& s) {
+               const Clip& clip, Scratch& s) {
     double det = d.e00 * d.e11 - d.e01 * d.e10;
     if (!(std::abs(det) > 0)) return;
     // E^-1, and S' = E^-1 S E^-T.
@@ -606,7 +682,9 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         }
         for (int j = j0; j <= j1; ++j) {
             size_t row = size_t(rect.y0 + j) * stride;
-            for (int i = i0; i <= i1; ++i) {
+            int a0 = i0, a1 = i1;
+            if (clip.count && !clip.row(j + 0.5, a0, a1)) continue;
+            for (int i = a0; i <= a1; ++i) {
                 Vec2 q = mir.apply({i + 0.5, j + 0.5});
                 double w = weight(q.x - c.x, q.y - c.y);
                 if (!(w > 0)) continue;
@@ -625,6 +703,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                  f2 * (d.e00 * d.e10 + d.e01 * d.e11), f2 * (d.e10 * d.e10 + d.e11 * d.e11)};
     Mirrors mirrors = find_mirrors(m, c.chart, g);
     for (int q = 0; q < mirrors.count; ++q) pass(mirrors.m[size_t(q)]);
+    for (int q = 0; q < clip.count; ++q) pass(clip.mirror[size_t(q)]);
 }
 
 }  // namespace
@@ -763,13 +842,15 @@ void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame
             const LevelKernel& lk, SplatKernel kernel, Scratch& s, bool fallback = true) {
     size_t before = s.weight.size();
     KernelShape k = deblurred(lk.gauss);
+    Clip clip =
+        wall_clip(m, c, f, sp, 3 * major_sigma(k) + (lk.has_disc ? lk.disc.major : 0.0) + 1);
     if (lk.has_disc) {
-        grid_disc(m, c, k, lk.disc, s);
+        grid_disc(m, c, k, lk.disc, clip, s);
     } else if (!k.bilinear) {
         switch (m.kind) {
             case MapKind::Planar:
             case MapKind::Band:
-                grid_gaussian(m, c, k, kernel, s);
+                grid_gaussian(m, c, k, kernel, clip, s);
                 break;
             case MapKind::Disc:
                 disc_gaussian(m, sp.p, k, f, s);

@@ -25,6 +25,7 @@
 // a uniform field reads back uniform up to the border; see find_mirrors in splat.cpp.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 
@@ -33,6 +34,25 @@
 #include "scene/options.h"  // SplatKernel
 
 namespace penumbra {
+
+// A wall standing on the surface near a splat point, found by the light pass (pencil_tracer.cpp,
+// walls_near): the kernel keeps the half of the tangent plane {x : (x - q) . w >= 0} and the part
+// of it beyond the wall's foot is folded back, as at a map border. A kernel centred just
+// beside a box, or inside a ring standing on the floor, then puts nothing on the far side, where
+// the light it stands for cannot arrive: without this the contact line leaks by a kernel's
+// width (ALGORITHM.md 3.6: contacts must stay hard).
+struct Wall {
+    Vec3 q;  // a point of the wall's foot, on the tangent plane
+    Vec3 w;  // unit normal of the foot line, in the tangent plane, towards the splat point
+};
+inline constexpr int kMaxWalls = 2;
+struct Walls {
+    std::array<Wall, kMaxWalls> wall{};
+    int count = 0;
+    // How far from the splat point the walls were checked to go on (world units): a kernel
+    // laid wider than that (on a coarse pyramid level, say) ignores them.
+    double reach = 0;
+};
 
 struct Splat {
     int surface = -1;
@@ -43,6 +63,9 @@ struct Splat {
     // The confusion disc (ALGORITHM.md 3.6): the ellipse {x da + y db : x^2 + y^2 <= 1} on the
     // tangent plane, a uniform top hat convolved with the Gaussian of a, b. Zero: a Gaussian.
     Vec3 da{0.0}, db{0.0};
+    // Walls within the kernel's reach (planar maps of quads and polygons; other maps ignore
+    // them).
+    Walls walls;
 };
 
 // A uniform disc of radius `a` convolved with a unit Gaussian, at distance `r` from its

@@ -516,5 +516,69 @@ TEST(SplatDisc, ElongatedPencilsWithADiscKeepTheirShapeAndCost) {
     }
 }
 
+// A wall standing on the surface (Wall, splat.h) through the map's middle, slanted to its
+// rows. A uniform field of splats on one side of it, with Gaussian, circular and disc
+// kernels: nothing lands past the wall, every splat keeps its power, and the fold keeps the
+// field uniform right up to the foot (within 1% from a texel on, 3.4% for circular kernels,
+// whose lattice ripple is larger). Without the walls the far side reads 0.19 to 0.31 of the
+// field 2 texels past the foot, and up to 0.16 at 4.
+TEST(Splat, WallsStopKernelsAndFoldThemBack) {
+    std::vector<Surface> surfaces{unit_square()};
+    IlluminationMaps maps = build_maps(surfaces, 8);  // 256 x 256
+    const PlanarChart& c = maps.map(0)->charts[0];
+    auto at = [&](double x, double y) { return c.origin + c.s * (x * c.hu) + c.t * (y * c.hv); };
+    const double angle = 0.52, centre = 128, spacing = 0.5, sigma = 3;
+    // The foot's normal in texels (hu = hv here), towards the kept side.
+    const double nx = -std::sin(angle), ny = std::cos(angle);
+    Walls walls;
+    walls.count = 1;
+    walls.reach = 1;
+    walls.wall[0] = {at(centre, centre), normalize(c.s * nx + c.t * ny)};
+    struct Variant {
+        const char* name;
+        SplatKernel kernel;
+        double disc;  // confusion disc radius, texels
+    };
+    for (const Variant& v : {Variant{"elliptical", SplatKernel::Elliptical, 0},
+                             Variant{"circular", SplatKernel::Circular, 0},
+                             Variant{"disc", SplatKernel::Elliptical, 6}}) {
+        maps.clear();
+        Vec3 total(0.0);
+        for (double y = 64; y < 192; y += spacing)
+            for (double x = 64; x < 192; x += spacing) {
+                if ((x - centre) * nx + (y - centre) * ny < 0) continue;  // past the wall
+                Splat sp;
+                sp.surface = 0;
+                sp.p = at(x, y);
+                sp.power = Vec3(spacing * spacing * c.hu * c.hv);  // a flux of 1 per area
+                sp.a = c.s * (sigma * c.hu);
+                sp.b = c.t * (0.7 * sigma * c.hv);
+                if (v.disc > 0) {
+                    sp.da = c.s * (v.disc * c.hu);
+                    sp.db = c.t * (v.disc * c.hv);
+                }
+                sp.walls = walls;
+                maps.splat(sp, v.kernel);
+                total += sp.power;
+            }
+        expect_conserved(Vec3(0.0), maps.surface_power(0), total, v.name);
+        // Deep inside the field, where neither the wall nor the field's outer edge is felt.
+        double inside = maps.irradiance(0, at(centre + 30 * nx, centre + 30 * ny)).x;
+        EXPECT_NEAR(inside, 1, 0.02) << v.name;
+        for (double along : {-20.0, 0.0, 17.0})
+            for (double d : {0.5, 1.0, 2.0, 4.0, 8.0, 12.0}) {
+                double x = centre + along * ny, y = centre - along * nx;
+                double near = maps.irradiance(0, at(x + d * nx, y + d * ny)).x;
+                // Within a texel the lookup's taps reach the staircase of texels the wall
+                // keeps. Unfolded, these read 0.80 to 0.88 at 1 texel and 1.07 at 4.
+                if (d >= 1)
+                    EXPECT_NEAR(near / inside, 1, d < 2 ? 0.04 : 0.02)
+                        << v.name << " " << d << " texels before, " << along << " along";
+                if (d < 1.5) continue;  // the lookup's taps straddle the foot
+                double far = maps.irradiance(0, at(x - d * nx, y - d * ny)).x;
+                EXPECT_EQ(far, 0) << v.name << " " << d << " texels past";
+            }
+    }
+}
 }  // namespace
 }  // namespace penumbra

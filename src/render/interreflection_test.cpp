@@ -40,12 +40,11 @@ TEST(FullTransport, DemoCausticsMatchThePathTracedReference) {
     s.camera.height = 72;
     Image reference = read_exr(root + "/tests/data/reference-images/demo-96x72-path-32768spp.exr");
     RenderSettings rs = s.render;
-    // Without adaptive anti-aliasing: this measures the maps' caustics at the eye pass's 4
-    // samples. Anti-aliased, the ring window reads 0.0196 (a 1024-sample eye pass 0.0185), not
-    // from the caustic: two pixels at the ring's right end, (84, 46) and (85, 45), converge to
-    // 0.27 and 0.16 where the path tracer has 0.020 and 0.005, and the 4 samples miss most of
-    // what makes them bright (0.097 and 0.090).
-    rs.anti_aliasing = false;
+    // With the eye pass's anti-aliasing (the default). The ring's right end, pixels (84, 46)
+    // and (85, 45), shows the floor at the band's foot in the band's mirror, magnified; kernels
+    // that reached across the foot lit it (0.27 and 0.16 against the path tracer's 0.020 and
+    // 0.005). With walls (splat.h) the ring window reads 0.0092 and the whole image 0.0016;
+    // with --no-clip-walls, 0.0196 and 0.0024.
     RenderResult tp = render(s, rs);
     const PixelWindow glass{38, 45, 58, 60}, band{62, 40, 90, 58};
     ImageError whole = compare_images(tp.image, reference);
@@ -59,9 +58,9 @@ TEST(FullTransport, DemoCausticsMatchThePathTracedReference) {
         "demo: relMSE whole %.3g, glass-ball caustic %.3g (without caustics %.3g), ring "
         "caustic %.3g (without %.3g)\n",
         whole.rel_mse, eg.rel_mse, ng.rel_mse, eb.rel_mse, nb.rel_mse);
-    EXPECT_LT(whole.rel_mse, 5e-3);
+    EXPECT_LT(whole.rel_mse, 2e-3);
     EXPECT_LT(eg.rel_mse, 8e-3);
-    EXPECT_LT(eb.rel_mse, 1.6e-2);
+    EXPECT_LT(eb.rel_mse, 1.2e-2);
     EXPECT_GT(ng.rel_mse, 2 * eg.rel_mse);
     EXPECT_GT(nb.rel_mse, 2 * eb.rel_mse);
 }

@@ -132,6 +132,9 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(confusion_kernel, ConfusionKernel, ConfusionKernel::Disc, "--confusion-kernel", kAnyValue,  \
       "Two-pass blur of penumbrae and area-source caustics: disc (the luminaire's footprint) "    \
       "or gaussian (the paper's, of equal variance)")                                             \
+    X(clip_walls, bool, true, "--no-clip-walls", kAnyValue,                                       \
+      "Two-pass: kernels on quads and polygons stop at walls standing on them (a box, a ring) "  \
+      "and fold back there, so contacts stay hard")                                               \
     X(caustics, bool, true, "--no-caustics", kAnyValue,                                           \
       "Two-pass: light through mirrors and glass in the light pass")                              \
     X(bounces, int, 3, "--bounces", between(0, kMaxBounces),                                      \
