@@ -186,6 +186,28 @@ TEST(Exactness, RingOnTheFloorKeepsItsContactHard) {
     // With --no-clip-walls: 0.57 and 0.47.
     EXPECT_LT(leak, 0.01);
     EXPECT_LT(dark, 0.01);
+
+    // Closer than a texel and a half the lookup's taps straddle the foot. Where a texel can show
+    // (over half a pixel's footprint: here pixels of 0.002 radians seen from 0.4 above, a
+    // quarter of a texel), the eye pass reads the map from a texel and a half in instead
+    // (EyePass::off_walls). Where it cannot (the fixture's eye pass, pixel angle 0), it reads
+    // in place.
+    double seen_leak = 0, plain_leak = 0;
+    EyePass fine(*tp.scene, *tp.maps, 8, true, 0.002);
+    for (double angle = -0.6; angle <= 0.6; angle += 0.1)
+        for (double d : {0.25, 0.5, 1.0}) {
+            double r = 1 - d * texel;
+            Vec3 x{-r * std::cos(angle), 0, r * std::sin(angle)};
+            Ray down{x + Vec3(0, 0.4, 0), {0, -1, 0}, INFINITY};
+            RayCounts counts;
+            // The floor's reflectance is 0.5 (testing::lit_floor).
+            double lit = 0.5 / kPi * unoccluded_irradiance(l, x, {0, 1, 0}).x;
+            seen_leak = std::max(seen_leak, fine.sample(down, counts).radiance.x / lit);
+            plain_leak = std::max(plain_leak, tp.eye->sample(down, counts).radiance.x / lit);
+        }
+    std::printf("ring on the floor, under a texel from the foot: %.4f, read in place %.4f\n",
+                seen_leak, plain_leak);
+    EXPECT_LT(seen_leak, 0.01);
 }
 
 // A tilted receiver: a wall at x = 1.5 facing -x, a sphere before it, the luminaire low and to

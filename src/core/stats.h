@@ -18,7 +18,8 @@ struct RayCounts {
     uint64_t light = 0;    // light pass: axial and paraxial rays from luminaires
     uint64_t caustic = 0;  // light pass: rays continued through mirrors and glass
     uint64_t diffuse = 0;  // light pass: interreflection rays shot from diffuse hits
-    uint64_t wall = 0;     // light pass: short rays along a receiver that look for walls on it
+    uint64_t wall = 0;     // short rays along a receiver that look for walls on it (light
+                           // pass; eye pass, at lookups seen through mirrors and glass)
 
     RayCounts& operator+=(const RayCounts& o) {
         camera += o.camera;

@@ -1,12 +1,111 @@
 #include "eyepass/eye_pass.h"
 
+#include <algorithm>
+#include <atomic>
+
 #include "optics/bsdf.h"
 #include "optics/luminaire.h"
 
 namespace penumbra {
 
-EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth)
-    : scene_(scene), maps_(maps), max_depth_(max_depth) {}
+EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth, bool clip_walls,
+                 double pixel_angle)
+    : scene_(scene),
+      maps_(maps),
+      max_depth_(max_depth),
+      clip_walls_(clip_walls),
+      pixel_angle_(pixel_angle) {
+    wall_texel_.assign(size_t(std::max(maps_.sides().map_count(), 0)), 0.0);
+    for (const MapInfo& info : maps_.occluded(0).info())
+        if (info.surface >= 0 && size_t(info.surface) < wall_texel_.size() &&
+            info.kind == SurfaceKind::Polygon)
+            wall_texel_[size_t(info.surface)] = info.texel_size;
+    near_wall_.resize(wall_texel_.size());
+    for (size_t m = 0; m < wall_texel_.size(); ++m)
+        if (clip_walls_ && wall_texel_[m] > 0)
+            near_wall_[m].assign(maps_.occluded(0).map(int(m))->texel_count(), 0);
+}
+
+// The light pass stops kernels at walls (splat.h), but a bilinear lookup within a texel and a
+// half of a wall's foot still mixes texels of both sides: half lit, half in shadow, right at a
+// contact. The maps are sized for the camera's direct view, where that is under a pixel; a
+// mirror or a lens can magnify it into a bright seam along every contact it shows (the floor
+// at a mirror ring's foot), and a map coarsened to fit the memory cap shows it directly. So
+// such a lookup looks along the surface for walls, as the light pass does, and reads the map
+// a texel and a half from any foot it finds, on its own side; the field there is the same, the
+// kernels having been folded at the foot.
+bool EyePass::wall_along(const Hit& hit, Vec3 from, Vec3 d, Vec3 n, double tmax, Vec3* foot_normal,
+                         double* distance, RayCounts& counts) const {
+    Hit w = scene_.intersect(Ray{from, d, tmax}, RayQuery{true});
+    ++counts.wall;
+    if (!w.hit_surface() || w.surface == hit.surface) return false;
+    Vec3 g = w.ng - n * dot(w.ng, n);
+    double gl = length(g);
+    if (!(gl > 0.866 * length(w.ng))) return false;  // not steep: no wall
+    g = g * (1 / gl);
+    if (dot(g, d) > 0) g = -g;
+    *foot_normal = g;
+    *distance = dot(from - w.p, g);
+    return true;
+}
+
+Vec3 EyePass::off_walls(const Hit& hit, int map, Vec3 n, RayCounts& counts) const {
+    const double keep = 1.5 * wall_texel_[size_t(map)];
+    Vec3 p = hit.p, lift = n * scene_.offset_scale(hit.p);
+    Frame f(n);
+    for (const Vec3& d : {f.s, -f.s, f.t, -f.t}) {
+        Vec3 g;
+        double distance;
+        if (wall_along(hit, p + lift, d, n, keep * std::sqrt(2.0), &g, &distance, counts) &&
+            distance < keep)
+            p += g * (keep - distance);
+    }
+    return p;
+}
+
+// Four rays from the texel's centre: a straight foot within r of it is met within r sqrt(2)
+// by one of them, and every point of the texel is within half a diagonal of the centre.
+bool EyePass::may_be_near_wall(int map, Vec3 p, int prim, Vec3 n, RayCounts& counts) const {
+    const SurfaceMap& m = *maps_.occluded(0).map(map);
+    MapCoord c = to_map(m, p, prim);
+    if (c.chart < 0) return true;
+    GridRect r = m.chart_rect(c.chart);
+    int i = std::clamp(int(std::floor(c.x)), 0, r.w - 1),
+        j = std::clamp(int(std::floor(c.y)), 0, r.h - 1);
+    std::atomic_ref<uint8_t> state(near_wall_[size_t(map)][m.texel_index(c.chart, i, j)]);
+    uint8_t known = state.load(std::memory_order_relaxed);
+    if (known) return known == 2;
+    const double texel = wall_texel_[size_t(map)];
+    const double reach = (1.5 + 0.5 * std::sqrt(2.0)) * texel;
+    Vec3 q = from_map(m, {c.chart, i + 0.5, j + 0.5});
+    q = q - n * dot(q - p, n) + n * scene_.offset_scale(p);
+    Frame f(n);
+    Hit self;
+    self.surface = maps_.sides().surface_of(map);
+    bool near = false;
+    for (const Vec3& d : {f.s, -f.s, f.t, -f.t}) {
+        Vec3 g;
+        double distance;
+        if (wall_along(self, q, d, n, reach * std::sqrt(2.0), &g, &distance, counts) &&
+            distance < reach)
+            near = true;
+    }
+    state.store(near ? 2 : 1, std::memory_order_relaxed);
+    return near;
+}
+
+Rgb EyePass::seen_irradiance(const Hit& hit, Vec3 direction, int depth, RayCounts& counts) const {
+    Side side = arrival_side(direction, hit.ng);
+    int map = maps_.sides().map_index(hit.surface, side);
+    if (!clip_walls_ || map < 0 || !(wall_texel_[size_t(map)] > 0) ||
+        (depth == 0 &&
+         !(pixel_angle_ > 0 && wall_texel_[size_t(map)] > 0.5 * hit.t * pixel_angle_)))
+        return irradiance(hit, direction);
+    Vec3 n = side == kFront ? hit.ng : -hit.ng;
+    if (!may_be_near_wall(map, hit.p, hit.prim, n, counts))
+        return irradiance_at(map, hit.p, hit.prim, n);
+    return irradiance_at(map, off_walls(hit, map, n, counts), hit.prim, n);
+}
 
 Rgb EyePass::irradiance(const Hit& hit, Vec3 direction) const {
     Side side = arrival_side(direction, hit.ng);
@@ -110,7 +209,7 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, Eye
     const Material& m = scene_.material_of(hit.surface);
     switch (m.type) {
         case MaterialType::Diffuse:
-            return m.reflectance * kInvPi * irradiance(hit, ray.direction);
+            return m.reflectance * kInvPi * seen_irradiance(hit, ray.direction, depth, counts);
         case MaterialType::Mirror: {
             Vec3 n = dot(hit.ng, ray.direction) < 0 ? hit.ng : -hit.ng;
             Rgb w = weight * m.reflectance;

@@ -35,8 +35,12 @@ struct EyeSample {
 
 class EyePass {
   public:
-    // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth).
-    EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth);
+    // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth). With
+    // `clip_walls` (RenderSettings::clip_walls), lookups where a texel can show stay off walls'
+    // feet (off_walls): through mirrors and glass, and where the map's texel is over half the
+    // camera's pixel footprint, `pixel_angle` (radians; 0: never in the direct view).
+    EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth, bool clip_walls = true,
+            double pixel_angle = 0);
 
     // Radiance along a camera ray, with what it hit.
     EyeSample sample(const Ray& ray, RayCounts& counts) const;
@@ -55,6 +59,18 @@ class EyePass {
   private:
     // Irradiance on map `map` (one side of a surface) at p, with normal n.
     Rgb irradiance_at(int map, Vec3 p, int prim, Vec3 n) const;
+    // A diffuse hit's irradiance as trace() reads it: after a mirror or glass, off walls.
+    Rgb seen_irradiance(const Hit& hit, Vec3 direction, int depth, RayCounts& counts) const;
+    // The lookup point for p on map `map` (normal n), moved off any wall's foot to where the
+    // map's bilinear taps all lie on p's side of it.
+    Vec3 off_walls(const Hit& hit, int map, Vec3 n, RayCounts& counts) const;
+    // Whether a wall's foot may pass within a texel and a half of some point of the level-0
+    // texel of map `map` at p, looked at once per texel.
+    bool may_be_near_wall(int map, Vec3 p, int prim, Vec3 n, RayCounts& counts) const;
+    // A steep surface (a wall) met by a ray along the surface: its foot's distance from `from`
+    // and its normal in the surface's plane, towards `from`; false for none.
+    bool wall_along(const Hit& hit, Vec3 from, Vec3 d, Vec3 n, double tmax, Vec3* foot_normal,
+                    double* distance, RayCounts& counts) const;
     IrradianceParts parts_at(int map, Vec3 p, int prim, Vec3 n) const;
     Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, EyeSample& out) const;
 
@@ -65,6 +81,14 @@ class EyePass {
     const TraceableScene& scene_;
     const MapSets& maps_;
     int max_depth_;
+    bool clip_walls_;
+    double pixel_angle_;
+    std::vector<double> wall_texel_;  // per map: its texel's side where walls apply, else 0
+    // Per map where walls apply, per texel of level 0: 0 not yet looked at, 1 no wall's foot
+    // within reach of any point of the texel, 2 one may be. Filled as lookups need it (relaxed
+    // atomics; every thread writes the same value for a texel, so the image does not depend
+    // on which one does).
+    mutable std::vector<std::vector<uint8_t>> near_wall_;
 };
 
 }  // namespace penumbra

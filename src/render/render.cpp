@@ -177,8 +177,8 @@ RenderResult eye_stage(const Scene& scene, const TraceableScene& traceable,
     out.stats = std::move(lit.stats);
     const MapSets& maps = *lit.maps;
     const LightPassResult& lp = lit.lp;
-    EyePass eye(traceable, maps, settings.max_depth);
     PinholeCamera camera(scene.camera);
+    EyePass eye(traceable, maps, settings.max_depth, settings.clip_walls, camera.pixel_angle());
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
                                       traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
