@@ -80,9 +80,10 @@ void BM_LightPassAgainstEmbree(benchmark::State& state, const char* scene) {
 
 void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
     Prepared p = prepare(scene, int(state.range(0)));
-    penumbra::run_light_pass(*p.traceable, *p.maps, p.settings, {}, {});
+    penumbra::LightPassResult lp =
+        penumbra::run_light_pass(*p.traceable, *p.maps, p.settings, {}, {});
     penumbra::PinholeCamera camera(p.scene.camera);
-    penumbra::EyePass eye(*p.traceable, *p.maps, p.settings.max_depth, p.settings.clip_walls,
+    penumbra::EyePass eye(*p.traceable, *p.maps, p.settings.max_depth, lp.wall_tiles.get(),
                           camera.pixel_angle());
     const int w = p.scene.camera.width, h = p.scene.camera.height;
     double rays = 0, pass_s = 0, raw_s = 0;

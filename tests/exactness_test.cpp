@@ -193,7 +193,7 @@ TEST(Exactness, RingOnTheFloorKeepsItsContactHard) {
     // (EyePass::off_walls). Where it cannot (the fixture's eye pass, pixel angle 0), it reads
     // in place.
     double seen_leak = 0, plain_leak = 0;
-    EyePass fine(*tp.scene, *tp.maps, 8, true, 0.002);
+    EyePass fine(*tp.scene, *tp.maps, 8, tp.light.wall_tiles.get(), 0.002);
     for (double angle = -0.6; angle <= 0.6; angle += 0.1)
         for (double d : {0.25, 0.5, 1.0}) {
             double r = 1 - d * texel;

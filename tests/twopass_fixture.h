@@ -25,7 +25,7 @@ struct TwoPass {
         maps = std::make_unique<MapSets>(*scene, s.camera, ms,
                                          MapSetOptions{options.shadow_form, true, false});
         light = run_light_pass(*scene, *maps, options, tuning, {});
-        eye = std::make_unique<EyePass>(*scene, *maps, options.max_depth);
+        eye = std::make_unique<EyePass>(*scene, *maps, options.max_depth, light.wall_tiles.get());
     }
 
     const IlluminationMaps& occluded(size_t light_index = 0) const {

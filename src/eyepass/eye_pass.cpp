@@ -8,12 +8,12 @@
 
 namespace penumbra {
 
-EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth, bool clip_walls,
-                 double pixel_angle)
+EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth,
+                 const WallTiles* walls, double pixel_angle)
     : scene_(scene),
       maps_(maps),
       max_depth_(max_depth),
-      clip_walls_(clip_walls),
+      walls_(walls && walls->any() ? walls : nullptr),
       pixel_angle_(pixel_angle) {
     wall_texel_.assign(size_t(std::max(maps_.sides().map_count(), 0)), 0.0);
     for (const MapInfo& info : maps_.occluded(0).info())
@@ -22,7 +22,7 @@ EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth
             wall_texel_[size_t(info.surface)] = info.texel_size;
     near_wall_.resize(wall_texel_.size());
     for (size_t m = 0; m < wall_texel_.size(); ++m)
-        if (clip_walls_ && wall_texel_[m] > 0)
+        if (walls_ && wall_texel_[m] > 0)
             near_wall_[m].assign(maps_.occluded(0).map(int(m))->texel_count(), 0);
 }
 
@@ -65,10 +65,8 @@ Vec3 EyePass::off_walls(const Hit& hit, int map, Vec3 n, RayCounts& counts) cons
 
 // Four rays from the texel's centre: a straight foot within r of it is met within r sqrt(2)
 // by one of them, and every point of the texel is within half a diagonal of the centre.
-bool EyePass::may_be_near_wall(int map, Vec3 p, int prim, Vec3 n, RayCounts& counts) const {
+bool EyePass::may_be_near_wall(int map, MapCoord c, Vec3 p, Vec3 n, RayCounts& counts) const {
     const SurfaceMap& m = *maps_.occluded(0).map(map);
-    MapCoord c = to_map(m, p, prim);
-    if (c.chart < 0) return true;
     GridRect r = m.chart_rect(c.chart);
     int i = std::clamp(int(std::floor(c.x)), 0, r.w - 1),
         j = std::clamp(int(std::floor(c.y)), 0, r.h - 1);
@@ -97,12 +95,13 @@ bool EyePass::may_be_near_wall(int map, Vec3 p, int prim, Vec3 n, RayCounts& cou
 Rgb EyePass::seen_irradiance(const Hit& hit, Vec3 direction, int depth, RayCounts& counts) const {
     Side side = arrival_side(direction, hit.ng);
     int map = maps_.sides().map_index(hit.surface, side);
-    if (!clip_walls_ || map < 0 || !(wall_texel_[size_t(map)] > 0) ||
+    if (!walls_ || map < 0 || !(wall_texel_[size_t(map)] > 0) ||
         (depth == 0 &&
          !(pixel_angle_ > 0 && wall_texel_[size_t(map)] > 0.5 * hit.t * pixel_angle_)))
         return irradiance(hit, direction);
     Vec3 n = side == kFront ? hit.ng : -hit.ng;
-    if (!may_be_near_wall(map, hit.p, hit.prim, n, counts))
+    MapCoord c = to_map(*maps_.occluded(0).map(map), hit.p, hit.prim);
+    if (c.chart < 0 || !walls_->near(map, c) || !may_be_near_wall(map, c, hit.p, n, counts))
         return irradiance_at(map, hit.p, hit.prim, n);
     return irradiance_at(map, off_walls(hit, map, n, counts), hit.prim, n);
 }

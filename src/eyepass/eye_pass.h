@@ -11,6 +11,7 @@
 #include "core/stats.h"
 #include "geometry/traceable_scene.h"
 #include "maps/map_sets.h"
+#include "maps/wall_tiles.h"
 
 namespace penumbra {
 
@@ -35,12 +36,13 @@ struct EyeSample {
 
 class EyePass {
   public:
-    // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth). With
-    // `clip_walls` (RenderSettings::clip_walls), lookups where a texel can show stay off walls'
-    // feet (off_walls): through mirrors and glass, and where the map's texel is over half the
-    // camera's pixel footprint, `pixel_angle` (radians; 0: never in the direct view).
-    EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth, bool clip_walls = true,
-            double pixel_angle = 0);
+    // `max_depth`: specular bounces per camera ray (RenderSettings::max_depth). With `walls`
+    // (the light pass's, LightPassResult::wall_tiles), lookups where a texel can show stay off
+    // walls' feet in the tiles where the light pass found walls (off_walls): through mirrors
+    // and glass, and where the map's texel is over half the camera's pixel footprint,
+    // `pixel_angle` (radians; 0: never in the direct view).
+    EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth,
+            const WallTiles* walls = nullptr, double pixel_angle = 0);
 
     // Radiance along a camera ray, with what it hit.
     EyeSample sample(const Ray& ray, RayCounts& counts) const;
@@ -65,8 +67,8 @@ class EyePass {
     // map's bilinear taps all lie on p's side of it.
     Vec3 off_walls(const Hit& hit, int map, Vec3 n, RayCounts& counts) const;
     // Whether a wall's foot may pass within a texel and a half of some point of the level-0
-    // texel of map `map` at p, looked at once per texel.
-    bool may_be_near_wall(int map, Vec3 p, int prim, Vec3 n, RayCounts& counts) const;
+    // texel of map `map` at c (the point p), looked at once per texel.
+    bool may_be_near_wall(int map, MapCoord c, Vec3 p, Vec3 n, RayCounts& counts) const;
     // A steep surface (a wall) met by a ray along the surface: its foot's distance from `from`
     // and its normal in the surface's plane, towards `from`; false for none.
     bool wall_along(const Hit& hit, Vec3 from, Vec3 d, Vec3 n, double tmax, Vec3* foot_normal,
@@ -81,7 +83,7 @@ class EyePass {
     const TraceableScene& scene_;
     const MapSets& maps_;
     int max_depth_;
-    bool clip_walls_;
+    const WallTiles* walls_;
     double pixel_angle_;
     std::vector<double> wall_texel_;  // per map: its texel's side where walls apply, else 0
     // Per map where walls apply, per texel of level 0: 0 not yet looked at, 1 no wall's foot

@@ -527,6 +527,9 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
     auto t0 = std::chrono::steady_clock::now();
     LightPassResult out;
     out.shadow_rays_by_surface.assign(scene.surfaces().size(), 0);
+    std::shared_ptr<WallTiles> wall_tiles;
+    if (options.clip_walls) wall_tiles = std::make_shared<WallTiles>(maps.occluded(0));
+    out.wall_tiles = wall_tiles;
     const auto& lights = scene.luminaires();
     std::vector<SourceGrid> sources = source_grids(scene, options);
     int64_t rows_total = 0;
@@ -557,6 +560,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         double shoot = diffuse_hits > 0 ? std::min(1.0, rays / diffuse_hits) : 1.0;
         PencilTracer tracer(scene, maps, options, tuning, li, sg.source,
                             diffuse_hits * shoot * double(sg.sources), shoot, frame);
+        tracer.set_wall_tiles(wall_tiles.get());
         std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
         // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its
         // caustics' kernels widen back over as many of the luminaire's cells, the same angle.

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string_view>
 #include <type_traits>
 #include <vector>
@@ -28,6 +29,7 @@
 #include "lightpass/spot_diagram.h"
 #include "maps/illumination_map.h"
 #include "maps/map_sets.h"
+#include "maps/wall_tiles.h"
 #include "scene/scene.h"
 
 namespace penumbra {
@@ -124,6 +126,8 @@ struct LightPassCounts {
 };
 
 struct LightPassResult {
+    // Tiles of the maps where walls were found; null if none were looked for.
+    std::shared_ptr<const WallTiles> wall_tiles;
     RayCounts rays;
     LightPassCounts counts;
     // Shadow rays (line segments) that reached each scene surface.

@@ -391,6 +391,10 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
         }
         if (extends) out.wall[size_t(out.count++)] = c;
     }
+    if (out.count > 0 && wall_tiles_) {
+        const SurfaceMap* m = occluded_->map(map);
+        if (m) wall_tiles_->mark(map, to_map(*m, h.p, h.prim), reach / texel + 2);
+    }
     return out;
 }
 

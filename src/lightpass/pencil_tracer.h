@@ -146,6 +146,8 @@ class PencilTracer {
     SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
 
     const PencilSource& source() const { return source_; }
+    // Where deposits found walls is marked there (null: nowhere).
+    void set_wall_tiles(WallTiles* tiles) { wall_tiles_ = tiles; }
     // The direction at (u, v) of the luminaire's grid.
     Vec3 direction(double u, double v) const { return grid_.to_world(sphere_direction(u, v)); }
 
@@ -199,6 +201,7 @@ class PencilTracer {
     double shoot_probability_;          // of a first diffuse hit shooting an interreflection ray
     std::vector<double> texel_size_;    // per map
     std::vector<uint8_t> clips_walls_;  // per map: a planar map whose kernels walls clip
+    WallTiles* wall_tiles_ = nullptr;
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;
     IlluminationMaps* indirect_ = nullptr;

@@ -178,7 +178,7 @@ RenderResult eye_stage(const Scene& scene, const TraceableScene& traceable,
     const MapSets& maps = *lit.maps;
     const LightPassResult& lp = lit.lp;
     PinholeCamera camera(scene.camera);
-    EyePass eye(traceable, maps, settings.max_depth, settings.clip_walls, camera.pixel_angle());
+    EyePass eye(traceable, maps, settings.max_depth, lp.wall_tiles.get(), camera.pixel_angle());
     PassSettings pass = pass_settings(scene, settings, 0x657965ULL, "eye pass",
                                       traceable.surfaces().size(), deadline);
     Coverage coverage(scene.camera);
