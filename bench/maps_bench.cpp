@@ -5,6 +5,7 @@
 // the curved maps (disc, cube map) whose kernels are evaluated in world space.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <vector>
 
 #include "core/rng.h"
@@ -124,6 +125,62 @@ BENCHMARK(BM_SplatPlanarElliptical)->Arg(4)->Threads(2)->UseRealTime();
 BENCHMARK(BM_SplatDiscElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatSphereElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatSphereCircular)->Arg(4)->Arg(64);
+
+// Layout: IlluminationMaps::build for one surface at R = 2^n, its pyramid included (the
+// plate1b scenes' maps are a quad at n = 11 and a sphere at n = 9). Arg: n; for the mesh, the
+// rows of a latitude-longitude sphere (2 rows^2 triangles) at n = 10.
+void layout(benchmark::State& state, const Surface& s, int log2) {
+    std::vector<Surface> surfaces{s};
+    MapSettings settings;
+    settings.min_log2 = settings.max_log2 = log2;
+    for (auto _ : state) {
+        IlluminationMaps maps;
+        maps.build(surfaces, {true}, Camera{}, settings);
+        benchmark::DoNotOptimize(maps.layout_bytes());
+    }
+}
+void BM_LayoutQuad(benchmark::State& state) {
+    layout(state, bench_surface(SurfaceKind::Polygon), int(state.range(0)));
+}
+void BM_LayoutSphere(benchmark::State& state) {
+    layout(state, bench_surface(SurfaceKind::Sphere), int(state.range(0)));
+}
+void BM_LayoutSphereMesh(benchmark::State& state) {
+    Surface s;
+    s.kind = SurfaceKind::Mesh;
+    s.name = "ball";
+    int rows = int(state.range(0)), cols = 2 * rows;
+    s.mesh_vertices.push_back(Vec3(0, 1, 0));
+    for (int j = 1; j < rows; ++j)
+        for (int i = 0; i < cols; ++i) {
+            double th = kPi * j / rows, ph = 2 * kPi * i / cols;
+            s.mesh_vertices.push_back(
+                Vec3(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph)));
+        }
+    s.mesh_vertices.push_back(Vec3(0, -1, 0));
+    int south = int(s.mesh_vertices.size()) - 1;
+    auto ring = [&](int j, int i) { return 1 + (j - 1) * cols + i % cols; };
+    for (int i = 0; i < cols; ++i) s.mesh_triangles.push_back({0, ring(1, i + 1), ring(1, i)});
+    for (int j = 1; j < rows - 1; ++j)
+        for (int i = 0; i < cols; ++i) {
+            s.mesh_triangles.push_back({ring(j, i), ring(j, i + 1), ring(j + 1, i + 1)});
+            s.mesh_triangles.push_back({ring(j, i), ring(j + 1, i + 1), ring(j + 1, i)});
+        }
+    for (int i = 0; i < cols; ++i)
+        s.mesh_triangles.push_back({south, ring(rows - 1, i), ring(rows - 1, i + 1)});
+    s.area = 4 * kPi;
+    s.closed = true;
+    layout(state, s, 10);
+    state.counters["triangles"] = double(s.mesh_triangles.size());
+}
+BENCHMARK(BM_LayoutQuad)->Arg(9)->Arg(11)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LayoutSphere)->Arg(9)->Arg(10)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LayoutSphereMesh)
+    ->Arg(71)
+    ->Arg(224)
+    ->Arg(707)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Lookups: the eye pass's side.
 void BM_IrradianceLookup(benchmark::State& state) {

@@ -203,11 +203,12 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         m = plan_pyramid(surfaces[size_t(surface)], surface, 1 << n, n, m[0].mesh);
         ++reduced[size_t(pick)];
     }
-    std::vector<SurfaceMap*> all;
-    for (auto& p : plans)
-        for (SurfaceMap& m : p) all.push_back(&m);
-    parallel_for(all.size(), 0,
-                 [&](size_t k) { build_tables(*all[k], surfaces[size_t(all[k]->surface)]); });
+    // Per pyramid: its levels' tables (a mesh's charts over all its levels at once).
+    parallel_for(plans.size(), 0, [&](size_t k) {
+        std::vector<SurfaceMap*> levels;
+        for (SurfaceMap& m : plans[k]) levels.push_back(&m);
+        build_tables(levels, surfaces[size_t(plans[k][0].surface)]);
+    });
 
     layout->surface_map.assign(surfaces.size(), -1);
     layout->maps.resize(plans.size());

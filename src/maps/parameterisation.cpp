@@ -4,6 +4,7 @@
 #include <cassert>
 #include <functional>
 #include <numeric>
+#include <span>
 
 #include "core/parallel.h"
 #include "maps/resolution.h"
@@ -23,7 +24,7 @@ constexpr int kSubcells = 8;
 constexpr double kMaxPlannedTexels = 0x1p36;
 constexpr double kMaxSide = 0x1p26;
 
-// --- Convex polygon clipping against axis-aligned rectangles ---------------------------------
+// --- Convex polygons cut along the grid lines ---------------------------------
 
 constexpr int kMaxClipCorners = 72;
 
@@ -32,54 +33,6 @@ struct ClipPoly {
     int n = 0;
     std::array<Vec2, N> p;
 };
-
-// Keeps the part with sign * (coordinate - value) >= 0 (Sutherland-Hodgman, one plane).
-template <int N>
-void clip_plane(const ClipPoly<N>& in, ClipPoly<N>& out, bool y_axis, double value, double sign) {
-    out.n = 0;
-    for (int i = 0; i < in.n; ++i) {
-        Vec2 a = in.p[size_t(i)], b = in.p[size_t((i + 1) % in.n)];
-        double fa = sign * ((y_axis ? a.y : a.x) - value);
-        double fb = sign * ((y_axis ? b.y : b.x) - value);
-        if (fa >= 0) out.p[size_t(out.n++)] = a;
-        if ((fa >= 0) != (fb >= 0)) out.p[size_t(out.n++)] = a + (b - a) * (fa / (fa - fb));
-    }
-}
-
-// Area of a convex polygon inside [x0,x1] x [y0,y1], and the centroid of that part, with
-// room for N corners (the polygon's and four more).
-template <int N>
-double clip_to_rect_n(const Vec2* pts, int count, double x0, double y0, double x1, double y1,
-                      Vec2* centroid) {
-    assert(count + 4 <= N);
-    ClipPoly<N> a, b;
-    a.n = count;
-    std::copy(pts, pts + count, a.p.begin());
-    clip_plane(a, b, false, x0, 1);
-    clip_plane(b, a, false, x1, -1);
-    clip_plane(a, b, true, y0, 1);
-    clip_plane(b, a, true, y1, -1);
-    if (a.n < 3) return 0;
-    double area2 = 0, cx = 0, cy = 0;
-    for (int i = 0; i < a.n; ++i) {
-        Vec2 p = a.p[size_t(i)], q = a.p[size_t((i + 1) % a.n)];
-        double c = p.x * q.y - q.x * p.y;
-        area2 += c;
-        cx += (p.x + q.x) * c;
-        cy += (p.y + q.y) * c;
-    }
-    if (area2 == 0) return 0;
-    if (centroid) *centroid = {cx / (3 * area2), cy / (3 * area2)};
-    return std::abs(area2) * 0.5;
-}
-
-// Triangles (a mesh's pieces) clip in a small buffer: the large one cost more to fill than
-// the clipping itself.
-double clip_to_rect(const Vec2* pts, int count, double x0, double y0, double x1, double y1,
-                    Vec2* centroid) {
-    return count <= 4 ? clip_to_rect_n<8>(pts, count, x0, y0, x1, y1, centroid)
-                      : clip_to_rect_n<kMaxClipCorners>(pts, count, x0, y0, x1, y1, centroid);
-}
 
 // Area and centroid of a convex polygon (a piece that needs no clipping).
 double polygon_area(const Vec2* pts, int count, Vec2* centroid) {
@@ -571,11 +524,22 @@ void plan_mesh(SurfaceMap& m, const Surface& s, double h, std::shared_ptr<const 
 // The pieces of a chart's domain in chart texel coordinates, each with its surface area per
 // unit of chart area: a polygon's convex pieces (1), or a mesh chart's triangles projected
 // along the axis (1 / cos of the angle between the triangle's normal and the axis).
+// A mesh chart's triangles projected once for all the levels of its map: corners on the
+// chart's plane relative to level 0's chart origin, and the area scale.
+struct ProjectedTriangle {
+    std::array<Vec2, 3> p;
+    double scale;
+};
+
 struct ChartPieces {
     const SurfaceMap& m;
     const PlanarChart& c;
     const Surface& s;
     int ci;
+    // If given: the chart's triangles (ProjectedTriangle), and where level 0's chart origin
+    // lies in this level's chart texel coordinates.
+    const std::vector<ProjectedTriangle>* projected = nullptr;
+    Vec2 offset{0, 0};
     int count() const {
         return m.mesh ? m.mesh->start[size_t(ci) + 1] - m.mesh->start[size_t(ci)] : c.piece_count();
     }
@@ -586,6 +550,13 @@ struct ChartPieces {
             std::copy(c.piece_points.begin() + first, c.piece_points.begin() + first + n, out);
             *scale = 1;
             return n;
+        }
+        if (projected) {
+            const ProjectedTriangle& t = (*projected)[size_t(k)];
+            for (int q = 0; q < 3; ++q)
+                out[q] = {t.p[size_t(q)].x / c.hu + offset.x, t.p[size_t(q)].y / c.hv + offset.y};
+            *scale = t.scale;
+            return 3;
         }
         const auto& tri =
             s.mesh_triangles[size_t(m.mesh->tris[size_t(m.mesh->start[size_t(ci)] + k)])];
@@ -602,27 +573,162 @@ struct ChartPieces {
     }
 };
 
+// Splits a convex polygon along the line coordinate = value into the parts below and above it.
+template <int N>
+void split_plane(const ClipPoly<N>& in, ClipPoly<N>& below, ClipPoly<N>& above, bool y_axis,
+                 double value) {
+    below.n = above.n = 0;
+    for (int i = 0; i < in.n; ++i) {
+        Vec2 a = in.p[size_t(i)], b = in.p[size_t((i + 1) % in.n)];
+        double fa = (y_axis ? a.y : a.x) - value, fb = (y_axis ? b.y : b.x) - value;
+        if (fa <= 0) below.p[size_t(below.n++)] = a;
+        if (fa >= 0) above.p[size_t(above.n++)] = a;
+        if ((fa < 0 && fb > 0) || (fa > 0 && fb < 0)) {
+            Vec2 x = a + (b - a) * (fa / (fa - fb));
+            below.p[size_t(below.n++)] = x;
+            above.p[size_t(above.n++)] = x;
+        }
+    }
+}
+
+// The cells [a0, a1] x [b0, b1] of the grid of square cells of side `step` with cell (0, 0)'s
+// corner at o that convex polygon p (n corners, n + 4 <= N) reaches, each handed to
+// fn(a, b, area, centroid). The polygon is cut into rows and each row into cells, one line at
+// a time; cells wholly inside it (between its spans at the row's top and bottom) are not cut.
+template <int N, typename Fn>
+void slice_cells(const Vec2* p, int n, Vec2 o, double step, int a0, int a1, int b0, int b1,
+                 const Fn& fn) {
+    assert(n + 4 <= N);
+    ClipPoly<N> rest, row, tmp, cell;
+    rest.n = n;
+    std::copy(p, p + n, rest.p.begin());
+    split_plane(rest, tmp, row, true, o.y + b0 * step);
+    rest = row;
+    for (int b = b0; b <= b1 && rest.n >= 3; ++b) {
+        double y0 = o.y + b * step, y1 = y0 + step;
+        split_plane(rest, row, tmp, true, y1);
+        rest = tmp;
+        if (row.n < 3) continue;
+        double lo0, hi0, lo1, hi1;
+        row_span(p, n, y0, lo0, hi0);
+        row_span(p, n, y1, lo1, hi1);
+        double lo = std::max(lo0, lo1) + 1e-9, hi = std::min(hi0, hi1) - 1e-9;
+        double cut = -INFINITY;  // row holds the part right of x = cut
+        for (int a = a0; a <= a1 && row.n >= 3; ++a) {
+            double x0 = o.x + a * step, x1 = x0 + step;
+            if (x0 >= lo && x1 <= hi) {
+                fn(a, b, step * step, Vec2{x0 + 0.5 * step, y0 + 0.5 * step});
+                continue;
+            }
+            if (cut < x0) {
+                split_plane(row, tmp, cell, false, x0);
+                row = cell;
+            }
+            split_plane(row, cell, tmp, false, x1);
+            row = tmp;
+            cut = x1;
+            if (cell.n < 3) continue;
+            Vec2 centroid;
+            double area = polygon_area(cell.p.data(), cell.n, &centroid);
+            if (area > 0) fn(a, b, area, centroid);
+        }
+    }
+}
+
+// A chart's texels from here on are local: (i, j) of its rect, index j * w + i.
+struct LocalGrid {
+    int w, h;
+    size_t at(int i, int j) const { return size_t(j) * size_t(w) + size_t(i); }
+    size_t size() const { return size_t(w) * size_t(h); }
+};
+
+// Runs body(j) for the rows of a chart, in parallel when the chart is large enough to pay for
+// it (one chart's rows, while other charts and maps run beside it).
+void for_rows(const LocalGrid& g, const std::function<void(int)>& body) {
+    constexpr size_t kParallelTexels = 1 << 16;
+    if (g.size() < kParallelTexels) {
+        for (int j = 0; j < g.h; ++j) body(j);
+        return;
+    }
+    parallel_for(size_t(g.h), 0, [&](size_t j) { body(int(j)); });
+}
+
+// bilinear_taps within one chart, on its local validity (cov > 0): the same weights, without
+// looking the texels up in the map. The point lies in a valid texel, so the sum is positive.
+int local_taps(const LocalGrid& g, const std::vector<double>& cov, double x, double y,
+               size_t* index, double* weight) {
+    double fx = x - 0.5, fy = y - 0.5;
+    int i0 = int(std::floor(fx)), j0 = int(std::floor(fy));
+    fx -= i0;
+    fy -= j0;
+    double sum = 0;
+    int count = 0;
+    for (int k = 0; k < 4; ++k) {
+        int di = k & 1, dj = k >> 1, i = i0 + di, j = j0 + dj;
+        double w = (di ? fx : 1 - fx) * (dj ? fy : 1 - fy);
+        if (w <= 0 || i < 0 || j < 0 || i >= g.w || j >= g.h || cov[g.at(i, j)] <= 1e-12) continue;
+        index[count] = g.at(i, j);
+        weight[count] = w;
+        ++count;
+        sum += w;
+    }
+    assert(sum > 0);
+    for (int k = 0; k < count; ++k) weight[k] /= sum;
+    return count;
+}
+
 // Integrates each texel's effective area (see build_tables) over one chart; true if the chart
 // is curved (some piece's area scale is not 1).
-bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci) {
+bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
+                        const std::vector<ProjectedTriangle>* projected = nullptr,
+                        const PlanarChart* level0 = nullptr) {
     PlanarChart& c = m.charts[size_t(ci)];
     const GridRect r = c.rect;
-    const ChartPieces pieces{m, c, s, ci};
-    auto local = [&](int i, int j) { return size_t(j) * size_t(r.w) + size_t(i); };
+    const LocalGrid g{r.w, r.h};
+    ChartPieces pieces{m, c, s, ci, projected};
+    if (projected)
+        pieces.offset = {dot(level0->origin - c.origin, c.s) / c.hu,
+                         dot(level0->origin - c.origin, c.t) / c.hv};
+    Vec2 pts[kMaxClipCorners];
+    if (pieces.count() == 1) {
+        // A rectangle fitted to its grid (make_chart) covers every texel whole, and the
+        // renormalised tent basis integrates to exactly one texel per texel on a whole
+        // rectangle (per axis, 1/2 + 3/8 + 1/8 at its ends): nothing to integrate.
+        double scale = 1;
+        int n = pieces.get(0, pts, &scale);
+        if (scale == 1 &&
+            std::abs(polygon_area(pts, n, nullptr) - double(g.size())) < 1e-9 * double(g.size())) {
+            for_rows(g, [&](int j) {
+                for (int i = 0; i < r.w; ++i) m.area_rel[m.texel_index(ci, i, j)] = 1.0f;
+            });
+            return false;
+        }
+    }
     // Coverage (the fraction of each texel's square on the surface, as projected) and the
-    // surface area in it, in units of the chart's texel area.
-    std::vector<double> cov(size_t(r.w) * size_t(r.h), 0.0), surf(cov.size(), 0.0);
+    // surface area in it, in units of the chart's texel area (kept apart only once a piece is
+    // tilted against the chart's plane).
+    std::vector<double> cov(g.size(), 0.0), surf_curved;
+    bool curved = false;
+    auto add = [&](size_t t, double a, double scale) {
+        cov[t] += a;
+        if (scale != 1 && !curved) {
+            surf_curved = cov;
+            surf_curved[t] -= a;
+            curved = true;
+        }
+        if (curved) surf_curved[t] += a * scale;
+    };
     struct Box {
         double x0, y0, x1, y1;
         int i0, j0, i1, j1;
     };
-    auto box_of = [&](const Vec2* pts, int n) {
+    auto box_of = [&](const Vec2* p, int n) {
         Box b{INFINITY, INFINITY, -INFINITY, -INFINITY, 0, 0, 0, 0};
         for (int q = 0; q < n; ++q) {
-            b.x0 = std::min(b.x0, pts[q].x);
-            b.y0 = std::min(b.y0, pts[q].y);
-            b.x1 = std::max(b.x1, pts[q].x);
-            b.y1 = std::max(b.y1, pts[q].y);
+            b.x0 = std::min(b.x0, p[q].x);
+            b.y0 = std::min(b.y0, p[q].y);
+            b.x1 = std::max(b.x1, p[q].x);
+            b.y1 = std::max(b.y1, p[q].y);
         }
         b.i0 = std::clamp(int(std::floor(b.x0)), 0, r.w - 1);
         b.j0 = std::clamp(int(std::floor(b.y0)), 0, r.h - 1);
@@ -630,112 +736,166 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci) {
         b.j1 = std::clamp(int(std::ceil(b.y1)) - 1, 0, r.h - 1);
         return b;
     };
-    Vec2 pts[kMaxClipCorners];
-    bool curved = false;
-    for (int k = 0; k < pieces.count(); ++k) {
+    // The texels [i0, i1] x [j0, j1] of a piece, each with the piece's area in it.
+    auto cover = [&](const Vec2* p, int n, int i0, int i1, int j0, int j1, auto&& deposit) {
+        auto fn = [&](int i, int j, double a, Vec2) { deposit(g.at(i, j), a); };
+        if (n <= 4)
+            slice_cells<8>(p, n, {0, 0}, 1.0, i0, i1, j0, j1, fn);
+        else
+            slice_cells<kMaxClipCorners>(p, n, {0, 0}, 1.0, i0, i1, j0, j1, fn);
+    };
+    // A mesh chart's triangles in chart coordinates, kept for the second pass below (reading
+    // them from the mesh again costs more than the passes), unless there are very many.
+    struct Triangle {
+        std::array<Vec2, 3> p;
+        double scale;
+    };
+    constexpr int kCachedPieces = 1 << 18;
+    const bool cached =
+        m.mesh && !projected && pieces.count() > 1 && pieces.count() <= kCachedPieces;
+    std::vector<Triangle> cache(cached ? size_t(pieces.count()) : 0);
+    if (pieces.count() == 1) {
+        // One piece (a polygon): its rows are independent.
         double scale = 1;
-        int n = pieces.get(k, pts, &scale);
-        curved = curved || scale != 1;
+        int n = pieces.get(0, pts, &scale);
         Box b = box_of(pts, n);
-        if (b.i0 == b.i1 && b.j0 == b.j1) {
-            // Within one texel (a dense mesh's triangles): its own area.
-            double a = polygon_area(pts, n, nullptr);
-            cov[local(b.i0, b.j0)] += a;
-            surf[local(b.i0, b.j0)] += a * scale;
-            continue;
-        }
-        for (int j = b.j0; j <= b.j1; ++j) {
-            // A convex piece's left edge is convex and its right edge concave in y, so over
-            // the row its narrowest span is at the row's top or bottom: texels within that
-            // span are wholly inside and need no clipping.
-            double lo0, hi0, lo1, hi1;
-            row_span(pts, n, j, lo0, hi0);
-            row_span(pts, n, j + 1, lo1, hi1);
-            double lo = std::max(lo0, lo1) + 1e-9, hi = std::min(hi0, hi1) - 1e-9;
-            for (int i = b.i0; i <= b.i1; ++i) {
-                double a = i >= lo && i + 1 <= hi
-                               ? 1.0
-                               : clip_to_rect(pts, n, i, j, i + 1, j + 1, nullptr);
-                cov[local(i, j)] += a;
-                surf[local(i, j)] += a * scale;
+        for_rows(g, [&](int j) {
+            if (j >= b.j0 && j <= b.j1)
+                cover(pts, n, b.i0, b.i1, j, j, [&](size_t t, double a) { cov[t] += a; });
+        });
+    } else {
+        for (int k = 0; k < pieces.count(); ++k) {
+            double scale = 1;
+            int n = pieces.get(k, pts, &scale);
+            if (cached) {
+                std::copy(pts, pts + 3, cache[size_t(k)].p.begin());
+                cache[size_t(k)].scale = scale;
             }
+            Box b = box_of(pts, n);
+            if (b.i0 == b.i1 && b.j0 == b.j1) {
+                // Within one texel (a dense mesh's triangles): its own area.
+                add(g.at(b.i0, b.j0), polygon_area(pts, n, nullptr), scale);
+                continue;
+            }
+            cover(pts, n, b.i0, b.i1, b.j0, b.j1, [&](size_t t, double a) { add(t, a, scale); });
         }
     }
-    // Validity first (bilinear_taps reads it while the areas are integrated).
-    for (int j = 0; j < r.h; ++j)
+    const std::vector<double>& surf = curved ? surf_curved : cov;
+    // Validity.
+    for_rows(g, [&](int j) {
         for (int i = 0; i < r.w; ++i)
-            m.area_rel[m.texel_index(ci, i, j)] = cov[local(i, j)] > 1e-12 ? 1.0f : 0.0f;
+            m.area_rel[m.texel_index(ci, i, j)] = cov[g.at(i, j)] > 1e-12 ? 1.0f : 0.0f;
+    });
     auto full = [&](int i, int j) {
-        return i >= 0 && j >= 0 && i < r.w && j < r.h && cov[local(i, j)] > 1 - 1e-9;
+        return i >= 0 && j >= 0 && i < r.w && j < r.h && cov[g.at(i, j)] > 1 - 1e-9;
     };
-    std::vector<double> eff(cov.size(), 0.0);
-    std::vector<char> simple(cov.size(), 0);
     // Where a texel and its 8 neighbours are wholly on the surface, every point in it has all
     // four bilinear taps valid, so its area spreads by the fixed integrals of the tent basis:
     // 3/4 and 1/8 per axis. (With a surface density that varies across the texel, a curved
     // chart's, the error is of second order: a linear variation cancels between the
     // neighbours on either side.)
-    static constexpr double kSpread[3] = {0.125, 0.75, 0.125};
-    for (int j = 0; j < r.h; ++j)
+    std::vector<char> simple(g.size(), 0);
+    for_rows(g, [&](int j) {
         for (int i = 0; i < r.w; ++i) {
             bool ok = true;
             for (int dj = -1; dj <= 1 && ok; ++dj)
                 for (int di = -1; di <= 1 && ok; ++di) ok = full(i + di, j + dj);
-            if (!ok) continue;
-            simple[local(i, j)] = 1;
-            double a = surf[local(i, j)];
-            for (int dj = -1; dj <= 1; ++dj)
-                for (int di = -1; di <= 1; ++di)
-                    eff[local(i + di, j + dj)] += kSpread[di + 1] * kSpread[dj + 1] * a;
+            simple[g.at(i, j)] = ok;
         }
-    // Elsewhere integrate the renormalised taps over the part of the texel on the surface.
+    });
+    static constexpr double kSpread[3] = {0.125, 0.75, 0.125};
+    std::vector<double> eff(g.size(), 0.0);
+    // Gathered from the simple neighbours, in row-major order of the sources.
+    for_rows(g, [&](int j) {
+        for (int i = 0; i < r.w; ++i) {
+            double e = 0;
+            for (int sj = std::max(0, j - 1); sj <= std::min(r.h - 1, j + 1); ++sj)
+                for (int si = std::max(0, i - 1); si <= std::min(r.w - 1, i + 1); ++si)
+                    if (simple[g.at(si, sj)])
+                        e += kSpread[i - si + 1] * kSpread[j - sj + 1] * surf[g.at(si, sj)];
+            eff[g.at(i, j)] = e;
+        }
+    });
+    // Elsewhere integrate the renormalised taps over the part of each texel on the surface, on
+    // kSubcells^2 sub-cells: the pieces' parts in each sub-cell are summed first (surface
+    // area and its first moments), then the taps are taken once at the sub-cell's centroid.
+    std::vector<int> slot(g.size(), -1);
+    int slots = 0;
+    for (size_t t = 0; t < g.size(); ++t)
+        if (!simple[t] && cov[t] > 1e-12) slot[t] = slots++;
+    constexpr int kCells = kSubcells * kSubcells;
+    // Per sub-cell: area, and area times x and y (relative to the texel's corner).
+    std::vector<std::array<double, 3>> moment(size_t(slots) * kCells, {0.0, 0.0, 0.0});
     for (int k = 0; k < pieces.count(); ++k) {
         double scale = 1;
-        int n = pieces.get(k, pts, &scale);
+        int n = 3;
+        if (cached) {
+            std::copy(cache[size_t(k)].p.begin(), cache[size_t(k)].p.end(), pts);
+            scale = cache[size_t(k)].scale;
+        } else {
+            n = pieces.get(k, pts, &scale);
+        }
         Box b = box_of(pts, n);
         for (int j = b.j0; j <= b.j1; ++j)
             for (int i = b.i0; i <= b.i1; ++i) {
-                if (simple[local(i, j)] || cov[local(i, j)] <= 1e-12) continue;
-                constexpr double d = 1.0 / kSubcells;
-                // Only the sub-cells the piece's bounding box reaches.
+                int sl = slot[g.at(i, j)];
+                if (sl < 0) continue;
                 int a0 = std::max(0, int(std::floor((b.x0 - i) * kSubcells)));
                 int a1 = std::min(kSubcells - 1, int(std::ceil((b.x1 - i) * kSubcells)) - 1);
                 int b0 = std::max(0, int(std::floor((b.y0 - j) * kSubcells)));
                 int b1 = std::min(kSubcells - 1, int(std::ceil((b.y1 - j) * kSubcells)) - 1);
-                // Within one sub-cell: the piece itself, unclipped.
-                bool inside = a0 == a1 && b0 == b1 && b.x0 >= i + a0 * d &&
-                              b.x1 <= i + (a0 + 1) * d && b.y0 >= j + b0 * d &&
-                              b.y1 <= j + (b0 + 1) * d;
-                for (int sb = b0; sb <= b1; ++sb)
-                    for (int sa = a0; sa <= a1; ++sa) {
-                        double x0 = i + sa * d, y0 = j + sb * d;
-                        Vec2 centroid;
-                        double area = inside
-                                          ? polygon_area(pts, n, &centroid)
-                                          : clip_to_rect(pts, n, x0, y0, x0 + d, y0 + d, &centroid);
-                        if (area <= 0) continue;
-                        Taps taps = bilinear_taps(m, {ci, centroid.x, centroid.y});
-                        for (int q = 0; q < taps.count; ++q) {
-                            size_t g = taps.index[size_t(q)];
-                            int gi = int(g % size_t(m.width)) - r.x0;
-                            int gj = int(g / size_t(m.width)) - r.y0;
-                            eff[local(gi, gj)] += area * scale * taps.weight[size_t(q)];
-                        }
-                    }
+                auto deposit = [&](int sa, int sb, double area, Vec2 centroid) {
+                    auto& q = moment[size_t(sl) * kCells + size_t(sb * kSubcells + sa)];
+                    double w = area * scale;
+                    q[0] += w;
+                    q[1] += w * (centroid.x - i);
+                    q[2] += w * (centroid.y - j);
+                };
+                constexpr double d = 1.0 / kSubcells;
+                if (a0 == a1 && b0 == b1 && b.x0 >= i + a0 * d && b.x1 <= i + (a0 + 1) * d &&
+                    b.y0 >= j + b0 * d && b.y1 <= j + (b0 + 1) * d) {
+                    // Within one sub-cell (the pieces of dense meshes, mostly): no clipping.
+                    Vec2 centroid;
+                    double area = polygon_area(pts, n, &centroid);
+                    if (area > 0) deposit(a0, b0, area, centroid);
+                } else if (n <= 4) {
+                    slice_cells<8>(pts, n, {double(i), double(j)}, d, a0, a1, b0, b1, deposit);
+                } else {
+                    slice_cells<kMaxClipCorners>(pts, n, {double(i), double(j)}, d, a0, a1, b0, b1,
+                                                 deposit);
+                }
             }
     }
-    for (int j = 0; j < r.h; ++j)
+    for (size_t t = 0; t < g.size(); ++t) {
+        if (slot[t] < 0) continue;
+        int i = int(t % size_t(r.w)), j = int(t / size_t(r.w));
+        for (int q = 0; q < kCells; ++q) {
+            const auto& mo = moment[size_t(slot[t]) * kCells + size_t(q)];
+            if (mo[0] <= 0) continue;
+            size_t index[4];
+            double weight[4];
+            // The centroid, kept in its sub-cell (rounding in slivers could move it out).
+            constexpr double d = 1.0 / kSubcells;
+            int sa = q % kSubcells, sb = q / kSubcells;
+            double x = std::clamp(mo[1] / mo[0], sa * d, (sa + 1) * d);
+            double y = std::clamp(mo[2] / mo[0], sb * d, (sb + 1) * d);
+            int count = local_taps(g, cov, i + x, j + y, index, weight);
+            for (int k = 0; k < count; ++k) eff[index[k]] += mo[0] * weight[k];
+        }
+    }
+    for_rows(g, [&](int j) {
         for (int i = 0; i < r.w; ++i) {
-            size_t g = m.texel_index(ci, i, j);
-            m.area_rel[g] = m.area_rel[g] > 0 ? float(eff[local(i, j)]) : 0.0f;
+            size_t gi = m.texel_index(ci, i, j);
+            m.area_rel[gi] = m.area_rel[gi] > 0 ? float(eff[g.at(i, j)]) : 0.0f;
             if (m.whole.empty()) continue;
             bool w = true;
             for (int dj = -1; dj <= 1 && w; ++dj)
                 for (int di = -1; di <= 1 && w; ++di)
                     w = i + di >= 0 && j + dj >= 0 && i + di < r.w && j + dj < r.h &&
-                        simple[local(i + di, j + dj)];
-            m.whole[g] = w;
+                        simple[g.at(i + di, j + dj)];
+            m.whole[gi] = w;
         }
+    });
     return curved;
 }
 
@@ -748,6 +908,17 @@ Moments moment_corner(double u, double v) {
     double s = std::sqrt(1 + u * u + v * v);
     return {std::atan2(u * v, s), -std::log(v + s), -std::log(u + s), -s};
 }
+
+// The cube map's effective areas: the integral over the sphere of each texel's lookup weight.
+// Between four texel centres the weights are bilinear in the face coordinates, so the integral
+// is exact from the moments above; cells on a face's border take their outer taps from the
+// neighbouring face, as lookups do. (The geometric texel area differs from this by up to ~1%
+// near cube edges, which a uniform field would show as a ripple.)
+//
+// The moments and so the weights of a cell depend on the face coordinates only: the taps that
+// stay on the face are summed once, for all six faces, in bands of rows (each band computing
+// the corner values it needs), and only the cells on the face borders, whose outer taps land
+// on a neighbouring face, are done per face.
 Moments moments(double u0, double v0, double u1, double v1) {
     Moments a = moment_corner(u1, v1), b = moment_corner(u0, v1), c = moment_corner(u1, v0),
             d = moment_corner(u0, v0);
@@ -755,40 +926,100 @@ Moments moments(double u0, double v0, double u1, double v1) {
             a.m01 - b.m01 - c.m01 + d.m01, a.m11 - b.m11 - c.m11 + d.m11};
 }
 
-// The cube map's effective areas: the integral over the sphere of each texel's lookup weight.
-// Between four texel centres the weights are bilinear in the face coordinates, so the integral
-// is exact from the moments above; cells on a face's border take their outer taps from the
-// neighbouring face, as lookups do. (The geometric texel area differs from this by up to ~1%
-// near cube edges, which a uniform field would show as a ripple.)
 void build_cube_effective_areas(SurfaceMap& m) {
-    int r = m.resolution;
-    std::vector<double> eff(m.texel_count(), 0.0);
-    double alpha = 0.5 * r, r2 = m.radius * m.radius;
+    const int r = m.resolution;
+    const double alpha = 0.5 * r, r2 = m.radius * m.radius;
+    // Cell (ci, cj), ci, cj in [-1, r), spans [x(ci), x(ci + 1)] with x(c) the centre of texel
+    // c clamped to the face: the bilinear weights of texels ci, ci + 1 (and cj, cj + 1) there.
+    auto edge = [&](int c) { return std::clamp(c + 0.5, 0.0, double(r)) / alpha - 1; };
+    auto weights = [&](const Moments& q, int ci, int cj, double* w) {
+        double uc = (ci + 0.5) / alpha - 1, vc = (cj + 0.5) / alpha - 1;
+        // Weight fractions fx = alpha (u - uc), fy = alpha (v - vc) within the cell.
+        double ifx = alpha * (q.m10 - uc * q.m00);
+        double ify = alpha * (q.m01 - vc * q.m00);
+        double ifxy = alpha * alpha * (q.m11 - uc * q.m01 - vc * q.m10 + uc * vc * q.m00);
+        w[0] = (q.m00 - ifx - ify + ifxy) * r2;
+        w[1] = (ifx - ifxy) * r2;
+        w[2] = (ify - ifxy) * r2;
+        w[3] = ifxy * r2;
+    };
+    const size_t face = size_t(r) * size_t(r);
+    std::vector<double> in_face(face, 0.0);
+    constexpr int kBand = 32;
+    parallel_for(size_t((r + kBand - 1) / kBand), 0, [&](size_t band) {
+        int j0 = int(band) * kBand, j1 = std::min(r, j0 + kBand);
+        // Corner values on the lines x(c), c in [-1, r], for the rows of cells j0 - 1 .. j1 - 1.
+        size_t n = size_t(r) + 2;
+        std::vector<Moments> lo(n), hi(n);
+        auto row = [&](int c, std::vector<Moments>& out) {
+            for (size_t a = 0; a < n; ++a) out[a] = moment_corner(edge(int(a) - 1), edge(c));
+        };
+        row(j0 - 1, lo);
+        for (int cj = j0 - 1; cj < j1; ++cj) {
+            row(cj + 1, hi);
+            for (int ci = -1; ci < r; ++ci) {
+                size_t a = size_t(ci + 1);
+                Moments q{hi[a + 1].m00 - hi[a].m00 - lo[a + 1].m00 + lo[a].m00,
+                          hi[a + 1].m10 - hi[a].m10 - lo[a + 1].m10 + lo[a].m10,
+                          hi[a + 1].m01 - hi[a].m01 - lo[a + 1].m01 + lo[a].m01,
+                          hi[a + 1].m11 - hi[a].m11 - lo[a + 1].m11 + lo[a].m11};
+                double w[4];
+                weights(q, ci, cj, w);
+                for (int k = 0; k < 4; ++k) {
+                    int ti = ci + (k & 1), tj = cj + (k >> 1);
+                    if (ti >= 0 && ti < r && tj >= j0 && tj < j1)
+                        in_face[size_t(tj) * size_t(r) + size_t(ti)] += w[k];
+                }
+            }
+            std::swap(lo, hi);
+        }
+    });
+    // The taps off the face, by where they land.
+    std::vector<std::pair<size_t, double>> across;
     for (int f = 0; f < 6; ++f)
         for (int cj = -1; cj < r; ++cj)
             for (int ci = -1; ci < r; ++ci) {
-                double x0 = std::max(ci + 0.5, 0.0), x1 = std::min(ci + 1.5, double(r));
-                double y0 = std::max(cj + 0.5, 0.0), y1 = std::min(cj + 1.5, double(r));
-                double u0 = x0 / alpha - 1, u1 = x1 / alpha - 1;
-                double v0 = y0 / alpha - 1, v1 = y1 / alpha - 1;
-                double uc = (ci + 0.5) / alpha - 1, vc = (cj + 0.5) / alpha - 1;
-                Moments q = moments(u0, v0, u1, v1);
-                // Weight fractions fx = alpha (u - uc), fy = alpha (v - vc) within the cell.
-                double ifx = alpha * (q.m10 - uc * q.m00);
-                double ify = alpha * (q.m01 - vc * q.m00);
-                double ifxy = alpha * alpha * (q.m11 - uc * q.m01 - vc * q.m10 + uc * vc * q.m00);
-                double w[4] = {q.m00 - ifx - ify + ifxy, ifx - ifxy, ify - ifxy, ifxy};
+                if (cj >= 0 && cj + 1 < r && ci == 0) ci = r - 1;  // interior cells: none
+                double w[4];
+                weights(moments(edge(ci), edge(cj), edge(ci + 1), edge(cj + 1)), ci, cj, w);
                 for (int k = 0; k < 4; ++k) {
+                    int ti = ci + (k & 1), tj = cj + (k >> 1);
                     size_t index = 0;
-                    resolve_texel(m, f, ci + (k & 1), cj + (k >> 1), &index);
-                    eff[index] += w[k] * r2;
+                    if (ti >= 0 && ti < r && tj >= 0 && tj < r) continue;
+                    resolve_texel(m, f, ti, tj, &index);
+                    across.push_back({index, w[k]});
                 }
             }
+    std::stable_sort(across.begin(), across.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
     m.area_rel.assign(m.texel_count(), 0.0f);
-    for (size_t k = 0; k < eff.size(); ++k) {
-        size_t local = k % (size_t(r) * size_t(r));
-        m.area_rel[k] = float(eff[k] / m.face_area[local]);
-    }
+    parallel_for(6, 0, [&](size_t f) {
+        auto it = std::lower_bound(across.begin(), across.end(), f * face,
+                                   [](const auto& a, size_t v) { return a.first < v; });
+        for (size_t k = 0; k < face; ++k) {
+            double e = in_face[k];
+            for (; it != across.end() && it->first == f * face + k; ++it) e += it->second;
+            m.area_rel[f * face + k] = float(e / m.face_area[k]);
+        }
+    });
+}
+
+// The cube map's exact texel areas (one face; all six are alike), from the closed-form solid
+// angle of each texel's corner rectangle, its R + 1 corner values per axis computed once.
+void build_cube_face_areas(SurfaceMap& m) {
+    const int r = m.resolution;
+    const size_t n = size_t(r) + 1;
+    auto f = [](double u, double v) { return std::atan2(u * v, std::sqrt(1 + u * u + v * v)); };
+    std::vector<double> grid(n * n);
+    parallel_for(n, 0, [&](size_t j) {
+        for (size_t i = 0; i < n; ++i) grid[j * n + i] = f(2.0 * i / r - 1, 2.0 * j / r - 1);
+    });
+    m.face_area.assign(size_t(r) * size_t(r), 0.0);
+    for (size_t j = 0; j < size_t(r); ++j)
+        for (size_t i = 0; i < size_t(r); ++i)
+            m.face_area[j * size_t(r) + i] = m.radius * m.radius *
+                                             (grid[(j + 1) * n + i + 1] - grid[(j + 1) * n + i] -
+                                              grid[j * n + i + 1] + grid[j * n + i]);
 }
 
 int wrap(int i, int n) {
@@ -905,14 +1136,7 @@ SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution,
 void build_tables(SurfaceMap& m, const Surface& s) {
     assert(!m.too_large);
     if (m.kind == MapKind::Cube) {
-        int r = m.resolution;
-        m.face_area.assign(size_t(r) * size_t(r), 0.0);
-        for (int j = 0; j < r; ++j)
-            for (int i = 0; i < r; ++i)
-                m.face_area[size_t(j) * size_t(r) + size_t(i)] =
-                    m.radius * m.radius *
-                    cube_solid_angle(2.0 * i / r - 1, 2.0 * j / r - 1, 2.0 * (i + 1) / r - 1,
-                                     2.0 * (j + 1) / r - 1);
+        build_cube_face_areas(m);
         build_cube_effective_areas(m);
     } else if (m.kind == MapKind::Disc) {
         // Each texel's centroid on the disc (the mean of 4 x 4 sub-texel points, the map being
@@ -946,6 +1170,51 @@ void build_tables(SurfaceMap& m, const Surface& s) {
             m.whole.shrink_to_fit();
         }
     }
+}
+
+void build_tables(std::span<SurfaceMap* const> levels, const Surface& s) {
+    if (levels.empty()) return;
+    if (!levels[0]->mesh) {
+        parallel_for(levels.size(), 0, [&](size_t k) { build_tables(*levels[k], s); });
+        return;
+    }
+    // A mesh: chart by chart, every level, its triangles read from the mesh and projected once
+    // (reading them again per level cost more than rasterising them), unless there are very many.
+    constexpr int kProjectedTriangles = 1 << 20;
+    const MeshCharts& mc = *levels[0]->mesh;
+    for (SurfaceMap* m : levels) {
+        assert(!m->too_large && m->mesh.get() == &mc);
+        m->area_rel.assign(m->texel_count(), 0.0f);
+        m->whole.assign(m->texel_count(), 0);
+    }
+    std::vector<uint8_t> curved(mc.count(), 0);
+    parallel_for(size_t(mc.count()), 0, [&](size_t ci) {
+        const PlanarChart& c0 = levels[0]->charts[ci];
+        int first = mc.start[ci], count = mc.start[ci + 1] - first;
+        if (count > kProjectedTriangles) {
+            for (SurfaceMap* m : levels) curved[ci] |= build_planar_chart(*m, s, int(ci));
+            return;
+        }
+        std::vector<ProjectedTriangle> tris(static_cast<size_t>(count));
+        for (int k = 0; k < count; ++k) {
+            const auto& tri = s.mesh_triangles[size_t(mc.tris[size_t(first + k)])];
+            Vec3 v[3];
+            for (int q = 0; q < 3; ++q) {
+                v[q] = s.mesh_vertices[size_t(tri[size_t(q)])];
+                Vec3 d = v[q] - c0.origin;
+                tris[size_t(k)].p[size_t(q)] = {dot(d, c0.s), dot(d, c0.t)};
+            }
+            Vec3 nrm = cross(v[1] - v[0], v[2] - v[0]);
+            double cosine = dot(nrm, c0.n) / length(nrm);
+            tris[size_t(k)].scale = cosine > kFlatCos ? 1.0 : 1 / std::max(cosine, 1e-3);
+        }
+        for (SurfaceMap* m : levels) curved[ci] |= build_planar_chart(*m, s, int(ci), &tris, &c0);
+    });
+    if (std::find(curved.begin(), curved.end(), 1) == curved.end())
+        for (SurfaceMap* m : levels) {
+            m->whole.clear();  // flat charts: area_rel == 1 says which texels are whole
+            m->whole.shrink_to_fit();
+        }
 }
 
 // --- Coordinates -----------------------------------------------------------------------------

@@ -27,6 +27,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "core/math.h"
@@ -173,6 +174,10 @@ SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resol
 // Per-texel tables: planar coverage and effective areas, the cube map's area tables. `surface`
 // is the one the map was planned from (a mesh's triangles are read again).
 void build_tables(SurfaceMap& map, const Surface& surface);
+// The same for every level of one surface's map pyramid (all planned from `surface`; a mesh's
+// levels share its segmentation), in parallel: a mesh's charts are built one at a time over
+// all the levels, so that each triangle is read from the mesh once.
+void build_tables(std::span<SurfaceMap* const> levels, const Surface& surface);
 
 // World point -> map coordinates. For meshes `prim` selects the chart; points are projected
 // onto the surface first.
