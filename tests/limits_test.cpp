@@ -143,6 +143,81 @@ TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
     EXPECT_GT(nine.info()[0].reduced_by, one.info()[0].reduced_by);
 }
 
+// The cap is on the total: --memory-limit covers the maps beside the image, the grid and the
+// meshes, with --map-memory a cap within it. Before, the maps were checked against
+// --map-memory alone, so a render under --memory-limit could hold up to 2 GiB more.
+TEST(HardeningLimits, TheMemoryLimitCoversTheMapsToo) {
+    // Before anything is read or built: the meshes' least map memory beside the rest.
+    MeshShape mesh;
+    for (int i = 0; i <= 100000; ++i) {
+        mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
+        mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
+    }
+    for (int i = 0; i < 100000; ++i) {
+        mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
+        mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
+    }
+    Scene scene = parsed(scene_text(""));
+    scene.shapes.push_back(Shape{mesh, 0, "strip"});
+    RenderSettings s = scene.render;
+    s.light_rays = 4096;
+    ResourceEstimate e = estimate_resources(scene, s);
+    constexpr double kMiB = 1024.0 * 1024.0;
+    ASSERT_NEAR(e.min_map_bytes, 200000 * 8.0, 1.0);
+    s.memory_limit_mb = (e.total_bytes() + 0.5 * e.min_map_bytes) / kMiB;
+    std::string what = limit_error(scene, s);
+    EXPECT_CONTAINS(what,
+                    "need at least 1.5 MiB; with the image, the light pass's grid and the "
+                    "meshes (61.");
+    EXPECT_CONTAINS(what, "(--memory-limit, render.memory_limit_mb)");
+    s.memory_limit_mb = (e.total_bytes() + 2 * e.min_map_bytes) / kMiB;
+    EXPECT_NO_THROW(check_limits(scene, s));
+    // The budget the maps get: what the limit leaves them, when that is below --map-memory.
+    MapBudget b = map_budget(scene, s);
+    EXPECT_NEAR(b.other_bytes, e.total_bytes(), 1.0);
+    EXPECT_NEAR(b.total_limit_bytes - b.other_bytes, 2 * e.min_map_bytes, 1.0);
+    EXPECT_EQ(b.map_cap_bytes, 2048 * kMiB);
+}
+
+TEST(HardeningLimits, MapsAreCoarsenedToWhatTheMemoryLimitLeavesThemOrRefused) {
+    Scene scene = parsed(scene_text(""));
+    TraceableScene traceable(scene);
+    MapSettings ms;
+    ms.memory_cap_bytes = size_t(1) << 30;
+    ms.min_log2 = 3;
+    Camera close = scene.camera;
+    close.position = Vec3(0, 0.05, 0);  // right above the floor: asks for a fine map
+    std::vector<bool> wants(traceable.surfaces().size(), true);
+    IlluminationMaps free_maps, limited;
+    free_maps.build(traceable.surfaces(), wants, close, ms);
+    ASSERT_GT(free_maps.memory_bytes(), size_t(8) << 20);
+    ms.total_limit_bytes = 10 << 20;
+    ms.other_bytes = 6 << 20;  // leaves the maps 4 MiB
+    limited.build(traceable.surfaces(), wants, close, ms);
+    EXPECT_LE(double(limited.memory_bytes()), 4.0 * (1 << 20));
+    EXPECT_GT(limited.info()[0].reduced_by, free_maps.info()[0].reduced_by);
+    // Nothing left to coarsen: refused, naming the maps, the rest, the sum and the limit.
+    ms.min_log2 = ms.max_log2 = 11;
+    IlluminationMaps refused;
+    try {
+        refused.build(traceable.surfaces(), wants, close, ms);
+        ADD_FAILURE() << "expected the maps to be refused";
+    } catch (const std::runtime_error& err) {
+        std::string what = err.what();
+        EXPECT_CONTAINS(what, "with the image, the light pass's grid and the meshes (6.0 MiB)");
+        EXPECT_CONTAINS(what, "over the memory limit of 10.0 MiB (--memory-limit");
+        EXPECT_CONTAINS(what, "Raise --memory-limit");
+    }
+    // With --map-memory the tighter cap, that one is named.
+    ms.memory_cap_bytes = 2 << 20;
+    try {
+        refused.build(traceable.surfaces(), wants, close, ms);
+        ADD_FAILURE() << "expected the maps to be refused";
+    } catch (const std::runtime_error& err) {
+        EXPECT_CONTAINS(err.what(), "over the cap of 2.0 MiB (--map-memory");
+    }
+}
+
 // Mesh files are counted before they are read: a PLY file by its header, an OBJ file by a scan
 // of its v and f lines that keeps nothing.
 TEST(HardeningLimits, MeshFilesAreCountedAsTheReadersReadThem) {

@@ -70,10 +70,15 @@ constexpr double kMiB = 1024.0 * 1024.0;
 // Levels per pyramid at most (the level pointers live on the stack in splat_impl()).
 constexpr int kMaxLevels = 24;
 
+// The fold (fold()): three floats and an edge byte per level-0 texel, in every set.
+constexpr double kFoldBytesPerTexel = 3 * sizeof(float) + sizeof(uint8_t);
+
 double estimated_bytes(const SurfaceMap& m) {
     double texels = m.planned_texels;
     double bytes = texels * double(sizeof(TexelPower));
-    if (m.kind == MapKind::Planar) bytes += texels * sizeof(float) + m.table_bytes();
+    // A mesh's map keeps a `whole` byte per texel where its charts are curved.
+    if (m.kind == MapKind::Planar)
+        bytes += texels * (sizeof(float) + (m.mesh ? 1 : 0)) + m.table_bytes();
     if (m.kind == MapKind::Disc) bytes += texels * 2 * sizeof(float);
     if (m.kind == MapKind::Cube)
         bytes += texels * sizeof(float) + double(m.resolution) * m.resolution * sizeof(double);
@@ -86,11 +91,13 @@ double estimated_bytes(const std::vector<SurfaceMap>& levels) {
     return bytes;
 }
 
-// The same with `sets` sets of texel power sharing the tables (estimated_bytes counts one).
+// The same with `sets` sets of texel power sharing the tables (estimated_bytes counts one),
+// each set folded once.
 double estimated_bytes(const std::vector<SurfaceMap>& levels, int sets) {
     double texels = 0;
     for (const SurfaceMap& m : levels) texels += m.planned_texels;
-    return estimated_bytes(levels) + double(sets - 1) * texels * double(sizeof(TexelPower));
+    return estimated_bytes(levels) + double(sets - 1) * texels * double(sizeof(TexelPower)) +
+           double(sets) * levels[0].planned_texels * kFoldBytesPerTexel;
 }
 
 // Level 0 at resolution R, then R / 2^k (rounded up) while that is 4 texels or more and the
@@ -128,6 +135,19 @@ double nominal_texel_size(const SurfaceMap& m) {
     }
 }
 
+// The cap the maps must fit: --map-memory, or what --memory-limit leaves them.
+double map_cap(const MapSettings& settings) {
+    double cap = double(settings.memory_cap_bytes);
+    if (settings.total_limit_bytes > 0)
+        cap = std::min(cap, std::max(0.0, settings.total_limit_bytes - settings.other_bytes));
+    return cap;
+}
+
+bool total_binds(const MapSettings& settings) {
+    return settings.total_limit_bytes > 0 &&
+           settings.total_limit_bytes - settings.other_bytes < double(settings.memory_cap_bytes);
+}
+
 [[noreturn]] void throw_over_cap(const std::vector<std::vector<SurfaceMap>>& plans,
                                  const std::vector<Surface>& surfaces, double total,
                                  const MapSettings& settings) {
@@ -136,20 +156,32 @@ double nominal_texel_size(const SurfaceMap& m) {
         if (estimated_bytes(m, settings.texel_sets) > estimated_bytes(*big, settings.texel_sets))
             big = &m;
     const SurfaceMap& top = big->front();
-    char buf[768];
+    char buf[1024];
     std::string size =
         top.too_large ? "more than 2^36 texels"
                       : std::to_string(top.width) + " x " + std::to_string(top.height) + " texels";
-    std::snprintf(
-        buf, sizeof(buf),
-        "illumination maps need %.1f MiB (%d map set%s), over the cap of %.1f MiB "
-        "(--map-memory, render.map_memory_mb); the largest is surface '%s' at "
-        "resolution %d (%s, %.1f MiB with its coarser levels). %s",
-        total / kMiB, settings.texel_sets, settings.texel_sets == 1 ? "" : "s",
-        double(settings.memory_cap_bytes) / kMiB, surfaces[size_t(top.surface)].name.c_str(),
-        top.resolution, size.c_str(), estimated_bytes(*big, settings.texel_sets) / kMiB,
-        settings.map_density > 0 ? "Lower --map-density (render.map_density) or raise --map-memory."
-                                 : "Raise --map-memory, or use fewer surfaces or triangles.");
+    char over[384];
+    if (total_binds(settings))
+        std::snprintf(over, sizeof(over),
+                      "with the image, the light pass's grid and the meshes (%.1f MiB) that is "
+                      "%.1f MiB, over the memory limit of %.1f MiB (--memory-limit, "
+                      "render.memory_limit_mb)",
+                      settings.other_bytes / kMiB, (total + settings.other_bytes) / kMiB,
+                      settings.total_limit_bytes / kMiB);
+    else
+        std::snprintf(over, sizeof(over),
+                      "over the cap of %.1f MiB (--map-memory, render.map_memory_mb)",
+                      double(settings.memory_cap_bytes) / kMiB);
+    const char* advice =
+        settings.map_density > 0 ? "Lower --map-density (render.map_density) or raise the cap."
+        : total_binds(settings)  ? "Raise --memory-limit, or use fewer surfaces or triangles."
+                                 : "Raise --map-memory, or use fewer surfaces or triangles.";
+    std::snprintf(buf, sizeof(buf),
+                  "illumination maps need %.1f MiB (%d map set%s), %s; the largest is surface "
+                  "'%s' at resolution %d (%s, %.1f MiB with its coarser levels). %s",
+                  total / kMiB, settings.texel_sets, settings.texel_sets == 1 ? "" : "s", over,
+                  surfaces[size_t(top.surface)].name.c_str(), top.resolution, size.c_str(),
+                  estimated_bytes(*big, settings.texel_sets) / kMiB, advice);
     throw std::runtime_error(buf);
 }
 
@@ -188,8 +220,8 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
         return t;
     };
     // Over the cap: coarsen the largest view-dependent map one level at a time.
-    for (double total = total_bytes(); total > double(settings.memory_cap_bytes);
-         total = total_bytes()) {
+    const double cap = map_cap(settings);
+    for (double total = total_bytes(); total > cap; total = total_bytes()) {
         if (settings.map_density > 0) throw_over_cap(plans, surfaces, total, settings);
         int pick = -1;
         for (size_t k = 0; k < plans.size(); ++k)

@@ -21,6 +21,11 @@ struct MapSettings {
     // are coarsened (n -= 1, reported in MapInfo::reduced_by) until the total fits; in density
     // mode, or if even the coarsest maps do not fit, build() throws std::runtime_error.
     size_t memory_cap_bytes = size_t(1) << 30;
+    // The whole render's memory limit (--memory-limit; 0 = none) and the estimated memory of
+    // everything else the render holds (image, light-pass grid, meshes): the maps also get at
+    // most total_limit_bytes - other_bytes, and a refusal names whichever cap binds.
+    double total_limit_bytes = 0;
+    double other_bytes = 0;
     // Map sets that will share the layout (each holds its own texel power): the cap is on the
     // layout tables plus all of them, not on one set.
     int texel_sets = 1;

@@ -117,6 +117,16 @@ std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& 
                          ", over the memory limit of " + bytes_text(limit) + " (" + kMemoryFlag +
                          ")");
     }
+    // The cap is on the total: the maps' least (their meshes' charts' tables) must fit beside
+    // the rest. Their full size is checked once they are planned (map_budget).
+    if (settings.method == Method::TwoPass && e.total_bytes() + e.min_map_bytes > limit) {
+        throw LimitError("illumination maps of the diffuse meshes" + meshes + " need at least " +
+                         bytes_text(e.min_map_bytes) + "; with the image, the light pass's grid " +
+                         "and the meshes (" + bytes_text(e.total_bytes()) + ") that is " +
+                         bytes_text(e.total_bytes() + e.min_map_bytes) +
+                         ", over the memory limit of " + bytes_text(limit) + " (" + kMemoryFlag +
+                         ")");
+    }
     double map_cap = std::min(settings.map_memory_mb, 1e9) * kMiB;
     if (settings.method == Method::TwoPass && e.min_map_bytes > map_cap) {
         throw LimitError("illumination maps of the diffuse meshes" + meshes + " need at least " +
@@ -134,6 +144,14 @@ std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& 
                            "); expect it to take long (lower --light-rays, or set --time-limit)");
     }
     return warnings;
+}
+
+MapBudget map_budget(const Scene& scene, const RenderSettings& settings) {
+    MapBudget b;
+    b.map_cap_bytes = std::min(settings.map_memory_mb, 1e9) * kMiB;
+    b.total_limit_bytes = std::max(1.0, settings.memory_limit_mb) * kMiB;
+    b.other_bytes = estimate_resources(scene, settings).total_bytes();
+    return b;
 }
 
 }  // namespace penumbra

@@ -37,6 +37,7 @@ struct ResourceEstimate {
     std::string largest_mesh;
     double largest_mesh_triangles = 0;
     bool counted = false;
+    // Everything but the maps, whose size is known only once they are planned (map_budget).
     double total_bytes() const { return image_bytes + grid_bytes + scene_bytes; }
 };
 
@@ -52,5 +53,15 @@ ResourceEstimate estimate_resources(const Scene& scene, const RenderSettings& se
 // Throws LimitError if the render would exceed a limit; returns warnings otherwise (a light
 // pass long enough to deserve one). Cheap: no allocation beyond the estimate.
 std::vector<std::string> check_limits(const Scene& scene, const RenderSettings& settings);
+
+// The two-pass maps' caps: --map-memory, and --memory-limit less everything else the render is
+// estimated to hold (the cap is on the total). IlluminationMaps::build coarsens the maps to fit
+// both, or refuses naming the one that binds.
+struct MapBudget {
+    double map_cap_bytes = 0;
+    double total_limit_bytes = 0;
+    double other_bytes = 0;
+};
+MapBudget map_budget(const Scene& scene, const RenderSettings& settings);
 
 }  // namespace penumbra

@@ -143,7 +143,10 @@ LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
     auto t0 = std::chrono::steady_clock::now();
     MapSettings ms;
     ms.map_density = settings.map_density;
-    ms.memory_cap_bytes = size_t(std::min(settings.map_memory_mb, 1e9) * 1024 * 1024);
+    MapBudget budget = map_budget(scene, settings);
+    ms.memory_cap_bytes = size_t(budget.map_cap_bytes);
+    ms.total_limit_bytes = budget.total_limit_bytes;
+    ms.other_bytes = budget.other_bytes;
     double total_power = 0;
     for (const auto& l : traceable.luminaires()) total_power += max_component(l.power);
     ms.reference_power = std::max(total_power, 1e-30);
@@ -355,7 +358,6 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
     RenderSettings lit_settings = round;
     bool have_lit = false;
     bool first_complete = round_complete(first, round);
-    const double map_cap = std::min(settings.map_memory_mb, 1e9) * 1024 * 1024;
     while (first_complete && !deadline.expired()) {
         RenderSettings next = round;
         next.light_rays = int64_t(double(round.light_rays) * kRoundGrowth);
@@ -370,7 +372,11 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
             break;  // the next grid would not fit in --memory-limit
         }
         // The last round's maps stay until the next is complete when both fit in
-        // --map-memory (a layout's size follows the view, not the pencils); else they go first.
+        // --map-memory and in what --memory-limit leaves the maps beside the next round's grid
+        // (a layout's size follows the view, not the pencils); else they go first.
+        const MapBudget budget = map_budget(scene, next);
+        const double map_cap = std::min(
+            budget.map_cap_bytes, std::max(0.0, budget.total_limit_bytes - budget.other_bytes));
         if (have_lit && 2.0 * double(lit.maps->totals().memory_bytes) > map_cap) {
             lit = LitMaps{};
             earlier += lit_seconds;

@@ -153,11 +153,12 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(map_density, double, 0, "--map-density", at_least(0),                                      \
       "Illumination-map texels per unit length; 0 = from the view (a texel at most half a pixel)") \
     X(map_memory_mb, double, 2048, "--map-memory", at_least(1),                                   \
-      "Cap on all illumination maps together (every map set included), MiB; too large a "        \
-      "request is coarsened or refused")                                                          \
+      "Cap on all illumination maps together (every map set included), MiB, within "            \
+      "--memory-limit; too large a request is coarsened or refused")                              \
     X(memory_limit_mb, double, 8192, "--memory-limit", at_least(1),                               \
-      "Cap on the estimated memory of the image, the light-pass grid and the meshes, MiB; over "  \
-      "it the render is refused before it starts")
+      "Cap on the estimated memory of the whole render (image, light-pass grid, meshes and "     \
+      "illumination maps), MiB; the maps are coarsened to fit what the rest leaves them, and "    \
+      "over it the render is refused before the maps are built")
 // clang-format on
 
 // Defaults for the command-line flags; a scene's "render" block may set any of them and the
