@@ -34,7 +34,8 @@ Vec3 normal_of(const Surface& s, int t) {
                            s.mesh_vertices[size_t(tri[2])] - s.mesh_vertices[size_t(tri[0])]));
 }
 
-// A sphere of 6240 triangles becomes a few dozen charts, each within the cone about its axis,
+// A sphere of 6240 triangles becomes a few dozen charts, each within the cone about its axis
+// (but for the few triangles of small charts merged into a neighbour, within the merge cone),
 // every triangle in one, a chart's triangles listed in index order.
 TEST(MeshCharts, ATessellatedSphereIsCutIntoFewChartsWithinTheCone) {
     Surface s = make_sphere_mesh(40);
@@ -44,15 +45,25 @@ TEST(MeshCharts, ATessellatedSphereIsCutIntoFewChartsWithinTheCone) {
     EXPECT_GE(mc->count(), 14);  // a 30-degree cap is 6.7% of the sphere
     EXPECT_LE(mc->count(), 60);
     const double cos_cone = std::cos(kChartConeDegrees * kPi / 180);
+    const double cos_merge = std::cos(kMergeConeDegrees * kPi / 180);
     std::vector<int> seen(s.mesh_triangles.size(), 0);
-    for (int c = 0; c < mc->count(); ++c)
+    int merged = 0, smallest = int(s.mesh_triangles.size());
+    for (int c = 0; c < mc->count(); ++c) {
+        smallest = std::min(smallest, mc->start[size_t(c) + 1] - mc->start[size_t(c)]);
         for (int q = mc->start[size_t(c)]; q < mc->start[size_t(c) + 1]; ++q) {
             int t = mc->tris[size_t(q)];
             if (q > mc->start[size_t(c)]) EXPECT_LT(mc->tris[size_t(q) - 1], t);
             EXPECT_EQ(mc->chart_of[size_t(t)], c);
-            EXPECT_GE(dot(normal_of(s, t), mc->axis[size_t(c)]), cos_cone - 1e-12);
+            double cosine = dot(normal_of(s, t), mc->axis[size_t(c)]);
+            EXPECT_GE(cosine, cos_merge - 1e-12);
+            merged += cosine < cos_cone - 1e-12;
             ++seen[size_t(t)];
         }
+    }
+    RecordProperty("merged", merged);
+    RecordProperty("smallest", smallest);
+    EXPECT_GT(smallest, 4);  // no chart of a few triangles is left
+    EXPECT_LE(merged, 62);   // the merged ones are few: under 1% of the triangles
     for (size_t t = 0; t < seen.size(); ++t) EXPECT_EQ(seen[t], 1) << t;
     // A closed surface: every outline edge is a seam (neighbouring facets differ by 4.5
     // degrees at most), and the outline loops close.
@@ -152,12 +163,14 @@ TEST(MeshCharts, KernelsCrossSeamsWithoutAJump) {
     RecordProperty("seam_max", std::to_string(seam_max));
     RecordProperty("inner_mean", std::to_string(inner_mean));
     RecordProperty("inner_max", std::to_string(inner_max));
-    // Measured: mean 0.0086, largest 0.047 (by the few-triangle charts the segmentation
-    // leaves at the poles); inner edges 2e-5 and 9e-5. Kernels folded back at the seams
-    // instead: mean 0.18, largest 0.52. The two points lie 1e-3 of the way from the edge to
-    // each triangle's centroid, where the field itself differs by under 1e-4.
-    EXPECT_LT(seam_mean, 0.015);
-    EXPECT_LT(seam_max, 0.08);
+    // Measured: mean 0.0083, largest 0.041, at seams near the equator where one side's facet
+    // is at the edge of its chart's cone (30 degrees) and the other's near its chart's axis;
+    // inner edges 2e-5 and 9e-5. Before the charts of a few triangles at the poles were merged
+    // into their neighbours: mean 0.0086, largest 0.047 there. Kernels folded back at the
+    // seams instead: mean 0.18, largest 0.52. The two points lie 1e-3 of the way from the edge
+    // to each triangle's centroid, where the field itself differs by under 1e-4.
+    EXPECT_LT(seam_mean, 0.0095);
+    EXPECT_LT(seam_max, 0.045);
     EXPECT_LT(inner_max, 0.001);
 }
 

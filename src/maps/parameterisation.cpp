@@ -288,6 +288,59 @@ void chart_loops(const Surface& s, const MeshCharts& mc, const MeshNormals& mn,
     }
 }
 
+// Charts of at most kSmallChart triangles (the growth leaves them where the cone runs out, at
+// a latitude-longitude sphere's poles, say) join the neighbouring chart, of more triangles,
+// whose axis is nearest their normals, if all are within kMergeConeDegrees of it: a seam
+// around a chart of a few triangles costs more (kernels cross it at a steep angle between
+// grids stretched differently) than the projection's larger tilt, whose area is exact anyway.
+// Linear; the remaining charts keep their order.
+constexpr int kSmallChart = 4;
+
+void merge_small_charts(MeshCharts& mc, const MeshNormals& mn, const std::vector<int>& nb) {
+    size_t nt = mc.chart_of.size(), charts = mc.axis.size();
+    std::vector<int> size(charts, 0);
+    for (size_t t = 0; t < nt; ++t)
+        if (mc.chart_of[t] >= 0) ++size[size_t(mc.chart_of[t])];
+    std::vector<std::vector<int>> members(charts);
+    for (size_t t = 0; t < nt; ++t)
+        if (mc.chart_of[t] >= 0 && size[size_t(mc.chart_of[t])] <= kSmallChart)
+            members[size_t(mc.chart_of[t])].push_back(int(t));
+    const double cos_merge = std::cos(kMergeConeDegrees * kPi / 180);
+    std::vector<int> into(charts);
+    std::iota(into.begin(), into.end(), 0);
+    for (size_t c = 0; c < charts; ++c) {
+        if (members[c].empty()) continue;
+        int best = -1;
+        double best_cos = cos_merge;
+        for (int t : members[c])
+            for (int k = 0; k < 3; ++k) {
+                int u = nb[3 * size_t(t) + size_t(k)];
+                if (u < 0) continue;
+                int d = mc.chart_of[size_t(u)];
+                if (d < 0 || d == int(c) || size[size_t(d)] <= kSmallChart) continue;
+                double worst = 1;
+                for (int v : members[c])
+                    worst = std::min(worst, dot(mn.normal[size_t(v)], mc.axis[size_t(d)]));
+                if (worst > best_cos || (worst == best_cos && best >= 0 && d < best)) {
+                    best = d;
+                    best_cos = worst;
+                }
+            }
+        if (best >= 0) into[c] = best;
+    }
+    // Renumber the charts left, in order.
+    std::vector<int> id(charts, -1);
+    std::vector<Vec3> axis;
+    for (size_t c = 0; c < charts; ++c)
+        if (into[c] == int(c)) {
+            id[c] = int(axis.size());
+            axis.push_back(mc.axis[c]);
+        }
+    for (size_t t = 0; t < nt; ++t)
+        if (mc.chart_of[t] >= 0) mc.chart_of[t] = id[size_t(into[size_t(mc.chart_of[t])])];
+    mc.axis = std::move(axis);
+}
+
 MeshCharts grow_charts(const Surface& s) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
@@ -317,6 +370,7 @@ MeshCharts grow_charts(const Surface& s) {
             }
         }
     }
+    merge_small_charts(mc, mn, nb);
     // Each chart's triangles in index order.
     size_t charts = size_t(mc.count());
     mc.start.assign(charts + 1, 0);

@@ -4,9 +4,10 @@
 //
 //   Polygon   one planar chart: parallel projection onto the polygon's plane.
 //   Mesh      charts that follow the surface (segment_mesh): edge-connected triangles whose
-//             normals lie within kChartConeDegrees of the chart's axis, projected in parallel
+//             normals lie within kChartConeDegrees of the chart's axis (or, for a chart of a
+//             few triangles merged into its neighbour, kMergeConeDegrees), projected in parallel
 //             onto the plane across that axis, packed into an atlas with a one-texel gutter.
-//             The projection shrinks a triangle's area by at most cos(kChartConeDegrees); each
+//             The projection shrinks a triangle's area by at most that cone's cosine; each
 //             texel's area counts the surface it stands for, so areas stay exact. Kernels fold
 //             back at a mesh's open edges and creases and continue across the seams between
 //             charts where the surface is smooth (ChartBorder::across, splat.cpp). A flat mesh
@@ -88,9 +89,11 @@ struct MeshCharts {
 
 // The charts of a mesh: grown from seeds in triangle order over shared edges (edges used by
 // exactly two triangles), taking a triangle while its normal is within kChartCone of the
-// seed's. Deterministic and linear in the triangle count.
+// seed's; then charts of at most 4 triangles join a larger neighbour whose axis is within
+// kMergeConeDegrees of all their normals. Deterministic and linear in the triangle count.
 constexpr double kChartConeDegrees = 30;
 constexpr double kSeamDegrees = 20;
+constexpr double kMergeConeDegrees = 45;
 std::shared_ptr<const MeshCharts> segment_mesh(const Surface& surface);
 
 // Where a point lies on a map: `chart` is the planar chart (Planar), the cube face (Cube) or 0.
