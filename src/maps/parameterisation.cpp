@@ -1234,7 +1234,7 @@ void build_tables(std::span<SurfaceMap* const> levels, const Surface& s) {
     }
     // A mesh: chart by chart, every level, its triangles read from the mesh and projected once
     // (reading them again per level cost more than rasterising them), unless there are very many.
-    constexpr int kProjectedTriangles = 1 << 20;
+    constexpr int kProjectedTriangles = 1 << 22;  // 224 MiB of them at most
     const MeshCharts& mc = *levels[0]->mesh;
     for (SurfaceMap* m : levels) {
         assert(!m->too_large && m->mesh.get() == &mc);
@@ -1242,7 +1242,15 @@ void build_tables(std::span<SurfaceMap* const> levels, const Surface& s) {
         m->whole.assign(m->texel_count(), 0);
     }
     std::vector<uint8_t> curved(mc.count(), 0);
-    parallel_for(size_t(mc.count()), 0, [&](size_t ci) {
+    // The largest charts first, so that the last ones to finish are small (a sphere's polar
+    // caps hold a sixth of its triangles each).
+    std::vector<size_t> order(size_t(mc.count()));
+    std::iota(order.begin(), order.end(), size_t(0));
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+        return mc.start[a + 1] - mc.start[a] > mc.start[b + 1] - mc.start[b];
+    });
+    parallel_for(order.size(), 0, [&](size_t k) {
+        size_t ci = order[k];
         const PlanarChart& c0 = levels[0]->charts[ci];
         int first = mc.start[ci], count = mc.start[ci + 1] - first;
         if (count > kProjectedTriangles) {
