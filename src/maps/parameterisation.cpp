@@ -341,6 +341,9 @@ void merge_small_charts(MeshCharts& mc, const MeshNormals& mn, const std::vector
     mc.axis = std::move(axis);
 }
 
+PlanarChart chart_axes(const Surface& s, const MeshCharts& mc, int ci, Vec3* o,
+                       std::array<double, 4>* bounds);
+
 MeshCharts grow_charts(const Surface& s) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
@@ -405,6 +408,11 @@ MeshCharts grow_charts(const Surface& s) {
                 }
             }
         if (!(best > 0)) mc.x_dir[c] = Frame(mc.axis[c]).s;
+    });
+    mc.bounds.resize(charts);
+    parallel_for(charts, 0, [&](size_t c) {
+        Vec3 o;
+        chart_axes(s, mc, int(c), &o, &mc.bounds[c]);
     });
     for (size_t c = 0; c < charts; ++c) {
         for (const Loop& loop : loops[c]) {
@@ -481,7 +489,10 @@ std::vector<size_t> simplify_loop(const std::vector<Vec2>& p, const std::vector<
 // Chart c of a mesh at texel size h: the bounding rectangle of its triangles projected along
 // its axis (x along x_dir), stretched to whole texels as make_chart does, with a gutter; the
 // outline simplified in texel coordinates. `texels` receives its planned texel count.
-PlanarChart mesh_chart(const Surface& s, const MeshCharts& mc, int ci, double h, double* texels) {
+// Chart c's plane axes (x along x_dir), its origin (its first triangle's first vertex), and,
+// with `bounds`, its triangles' bounds along those axes.
+PlanarChart chart_axes(const Surface& s, const MeshCharts& mc, int ci, Vec3* o,
+                       std::array<double, 4>* bounds) {
     const auto& tris = s.mesh_triangles;
     const auto& verts = s.mesh_vertices;
     PlanarChart c;
@@ -490,17 +501,27 @@ PlanarChart mesh_chart(const Surface& s, const MeshCharts& mc, int ci, double h,
     c.s = normalize(sd - c.n * dot(sd, c.n));
     c.t = cross(c.n, c.s);
     const int first = mc.tris[size_t(mc.start[size_t(ci)])];
-    Vec3 o = verts[size_t(tris[size_t(first)][0])];
+    *o = verts[size_t(tris[size_t(first)][0])];
+    if (!bounds) return c;
     double umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
     for (int q = mc.start[size_t(ci)]; q < mc.start[size_t(ci) + 1]; ++q)
         for (int k = 0; k < 3; ++k) {
-            Vec3 d = verts[size_t(tris[size_t(mc.tris[size_t(q)])][size_t(k)])] - o;
+            Vec3 d = verts[size_t(tris[size_t(mc.tris[size_t(q)])][size_t(k)])] - *o;
             double u = dot(d, c.s), v = dot(d, c.t);
             umin = std::min(umin, u);
             umax = std::max(umax, u);
             vmin = std::min(vmin, v);
             vmax = std::max(vmax, v);
         }
+    *bounds = {umin, umax, vmin, vmax};
+    return c;
+}
+
+PlanarChart mesh_chart(const Surface& s, const MeshCharts& mc, int ci, double h, double* texels) {
+    const auto& verts = s.mesh_vertices;
+    Vec3 o;
+    PlanarChart c = chart_axes(s, mc, ci, &o, nullptr);
+    const auto& [umin, umax, vmin, vmax] = mc.bounds[size_t(ci)];
     if (!fit_grid(c, o, umin, umax, vmin, vmax, h, kGutter, texels)) return c;
     std::vector<Vec2> pts;
     std::vector<int> across;
@@ -1124,7 +1145,8 @@ size_t MeshCharts::bytes() const {
     return (chart_of.capacity() + start.capacity() + tris.capacity() + chart_loops.capacity() +
             loop_start.capacity() + loop_vertices.capacity() + loop_across.capacity()) *
                sizeof(int) +
-           (axis.capacity() + x_dir.capacity()) * sizeof(Vec3);
+           (axis.capacity() + x_dir.capacity()) * sizeof(Vec3) +
+           bounds.capacity() * sizeof(bounds[0]);
 }
 
 std::shared_ptr<const MeshCharts> segment_mesh(const Surface& s) {

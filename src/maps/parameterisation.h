@@ -83,6 +83,9 @@ struct MeshCharts {
     // surface continues smoothly (normals within kSeamDegrees), else -1 (an open edge or a
     // crease).
     std::vector<int> loop_across;
+    // Per chart: its triangles' bounds (umin, umax, vmin, vmax) along its plane's axes about
+    // its first triangle's first vertex, the same for every level of its map.
+    std::vector<std::array<double, 4>> bounds;
     int count() const { return int(axis.size()); }
     size_t bytes() const;
 };

@@ -1,7 +1,11 @@
 #include "maps/resolution.h"
 
+#include <algorithm>
 #include <cassert>
 #include <limits>
+#include <vector>
+
+#include "core/parallel.h"
 
 namespace penumbra {
 
@@ -64,13 +68,20 @@ double nearest_distance(const Surface& s, Vec3 p) {
             return std::sqrt(dh * dh + dr * dr);
         }
         case SurfaceKind::Mesh: {
-            double best = std::numeric_limits<double>::infinity();
-            for (const auto& tri : s.mesh_triangles) {
-                Vec3 c[3] = {s.mesh_vertices[size_t(tri[0])], s.mesh_vertices[size_t(tri[1])],
-                             s.mesh_vertices[size_t(tri[2])]};
-                best = std::min(best, convex_polygon_distance(p, c, 3));
-            }
-            return best;
+            // In blocks, in parallel: the minimum does not depend on their order.
+            constexpr size_t kBlock = 1 << 16;
+            size_t n = s.mesh_triangles.size(), blocks = (n + kBlock - 1) / kBlock;
+            std::vector<double> best(blocks, std::numeric_limits<double>::infinity());
+            parallel_for(blocks, 0, [&](size_t b) {
+                for (size_t k = b * kBlock; k < std::min(n, (b + 1) * kBlock); ++k) {
+                    const auto& tri = s.mesh_triangles[k];
+                    Vec3 c[3] = {s.mesh_vertices[size_t(tri[0])], s.mesh_vertices[size_t(tri[1])],
+                                 s.mesh_vertices[size_t(tri[2])]};
+                    best[b] = std::min(best[b], convex_polygon_distance(p, c, 3));
+                }
+            });
+            return blocks ? *std::min_element(best.begin(), best.end())
+                          : std::numeric_limits<double>::infinity();
         }
     }
     return 0;
