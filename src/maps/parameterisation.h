@@ -4,9 +4,10 @@
 //
 //   Polygon   one planar chart: parallel projection onto the polygon's plane.
 //   Mesh      charts that follow the surface (segment_mesh): edge-connected triangles whose
-//             normals lie within kChartConeDegrees of the chart's axis, projected in parallel
+//             normals lie within kChartConeDegrees of the chart's axis (or, for a chart of a
+//             few triangles merged into its neighbour, kMergeConeDegrees), projected in parallel
 //             onto the plane across that axis, packed into an atlas with a one-texel gutter.
-//             The projection shrinks a triangle's area by at most cos(kChartConeDegrees); each
+//             The projection shrinks a triangle's area by at most that cone's cosine; each
 //             texel's area counts the surface it stands for, so areas stay exact. Kernels fold
 //             back at a mesh's open edges and creases and continue across the seams between
 //             charts where the surface is smooth (ChartBorder::across, splat.cpp). A flat mesh
@@ -27,6 +28,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "core/math.h"
@@ -81,15 +83,20 @@ struct MeshCharts {
     // surface continues smoothly (normals within kSeamDegrees), else -1 (an open edge or a
     // crease).
     std::vector<int> loop_across;
+    // Per chart: its triangles' bounds (umin, umax, vmin, vmax) along its plane's axes about
+    // its first triangle's first vertex, the same for every level of its map.
+    std::vector<std::array<double, 4>> bounds;
     int count() const { return int(axis.size()); }
     size_t bytes() const;
 };
 
 // The charts of a mesh: grown from seeds in triangle order over shared edges (edges used by
 // exactly two triangles), taking a triangle while its normal is within kChartCone of the
-// seed's. Deterministic and linear in the triangle count.
+// seed's; then charts of at most 4 triangles join a larger neighbour whose axis is within
+// kMergeConeDegrees of all their normals. Deterministic and linear in the triangle count.
 constexpr double kChartConeDegrees = 30;
 constexpr double kSeamDegrees = 20;
+constexpr double kMergeConeDegrees = 45;
 std::shared_ptr<const MeshCharts> segment_mesh(const Surface& surface);
 
 // Where a point lies on a map: `chart` is the planar chart (Planar), the cube face (Cube) or 0.
@@ -173,6 +180,10 @@ SurfaceMap plan_surface_map(const Surface& surface, int surface_index, int resol
 // Per-texel tables: planar coverage and effective areas, the cube map's area tables. `surface`
 // is the one the map was planned from (a mesh's triangles are read again).
 void build_tables(SurfaceMap& map, const Surface& surface);
+// The same for every level of one surface's map pyramid (all planned from `surface`; a mesh's
+// levels share its segmentation), in parallel: a mesh's charts are built one at a time over
+// all the levels, so that each triangle is read from the mesh once.
+void build_tables(std::span<SurfaceMap* const> levels, const Surface& surface);
 
 // World point -> map coordinates. For meshes `prim` selects the chart; points are projected
 // onto the surface first.
