@@ -75,6 +75,28 @@ TEST(HardeningLimits, LightRaysAreBoundedAndTheGridCannotOverflow) {
     EXPECT_EQ(light_pass_cells(1 << 20), int64_t(724) * 1448);
 }
 
+// A one-sided panel traced from a single patch has a sphere grid of twice --light-rays cells
+// (its back half skipped): the estimate counts that grid, not the sphere luminaire's.
+TEST(HardeningLimits, TheGridEstimateIsTheLargestSourcesGrid) {
+    Scene scene = parsed(scene_text(""));
+    RenderSettings s = scene.render;
+    s.method = Method::TwoPass;
+    s.light_rays = 1 << 20;
+    double sphere = estimate_resources(scene, s).grid_bytes;
+    EXPECT_DOUBLE_EQ(sphere, light_pass_grid_bytes(1 << 20, false));
+    scene.luminaires = {QuadLuminaire{
+        {Vec3(-0.5, 2, -0.5), Vec3(0.5, 2, -0.5), Vec3(0.5, 2, 0.5), Vec3(-0.5, 2, 0.5)},
+        Rgb(100.0)}};
+    s.area_patches = 1;
+    EXPECT_DOUBLE_EQ(estimate_resources(scene, s).grid_bytes,
+                     light_pass_grid_bytes(2 << 20, false));
+    s.area_patches = 0;  // 3 x 3 patches, each of 2 / 9 of the cells
+    EXPECT_DOUBLE_EQ(estimate_resources(scene, s).grid_bytes, sphere);
+    std::get<QuadLuminaire>(scene.luminaires[0]).two_sided = true;
+    s.area_patches = 1;
+    EXPECT_DOUBLE_EQ(estimate_resources(scene, s).grid_bytes, sphere);
+}
+
 TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
     // 200,000 triangles in a strip.
     MeshShape mesh;

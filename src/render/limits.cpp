@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <type_traits>
 #include <variant>
 
 #include "lightpass/light_pass.h"
@@ -63,7 +64,23 @@ ResourceEstimate estimate_resources(const Scene& scene, const RenderSettings& se
     }
     e.scene_bytes = triangles * kSceneBytesPerTriangle;
     if (settings.method == Method::TwoPass) {
-        e.grid_bytes = light_pass_grid_bytes(settings.light_rays, settings.keep_spots);
+        // The largest grid of one source: a one-sided planar luminaire traced from a single
+        // patch has a sphere grid of twice light_rays cells, its back half skipped
+        // (light_pass.cpp, source_grids).
+        bool one_patch_one_side =
+            settings.area_patches == 1 &&
+            std::any_of(scene.luminaires.begin(), scene.luminaires.end(), [](const Luminaire& l) {
+                return std::visit(
+                    [](const auto& v) {
+                        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, SphereLuminaire>)
+                            return false;
+                        else
+                            return !v.two_sided;
+                    },
+                    l);
+            });
+        e.grid_bytes = light_pass_grid_bytes(settings.light_rays * (one_patch_one_side ? 2 : 1),
+                                             settings.keep_spots);
         e.pencils = double(scene.luminaires.size()) * double(settings.light_rays);
         e.map_sets = map_sets_for(scene, settings);
         e.min_map_bytes = min_mesh_map_bytes(size_t(map_triangles), e.map_sets);
