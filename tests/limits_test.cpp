@@ -50,6 +50,22 @@ std::string limit_error(const Scene& scene, const RenderSettings& s) {
     return "";
 }
 
+// The default scene with a strip of 200,000 triangles.
+Scene strip_scene() {
+    MeshShape mesh;
+    for (int i = 0; i <= 100000; ++i) {
+        mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
+        mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
+    }
+    for (int i = 0; i < 100000; ++i) {
+        mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
+        mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
+    }
+    Scene scene = parsed(scene_text(""));
+    scene.shapes.push_back(Shape{mesh, 0, "strip"});
+    return scene;
+}
+
 TEST(HardeningLimits, AnAbsurdCameraIsRefusedBeforeAnythingIsAllocated) {
     Scene scene = parsed(scene_text(""));
     scene.camera.width = scene.camera.height = 1000000000;
@@ -98,18 +114,7 @@ TEST(HardeningLimits, TheGridEstimateIsTheLargestSourcesGrid) {
 }
 
 TEST(HardeningLimits, MeshesAreEstimatedAgainstBothCaps) {
-    // 200,000 triangles in a strip.
-    MeshShape mesh;
-    for (int i = 0; i <= 100000; ++i) {
-        mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
-        mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
-    }
-    for (int i = 0; i < 100000; ++i) {
-        mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
-        mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
-    }
-    Scene scene = parsed(scene_text(""));
-    scene.shapes.push_back(Shape{mesh, 0, "strip"});
+    Scene scene = strip_scene();
     RenderSettings s = scene.render;
     s.light_rays = 4096;
     s.memory_limit_mb = 4;
@@ -170,17 +175,7 @@ TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
 // --map-memory alone, so a render under --memory-limit could hold up to 2 GiB more.
 TEST(HardeningLimits, TheMemoryLimitCoversTheMapsToo) {
     // Before anything is read or built: the meshes' least map memory beside the rest.
-    MeshShape mesh;
-    for (int i = 0; i <= 100000; ++i) {
-        mesh.vertices.push_back(Vec3(i * 1e-3, 0, (i % 2) * 1e-3));
-        mesh.vertices.push_back(Vec3(i * 1e-3, 1, (i % 3) * 1e-3));
-    }
-    for (int i = 0; i < 100000; ++i) {
-        mesh.triangles.push_back({2 * i, 2 * i + 2, 2 * i + 1});
-        mesh.triangles.push_back({2 * i + 1, 2 * i + 2, 2 * i + 3});
-    }
-    Scene scene = parsed(scene_text(""));
-    scene.shapes.push_back(Shape{mesh, 0, "strip"});
+    Scene scene = strip_scene();
     RenderSettings s = scene.render;
     s.light_rays = 4096;
     ResourceEstimate e = estimate_resources(scene, s);
