@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <optional>
 
 #include "optics/bsdf.h"
 #include "optics/luminaire.h"
@@ -15,15 +16,16 @@ EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth
       max_depth_(max_depth),
       walls_(walls && walls->any() ? walls : nullptr),
       pixel_angle_(pixel_angle) {
-    wall_texel_.assign(size_t(std::max(maps_.sides().map_count(), 0)), 0.0);
+    size_t maps_count = size_t(std::max(maps_.sides().map_count(), 0));
+    wall_texel_.assign(maps_count, 0.0);
+    near_wall_.resize(maps_count);
+    if (!walls_) return;
     for (const MapInfo& info : maps_.occluded(0).info())
-        if (info.surface >= 0 && size_t(info.surface) < wall_texel_.size() &&
-            info.kind == SurfaceKind::Polygon)
+        if (info.surface >= 0 && size_t(info.surface) < maps_count && walls_->any(info.surface)) {
             wall_texel_[size_t(info.surface)] = info.texel_size;
-    near_wall_.resize(wall_texel_.size());
-    for (size_t m = 0; m < wall_texel_.size(); ++m)
-        if (walls_ && wall_texel_[m] > 0)
-            near_wall_[m].assign(maps_.occluded(0).map(int(m))->texel_count(), 0);
+            near_wall_[size_t(info.surface)].assign(
+                maps_.occluded(0).map(info.surface)->texel_count(), 0);
+        }
 }
 
 // The light pass stops kernels at walls (splat.h), but a bilinear lookup within a texel and a
@@ -34,31 +36,16 @@ EyePass::EyePass(const TraceableScene& scene, const MapSets& maps, int max_depth
 // such a lookup looks along the surface for walls, as the light pass does, and reads the map
 // a texel and a half from any foot it finds, on its own side; the field there is the same, the
 // kernels having been folded at the foot.
-bool EyePass::wall_along(const Hit& hit, Vec3 from, Vec3 d, Vec3 n, double tmax, Vec3* foot_normal,
-                         double* distance, RayCounts& counts) const {
-    Hit w = scene_.intersect(Ray{from, d, tmax}, RayQuery{true});
-    ++counts.wall;
-    if (!w.hit_surface() || w.surface == hit.surface) return false;
-    Vec3 g = w.ng - n * dot(w.ng, n);
-    double gl = length(g);
-    if (!(gl > 0.866 * length(w.ng))) return false;  // not steep: no wall
-    g = g * (1 / gl);
-    if (dot(g, d) > 0) g = -g;
-    *foot_normal = g;
-    *distance = dot(from - w.p, g);
-    return true;
-}
-
 Vec3 EyePass::off_walls(const Hit& hit, int map, Vec3 n, RayCounts& counts) const {
     const double keep = 1.5 * wall_texel_[size_t(map)];
     Vec3 p = hit.p, lift = n * scene_.offset_scale(hit.p);
     Frame f(n);
     for (const Vec3& d : {f.s, -f.s, f.t, -f.t}) {
-        Vec3 g;
-        double distance;
-        if (wall_along(hit, p + lift, d, n, keep * std::sqrt(2.0), &g, &distance, counts) &&
-            distance < keep)
-            p += g * (keep - distance);
+        Vec3 from = p + lift;
+        std::optional<Wall> w =
+            wall_along(scene_, hit.surface, Ray{from, d, keep * std::sqrt(2.0)}, n, counts);
+        double distance = w ? dot(from - w->q, w->w) : INFINITY;
+        if (distance < keep) p += w->w * (keep - distance);
     }
     return p;
 }
@@ -78,15 +65,11 @@ bool EyePass::may_be_near_wall(int map, MapCoord c, Vec3 p, Vec3 n, RayCounts& c
     Vec3 q = from_map(m, {c.chart, i + 0.5, j + 0.5});
     q = q - n * dot(q - p, n) + n * scene_.offset_scale(p);
     Frame f(n);
-    Hit self;
-    self.surface = maps_.sides().surface_of(map);
     bool near = false;
     for (const Vec3& d : {f.s, -f.s, f.t, -f.t}) {
-        Vec3 g;
-        double distance;
-        if (wall_along(self, q, d, n, reach * std::sqrt(2.0), &g, &distance, counts) &&
-            distance < reach)
-            near = true;
+        std::optional<Wall> w = wall_along(scene_, maps_.sides().surface_of(map),
+                                           Ray{q, d, reach * std::sqrt(2.0)}, n, counts);
+        if (w && dot(q - w->q, w->w) < reach) near = true;
     }
     state.store(near ? 2 : 1, std::memory_order_relaxed);
     return near;
@@ -95,7 +78,7 @@ bool EyePass::may_be_near_wall(int map, MapCoord c, Vec3 p, Vec3 n, RayCounts& c
 Rgb EyePass::seen_irradiance(const Hit& hit, Vec3 direction, int depth, RayCounts& counts) const {
     Side side = arrival_side(direction, hit.ng);
     int map = maps_.sides().map_index(hit.surface, side);
-    if (!walls_ || map < 0 || !(wall_texel_[size_t(map)] > 0) ||
+    if (map < 0 || !(wall_texel_[size_t(map)] > 0) ||
         (depth == 0 &&
          !(pixel_angle_ > 0 && wall_texel_[size_t(map)] > 0.5 * hit.t * pixel_angle_)))
         return irradiance(hit, direction);

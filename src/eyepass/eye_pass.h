@@ -69,10 +69,6 @@ class EyePass {
     // Whether a wall's foot may pass within a texel and a half of some point of the level-0
     // texel of map `map` at c (the point p), looked at once per texel.
     bool may_be_near_wall(int map, MapCoord c, Vec3 p, Vec3 n, RayCounts& counts) const;
-    // A steep surface (a wall) met by a ray along the surface: its foot's distance from `from`
-    // and its normal in the surface's plane, towards `from`; false for none.
-    bool wall_along(const Hit& hit, Vec3 from, Vec3 d, Vec3 n, double tmax, Vec3* foot_normal,
-                    double* distance, RayCounts& counts) const;
     IrradianceParts parts_at(int map, Vec3 p, int prim, Vec3 n) const;
     Rgb trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, EyeSample& out) const;
 
@@ -85,7 +81,8 @@ class EyePass {
     int max_depth_;
     const WallTiles* walls_;
     double pixel_angle_;
-    std::vector<double> wall_texel_;  // per map: its texel's side where walls apply, else 0
+    // Per map: its texel's side where the light pass found walls, else 0 (no lookup looks).
+    std::vector<double> wall_texel_;
     // Per map where walls apply, per texel of level 0: 0 not yet looked at, 1 no wall's foot
     // within reach of any point of the texel, 2 one may be. Filled as lookups need it (relaxed
     // atomics; every thread writes the same value for a texel, so the image does not depend

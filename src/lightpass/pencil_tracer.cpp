@@ -146,10 +146,6 @@ PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
     for (const MapInfo& info : occluded_->info())
         if (info.surface >= 0 && info.surface < sides_.map_count())
             texel_size_[size_t(info.surface)] = info.texel_size;
-    clips_walls_.assign(size_t(sides_.map_count()), 0);
-    for (const MapInfo& info : occluded_->info())
-        if (info.surface >= 0 && info.surface < sides_.map_count())
-            clips_walls_[size_t(info.surface)] = info.kind == SurfaceKind::Polygon;
 }
 
 Tally& Tally::operator+=(const Tally& o) {
@@ -331,7 +327,7 @@ double kernel_reach(const FootprintPair& fp, const FootprintPair* disc) {
 // only: below 1.5 texels of reach the splat takes the bilinear taps, which walls do not clip.
 Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tally& tally) const {
     Walls out;
-    if (!options_.clip_walls || map < 0 || !clips_walls_[size_t(map)]) return out;
+    if (!wall_tiles_ || !wall_tiles_->applies(map)) return out;
     double texel = texel_size_[size_t(map)];
     if (!(reach > 1.5 * texel)) return out;
     // The kernel as laid on the map is a little wider than its footprint: the minor-axis
@@ -345,24 +341,17 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
     };
     std::array<Found, 4> found{};
     int count = 0;
-    auto wall_at = [&](Vec3 from, Vec3 d, double tmax, Wall* wall) {
-        Hit w = scene_.intersect(Ray{from, d, tmax}, kLightQuery);
-        ++tally.rays.wall;
-        if (!w.hit_surface() || w.surface == h.surface) return false;
-        Vec3 g = w.ng - n * dot(w.ng, n);
-        double gl = length(g);
-        if (!(gl > 0.866 * length(w.ng))) return false;
-        g = g * (1 / gl);
-        if (dot(g, d) > 0) g = -g;
-        if (wall) *wall = {w.p - n * dot(w.p - h.p, n), g};
-        return true;
+    // A wall, its foot point brought down to the tangent plane at h.
+    auto wall_at = [&](Vec3 from, Vec3 d, double tmax) {
+        std::optional<Wall> w = wall_along(scene_, h.surface, Ray{from, d, tmax}, n, tally.rays);
+        if (w) w->q = w->q - n * dot(w->q - h.p, n);
+        return w;
     };
-    const Vec3 dirs[4] = {f.s, -f.s, f.t, -f.t};
-    for (const Vec3& d : dirs) {
-        Wall wall;
-        if (!wall_at(origin, d, reach * std::sqrt(2.0), &wall)) continue;
-        double distance = dot(h.p - wall.q, wall.w);
-        if (distance < reach) found[size_t(count++)] = {std::max(distance, 0.0), wall};
+    for (const Vec3& d : {f.s, -f.s, f.t, -f.t}) {
+        std::optional<Wall> wall = wall_at(origin, d, reach * std::sqrt(2.0));
+        if (!wall) continue;
+        double distance = dot(h.p - wall->q, wall->w);
+        if (distance < reach) found[size_t(count++)] = {std::max(distance, 0.0), *wall};
     }
     if (count == 0) return out;
     out.reach = reach;
@@ -385,16 +374,14 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
             // it must meet the same wall (on the foot line within a quarter of the reach,
             // facing the same way). Round a box's corner, or past a post, it does not.
             Vec3 from = c.q + along * (side * reach) + c.w * (0.25 * reach) + (origin - h.p);
-            Wall there;
-            extends = extends && wall_at(from, -c.w, 0.5 * reach, &there) &&
-                      std::abs(dot(there.q - c.q, c.w)) < 0.25 * reach && dot(there.w, c.w) > 0.9;
+            std::optional<Wall> there = extends ? wall_at(from, -c.w, 0.5 * reach) : std::nullopt;
+            extends = there && std::abs(dot(there->q - c.q, c.w)) < 0.25 * reach &&
+                      dot(there->w, c.w) > 0.9;
         }
         if (extends) out.wall[size_t(out.count++)] = c;
     }
-    if (out.count > 0 && wall_tiles_) {
-        const SurfaceMap* m = occluded_->map(map);
-        if (m) wall_tiles_->mark(map, to_map(*m, h.p, h.prim), reach / texel + 2);
-    }
+    if (out.count > 0)
+        wall_tiles_->mark(map, to_map(*occluded_->map(map), h.p, h.prim), reach / texel + 2);
     return out;
 }
 

@@ -146,7 +146,7 @@ class PencilTracer {
     SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
 
     const PencilSource& source() const { return source_; }
-    // Where deposits found walls is marked there (null: nowhere).
+    // Where deposits found walls is marked there; null: walls are not looked for.
     void set_wall_tiles(WallTiles* tiles) { wall_tiles_ = tiles; }
     // The direction at (u, v) of the luminaire's grid.
     Vec3 direction(double u, double v) const { return grid_.to_world(sphere_direction(u, v)); }
@@ -172,7 +172,8 @@ class PencilTracer {
              const struct FootprintPair& fp, SplatList& list, const Walls& walls,
              const struct FootprintPair* disc = nullptr) const;
     // Walls standing on the receiver within `reach` of a deposit at h (Wall, splat.h), on map
-    // `map` whose side faces n; none where the map does not clip kernels or they are too small.
+    // `map` whose side faces n; none where walls do not apply to the map (WallTiles::applies)
+    // or the kernel is too small.
     Walls walls_near(const Hit& h, int map, Vec3 n, double reach, Tally& tally) const;
 
     // The probes' pieces: the shadow line of an exact ray from the centre (every surface it
@@ -198,10 +199,9 @@ class PencilTracer {
     Frame grid_;
     size_t light_index_;
     double diffuse_rays_;
-    double shoot_probability_;          // of a first diffuse hit shooting an interreflection ray
-    std::vector<double> texel_size_;    // per map
-    std::vector<uint8_t> clips_walls_;  // per map: a planar map whose kernels walls clip
-    WallTiles* wall_tiles_ = nullptr;
+    double shoot_probability_;         // of a first diffuse hit shooting an interreflection ray
+    std::vector<double> texel_size_;   // per map
+    WallTiles* wall_tiles_ = nullptr;  // null: no walls looked for (--no-clip-walls)
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;
     IlluminationMaps* indirect_ = nullptr;

@@ -44,11 +44,29 @@ bool WallTiles::near(int map, MapCoord c) const {
     return t.flags[size_t(y) * size_t(t.nx) + size_t(x)] != 0;
 }
 
+bool WallTiles::any(int map) const {
+    if (!applies(map)) return false;
+    const std::vector<uint8_t>& f = maps_[size_t(map)].flags;
+    return std::find(f.begin(), f.end(), uint8_t(1)) != f.end();
+}
+
 bool WallTiles::any() const {
-    for (const Tiles& t : maps_)
-        for (uint8_t f : t.flags)
-            if (f) return true;
+    for (size_t m = 0; m < maps_.size(); ++m)
+        if (any(int(m))) return true;
     return false;
+}
+
+std::optional<Wall> wall_along(const TraceableScene& scene, int surface, const Ray& ray, Vec3 n,
+                               RayCounts& rays) {
+    Hit w = scene.intersect(ray, RayQuery{true});
+    ++rays.wall;
+    if (!w.hit_surface() || w.surface == surface) return std::nullopt;
+    Vec3 g = w.ng - n * dot(w.ng, n);
+    double gl = length(g);
+    if (!(gl > 0.866 * length(w.ng))) return std::nullopt;  // not steep: no wall
+    g = g * (1 / gl);
+    if (dot(g, ray.direction) > 0) g = -g;
+    return Wall{w.p, g};
 }
 
 }  // namespace penumbra
