@@ -66,6 +66,20 @@ Scene strip_scene() {
     return scene;
 }
 
+// The default scene's surfaces, seen from right above the floor: the view asks for fine maps.
+struct CloseFloor {
+    Scene scene = parsed(scene_text(""));
+    TraceableScene traceable{scene};
+    Camera close = [](Camera c) {
+        c.position = Vec3(0, 0.05, 0);
+        return c;
+    }(scene.camera);
+    std::vector<bool> wants = std::vector<bool>(traceable.surfaces().size(), true);
+    void build(IlluminationMaps& maps, const MapSettings& ms) const {
+        maps.build(traceable.surfaces(), wants, close, ms);
+    }
+};
+
 TEST(HardeningLimits, AnAbsurdCameraIsRefusedBeforeAnythingIsAllocated) {
     Scene scene = parsed(scene_text(""));
     scene.camera.width = scene.camera.height = 1000000000;
@@ -148,18 +162,14 @@ TEST(HardeningLimits, LuminaireCountIsCappedAndALongLightPassIsWarnedOf) {
 
 TEST(HardeningLimits, TheMapCapIsOnAllSetsTogether) {
     // A cap per set let 3.3 GiB of maps through a 2048 MiB cap.
-    Scene scene = parsed(scene_text(""));
-    TraceableScene traceable(scene);
+    CloseFloor floor;
     MapSettings ms;
     ms.memory_cap_bytes = 4 << 20;
     ms.min_log2 = 3;
-    Camera close = scene.camera;
-    close.position = Vec3(0, 0.05, 0);  // right above the floor: asks for a fine map
-    std::vector<bool> wants(traceable.surfaces().size(), true);
     IlluminationMaps one, nine;
-    one.build(traceable.surfaces(), wants, close, ms);
+    floor.build(one, ms);
     ms.texel_sets = 9;
-    nine.build(traceable.surfaces(), wants, close, ms);
+    floor.build(nine, ms);
     auto total = [](const IlluminationMaps& m, int sets) {
         double texels = 0;
         for (const MapInfo& i : m.info()) texels += double(i.pyramid_texels);
@@ -197,27 +207,23 @@ TEST(HardeningLimits, TheMemoryLimitCoversTheMapsToo) {
 }
 
 TEST(HardeningLimits, MapsAreCoarsenedToWhatTheMemoryLimitLeavesThemOrRefused) {
-    Scene scene = parsed(scene_text(""));
-    TraceableScene traceable(scene);
+    CloseFloor floor;
     MapSettings ms;
     ms.memory_cap_bytes = size_t(1) << 30;
     ms.min_log2 = 3;
-    Camera close = scene.camera;
-    close.position = Vec3(0, 0.05, 0);  // right above the floor: asks for a fine map
-    std::vector<bool> wants(traceable.surfaces().size(), true);
     IlluminationMaps free_maps, limited;
-    free_maps.build(traceable.surfaces(), wants, close, ms);
+    floor.build(free_maps, ms);
     ASSERT_GT(free_maps.memory_bytes(), size_t(8) << 20);
     ms.total_limit_bytes = 10 << 20;
     ms.other_bytes = 6 << 20;  // leaves the maps 4 MiB
-    limited.build(traceable.surfaces(), wants, close, ms);
+    floor.build(limited, ms);
     EXPECT_LE(double(limited.memory_bytes()), 4.0 * (1 << 20));
     EXPECT_GT(limited.info()[0].reduced_by, free_maps.info()[0].reduced_by);
     // Nothing left to coarsen: refused, naming the maps, the rest, the sum and the limit.
     ms.min_log2 = ms.max_log2 = 11;
     IlluminationMaps refused;
     try {
-        refused.build(traceable.surfaces(), wants, close, ms);
+        floor.build(refused, ms);
         ADD_FAILURE() << "expected the maps to be refused";
     } catch (const std::runtime_error& err) {
         std::string what = err.what();
@@ -228,7 +234,7 @@ TEST(HardeningLimits, MapsAreCoarsenedToWhatTheMemoryLimitLeavesThemOrRefused) {
     // With --map-memory the tighter cap, that one is named.
     ms.memory_cap_bytes = 2 << 20;
     try {
-        refused.build(traceable.surfaces(), wants, close, ms);
+        floor.build(refused, ms);
         ADD_FAILURE() << "expected the maps to be refused";
     } catch (const std::runtime_error& err) {
         EXPECT_CONTAINS(err.what(), "over the cap of 2.0 MiB (--map-memory");
