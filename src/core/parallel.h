@@ -8,8 +8,14 @@
 
 namespace penumbra {
 
-// Runs body(i) for i in [0, count) on up to `threads` threads (0 = all hardware threads).
+// Runs body(i) for i in [0, count) on up to `threads` threads (0 = every thread of the
+// current arena: see with_threads). Loops nest: a loop inside another's body shares its
+// threads, so a worker that finishes its own items helps with the inner loop's.
 void parallel_for(size_t count, int threads, const std::function<void(size_t)>& body);
+
+// Runs body with every parallel_for(.., 0, ..) inside it limited to `threads` threads
+// (0 = all hardware threads): the whole of a render, so that --threads bounds every stage.
+void with_threads(int threads, const std::function<void()>& body);
 
 int hardware_threads();
 

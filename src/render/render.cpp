@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "core/interrupt.h"
+#include "core/parallel.h"
 #include "eyepass/eye_pass.h"
 #include "geometry/camera.h"
 #include "geometry/traceable_scene.h"
@@ -430,10 +431,8 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
     return kept;
 }
 
-}  // namespace
-
-RenderResult render(const Scene& scene, const RenderSettings& settings,
-                    const ProgressFn& progress) {
+RenderResult render_all(const Scene& scene, const RenderSettings& settings,
+                        const ProgressFn& progress) {
     auto t0 = std::chrono::steady_clock::now();
     // The time limit covers the whole render, the light pass included.
     Deadline deadline = Deadline::after(settings.time_limit);
@@ -467,6 +466,16 @@ RenderResult render(const Scene& scene, const RenderSettings& settings,
     if (load > 0)
         out.stats.phase_seconds.insert(out.stats.phase_seconds.begin(), {"mesh load", load});
     out.stats.warnings.insert(out.stats.warnings.begin(), warnings.begin(), warnings.end());
+    return out;
+}
+
+}  // namespace
+
+RenderResult render(const Scene& scene, const RenderSettings& settings,
+                    const ProgressFn& progress) {
+    // --threads bounds every stage, the scene and map builds included.
+    RenderResult out;
+    with_threads(settings.threads, [&] { out = render_all(scene, settings, progress); });
     return out;
 }
 
