@@ -7,6 +7,7 @@
 #include <span>
 
 #include "core/parallel.h"
+#include "maps/cell_raster.h"
 #include "maps/resolution.h"
 
 namespace penumbra {
@@ -782,17 +783,8 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
     // Coverage (the fraction of each texel's square on the surface, as projected) and the
     // surface area in it, in units of the chart's texel area (kept apart only once a piece is
     // tilted against the chart's plane).
-    std::vector<double> cov(g.size(), 0.0), surf_curved;
+    std::vector<double> cov, surf_curved;
     bool curved = false;
-    auto add = [&](size_t t, double a, double scale) {
-        cov[t] += a;
-        if (scale != 1 && !curved) {
-            surf_curved = cov;
-            surf_curved[t] -= a;
-            curved = true;
-        }
-        if (curved) surf_curved[t] += a * scale;
-    };
     struct Box {
         double x0, y0, x1, y1;
         int i0, j0, i1, j1;
@@ -811,14 +803,6 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
         b.j1 = std::clamp(int(std::ceil(b.y1)) - 1, 0, r.h - 1);
         return b;
     };
-    // The texels [i0, i1] x [j0, j1] of a piece, each with the piece's area in it.
-    auto cover = [&](const Vec2* p, int n, int i0, int i1, int j0, int j1, auto&& deposit) {
-        auto fn = [&](int i, int j, double a, Vec2) { deposit(g.at(i, j), a); };
-        if (n <= 4)
-            slice_cells<8>(p, n, {0, 0}, 1.0, i0, i1, j0, j1, fn);
-        else
-            slice_cells<kMaxClipCorners>(p, n, {0, 0}, 1.0, i0, i1, j0, j1, fn);
-    };
     // A mesh chart's triangles in chart coordinates, kept for the second pass below (reading
     // them from the mesh again costs more than the passes), unless there are very many.
     struct Triangle {
@@ -831,14 +815,21 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
     std::vector<Triangle> cache(cached ? size_t(pieces.count()) : 0);
     if (pieces.count() == 1) {
         // One piece (a polygon): its rows are independent.
+        cov.assign(g.size(), 0.0);
         double scale = 1;
         int n = pieces.get(0, pts, &scale);
         Box b = box_of(pts, n);
+        auto fn = [&](int i, int j, double a, Vec2) { cov[g.at(i, j)] += a; };
         for_rows(g, [&](int j) {
-            if (j >= b.j0 && j <= b.j1)
-                cover(pts, n, b.i0, b.i1, j, j, [&](size_t t, double a) { cov[t] += a; });
+            if (j < b.j0 || j > b.j1) return;
+            if (n <= 4)
+                slice_cells<8>(pts, n, {0, 0}, 1.0, b.i0, b.i1, j, j, fn);
+            else
+                slice_cells<kMaxClipCorners>(pts, n, {0, 0}, 1.0, b.i0, b.i1, j, j, fn);
         });
     } else {
+        // Many pieces (a mesh's triangles): rasterised by their edges (cell_raster.h).
+        AreaRaster raster(r.w, r.h);
         for (int k = 0; k < pieces.count(); ++k) {
             double scale = 1;
             int n = pieces.get(k, pts, &scale);
@@ -846,14 +837,15 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
                 std::copy(pts, pts + 3, cache[size_t(k)].p.begin());
                 cache[size_t(k)].scale = scale;
             }
+            curved = curved || scale != 1;
             Box b = box_of(pts, n);
-            if (b.i0 == b.i1 && b.j0 == b.j1) {
+            if (b.i0 == b.i1 && b.j0 == b.j1)
                 // Within one texel (a dense mesh's triangles): its own area.
-                add(g.at(b.i0, b.j0), polygon_area(pts, n, nullptr), scale);
-                continue;
-            }
-            cover(pts, n, b.i0, b.i1, b.j0, b.j1, [&](size_t t, double a) { add(t, a, scale); });
+                raster.add_to_cell(b.i0, b.j0, polygon_area(pts, n, nullptr), scale);
+            else
+                raster.add_polygon(pts, n, scale);
         }
+        raster.resolve(cov, curved ? &surf_curved : nullptr);
     }
     const std::vector<double>& surf = curved ? surf_curved : cov;
     // Validity.
@@ -891,71 +883,145 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
             eff[g.at(i, j)] = e;
         }
     });
-    // Elsewhere integrate the renormalised taps over the part of each texel on the surface, on
-    // kSubcells^2 sub-cells: the pieces' parts in each sub-cell are summed first (surface
-    // area and its first moments), then the taps are taken once at the sub-cell's centroid.
+    // Elsewhere integrate the renormalised taps over the part of each texel on the surface.
+    // A texel's four quadrants (split at its centre lines, where the bilinear basis has its
+    // kinks) each take their taps from one 2 x 2 block of texels. Where a quadrant's valid taps
+    // are all four, one, or two side by side, the renormalised weights are polynomials in
+    // (fx, fy) of degree at most 1 in each, so their integrals follow exactly from the
+    // quadrant's moments (area, x, y, x y). Elsewhere (three taps, or two across a diagonal)
+    // the texel is integrated on kSubcells^2 sub-cells instead: the taps at the centroid of what
+    // is in each sub-cell.
     std::vector<int> slot(g.size(), -1);
     int slots = 0;
     for (size_t t = 0; t < g.size(); ++t)
         if (!simple[t] && cov[t] > 1e-12) slot[t] = slots++;
+    auto valid = [&](int i, int j) {
+        return i >= 0 && j >= 0 && i < r.w && j < r.h && cov[g.at(i, j)] > 1e-12;
+    };
+    // Per slot: fine (sub-cells) or not, and where its cells' moments start.
+    std::vector<uint8_t> fine(size_t(slots), 0);
+    std::vector<size_t> at(size_t(slots) + 1, 0);
     constexpr int kCells = kSubcells * kSubcells;
-    // Per sub-cell: area, and area times x and y (relative to the texel's corner).
-    std::vector<std::array<double, 3>> moment(size_t(slots) * kCells, {0.0, 0.0, 0.0});
+    for (size_t t = 0; t < g.size(); ++t) {
+        const int sl = slot[t];
+        if (sl < 0) continue;
+        const int i = int(t % size_t(r.w)), j = int(t / size_t(r.w));
+        for (int q = 0; q < 4 && !fine[size_t(sl)]; ++q) {
+            const int i0 = i - 1 + (q & 1), j0 = j - 1 + (q >> 1);
+            const bool v00 = valid(i0, j0), v10 = valid(i0 + 1, j0), v01 = valid(i0, j0 + 1),
+                       v11 = valid(i0 + 1, j0 + 1);
+            const int count = v00 + v10 + v01 + v11;
+            fine[size_t(sl)] = count == 3 || (count == 2 && v00 == v11);
+        }
+        at[size_t(sl) + 1] = at[size_t(sl)] + (fine[size_t(sl)] ? kCells : 4);
+    }
+    // Each slot's pieces on its cells, in cell units from the texel's corner: a piece within
+    // one cell (a dense mesh's triangles, mostly) adds its own moments; the others reach their
+    // texels' lists (slot, piece), in piece order, and are rasterised there (cell_raster.h).
+    std::vector<Moments2> direct(at.back());
+    std::vector<std::pair<int, int>> reach;
+    auto piece = [&](int k, Vec2* p, double* scale) {
+        if (!cached) return pieces.get(k, p, scale);
+        std::copy(cache[size_t(k)].p.begin(), cache[size_t(k)].p.end(), p);
+        *scale = cache[size_t(k)].scale;
+        return 3;
+    };
+    Vec2 sub[kMaxClipCorners];
+    auto to_cells = [&](const Vec2* p, int n, int i, int j, int cells) {
+        for (int q = 0; q < n; ++q) sub[q] = {(p[q].x - i) * cells, (p[q].y - j) * cells};
+    };
     for (int k = 0; k < pieces.count(); ++k) {
         double scale = 1;
-        int n = 3;
-        if (cached) {
-            std::copy(cache[size_t(k)].p.begin(), cache[size_t(k)].p.end(), pts);
-            scale = cache[size_t(k)].scale;
-        } else {
-            n = pieces.get(k, pts, &scale);
-        }
-        Box b = box_of(pts, n);
-        for (int j = b.j0; j <= b.j1; ++j)
-            for (int i = b.i0; i <= b.i1; ++i) {
-                int sl = slot[g.at(i, j)];
-                if (sl < 0) continue;
-                int a0 = std::max(0, int(std::floor((b.x0 - i) * kSubcells)));
-                int a1 = std::min(kSubcells - 1, int(std::ceil((b.x1 - i) * kSubcells)) - 1);
-                int b0 = std::max(0, int(std::floor((b.y0 - j) * kSubcells)));
-                int b1 = std::min(kSubcells - 1, int(std::ceil((b.y1 - j) * kSubcells)) - 1);
-                auto deposit = [&](int sa, int sb, double area, Vec2 centroid) {
-                    auto& q = moment[size_t(sl) * kCells + size_t(sb * kSubcells + sa)];
-                    double w = area * scale;
-                    q[0] += w;
-                    q[1] += w * (centroid.x - i);
-                    q[2] += w * (centroid.y - j);
-                };
-                constexpr double d = 1.0 / kSubcells;
-                if (a0 == a1 && b0 == b1 && b.x0 >= i + a0 * d && b.x1 <= i + (a0 + 1) * d &&
-                    b.y0 >= j + b0 * d && b.y1 <= j + (b0 + 1) * d) {
-                    // Within one sub-cell (the pieces of dense meshes, mostly): no clipping.
-                    Vec2 centroid;
-                    double area = polygon_area(pts, n, &centroid);
-                    if (area > 0) deposit(a0, b0, area, centroid);
-                } else if (n <= 4) {
-                    slice_cells<8>(pts, n, {double(i), double(j)}, d, a0, a1, b0, b1, deposit);
-                } else {
-                    slice_cells<kMaxClipCorners>(pts, n, {double(i), double(j)}, d, a0, a1, b0, b1,
-                                                 deposit);
-                }
+        const int n = piece(k, pts, &scale);
+        const Box b = box_of(pts, n);
+        if (b.i0 == b.i1 && b.j0 == b.j1) {
+            const int sl = slot[g.at(b.i0, b.j0)];
+            if (sl < 0) continue;
+            const int cells = fine[size_t(sl)] ? kSubcells : 2;
+            const double sx0 = (b.x0 - b.i0) * cells, sy0 = (b.y0 - b.j0) * cells;
+            const int sa = int(sx0), sb = int(sy0);
+            if (sx0 >= 0 && sy0 >= 0 && (b.x1 - b.i0) * cells <= sa + 1 &&
+                (b.y1 - b.j0) * cells <= sb + 1) {
+                to_cells(pts, n, b.i0, b.j0, cells);
+                direct[at[size_t(sl)] + size_t(sb * cells + sa)] += polygon_moments(sub, n, scale);
+                continue;
             }
+        }
+        for (int j = b.j0; j <= b.j1; ++j)
+            for (int i = b.i0; i <= b.i1; ++i)
+                if (int sl = slot[g.at(i, j)]; sl >= 0) reach.emplace_back(sl, k);
     }
+    std::vector<int> first(size_t(slots) + 1, 0), order(reach.size());
+    for (const auto& e : reach) ++first[size_t(e.first) + 1];
+    std::partial_sum(first.begin(), first.end(), first.begin());
+    {
+        std::vector<int> fill(first.begin(), first.end() - 1);
+        for (const auto& e : reach) order[size_t(fill[size_t(e.first)]++)] = e.second;
+    }
+    reach = {};
+    auto raster = [&]<int N>(int sl, int i, int j) {
+        Moments2* cell = &direct[at[size_t(sl)]];
+        if (first[size_t(sl)] == first[size_t(sl) + 1]) return;
+        MomentRaster<N> cells;
+        for (int e = first[size_t(sl)]; e < first[size_t(sl) + 1]; ++e) {
+            double scale = 1;
+            const int n = piece(order[size_t(e)], pts, &scale);
+            to_cells(pts, n, i, j, N);
+            cells.add_polygon(sub, n, scale);
+        }
+        const auto rastered = cells.resolve();
+        for (int q = 0; q < N * N; ++q) cell[q] += rastered[size_t(q / N)][size_t(q % N)];
+    };
     for (size_t t = 0; t < g.size(); ++t) {
-        if (slot[t] < 0) continue;
-        int i = int(t % size_t(r.w)), j = int(t / size_t(r.w));
-        for (int q = 0; q < kCells; ++q) {
-            const auto& mo = moment[size_t(slot[t]) * kCells + size_t(q)];
-            if (mo[0] <= 0) continue;
-            size_t index[4];
-            double weight[4];
-            // The centroid, kept in its sub-cell (rounding in slivers could move it out).
+        const int sl = slot[t];
+        if (sl < 0) continue;
+        const int i = int(t % size_t(r.w)), j = int(t / size_t(r.w));
+        const Moments2* cell = &direct[at[size_t(sl)]];
+        if (fine[size_t(sl)]) {
+            raster.template operator()<kSubcells>(sl, i, j);
             constexpr double d = 1.0 / kSubcells;
-            int sa = q % kSubcells, sb = q / kSubcells;
-            double x = std::clamp(mo[1] / mo[0], sa * d, (sa + 1) * d);
-            double y = std::clamp(mo[2] / mo[0], sb * d, (sb + 1) * d);
-            int count = local_taps(g, cov, i + x, j + y, index, weight);
-            for (int k = 0; k < count; ++k) eff[index[k]] += mo[0] * weight[k];
+            for (int q = 0; q < kCells; ++q) {
+                const Moments2& mo = cell[q];
+                if (mo.a <= 1e-12) continue;
+                size_t index[4];
+                double weight[4];
+                // The centroid, kept in its sub-cell (rounding in slivers could move it out).
+                const int sa = q % kSubcells, sb = q / kSubcells;
+                double x = std::clamp(mo.x / mo.a * d, sa * d, (sa + 1) * d);
+                double y = std::clamp(mo.y / mo.a * d, sb * d, (sb + 1) * d);
+                int count = local_taps(g, cov, i + x, j + y, index, weight);
+                for (int k = 0; k < count; ++k) eff[index[k]] += mo.a * d * d * weight[k];
+            }
+            continue;
+        }
+        raster.template operator()<2>(sl, i, j);
+        for (int q = 0; q < 4; ++q) {
+            // The quadrant's moments in texel units about its taps' block: fx = x - ox.
+            const Moments2& c = cell[q];
+            if (c.a <= 1e-12) continue;
+            const int qa = q & 1, qb = q >> 1, i0 = i - 1 + qa, j0 = j - 1 + qb;
+            const double ox = qa - 0.5, oy = qb - 0.5;
+            const double a = c.a / 4, x = c.x / 8, y = c.y / 8, xy = c.xy / 16;
+            const double fx = x - ox * a, fy = y - oy * a, fxy = xy - ox * y - oy * x + ox * oy * a;
+            const bool v00 = valid(i0, j0), v10 = valid(i0 + 1, j0), v01 = valid(i0, j0 + 1),
+                       v11 = valid(i0 + 1, j0 + 1);
+            auto add = [&](int di, int dj, double e) { eff[g.at(i0 + di, j0 + dj)] += e; };
+            if (v00 && v10 && v01 && v11) {
+                add(0, 0, a - fx - fy + fxy);
+                add(1, 0, fx - fxy);
+                add(0, 1, fy - fxy);
+                add(1, 1, fxy);
+            } else if (v00 + v10 + v01 + v11 == 1) {
+                add(v10 || v11, v01 || v11, a);
+            } else if (v00 == v10) {  // one row: weights 1 - fx and fx
+                const int dj = v01 ? 1 : 0;
+                add(0, dj, a - fx);
+                add(1, dj, fx);
+            } else {  // one column: 1 - fy and fy
+                const int di = v10 ? 1 : 0;
+                add(di, 0, a - fy);
+                add(di, 1, fy);
+            }
         }
     }
     for_rows(g, [&](int j) {
