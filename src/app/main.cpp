@@ -280,14 +280,14 @@ int run_compare(const CompareArgs& c) {
     ImageError e = compare_images(a, b, w);
     if (c.json)
         std::printf(
-            "{\"rmse\": %.9g, \"relmse\": %.9g, \"psnr\": %.6g, \"max_error\": %.9g, "
-            "\"mean_a\": %.9g, \"mean_b\": %.9g, \"pixels\": %ld}\n",
-            e.rmse, e.rel_mse, e.psnr, e.max_error, e.mean_a, e.mean_b, e.pixels);
+            "{\"rmse\": %.9g, \"mae\": %.9g, \"relmse\": %.9g, \"psnr\": %.6g, "
+            "\"max_error\": %.9g, \"mean_a\": %.9g, \"mean_b\": %.9g, \"pixels\": %ld}\n",
+            e.rmse, e.mae, e.rel_mse, e.psnr, e.max_error, e.mean_a, e.mean_b, e.pixels);
     else
         std::printf(
-            "RMSE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; mean "
-            "%.6g vs %.6g)\n",
-            e.rmse, e.rel_mse, e.psnr, e.max_error, e.pixels, e.mean_a, e.mean_b);
+            "RMSE %.6g  MAE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; "
+            "mean %.6g vs %.6g)\n",
+            e.rmse, e.mae, e.rel_mse, e.psnr, e.max_error, e.pixels, e.mean_a, e.mean_b);
     if (!c.diff.empty()) write_png(c.diff, difference_image(a, b, c.diff_scale), 0, true);
     return 0;
 }

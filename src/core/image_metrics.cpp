@@ -12,13 +12,14 @@ ImageError compare_images(const Image& a, const Image& b, std::optional<PixelWin
     w.y0 = std::clamp(w.y0, 0, a.height);
     w.y1 = std::clamp(w.y1, w.y0, a.height);
     ImageError e;
-    double se = 0, rel = 0, peak = 0;
+    double se = 0, ae = 0, rel = 0, peak = 0;
     for (int y = w.y0; y < w.y1; ++y)
         for (int x = w.x0; x < w.x1; ++x) {
             Vec3 pa = a.at(x, y), pb = b.at(x, y);
             for (int c = 0; c < 3; ++c) {
                 double d = pa[c] - pb[c];
                 se += d * d;
+                ae += std::abs(d);
                 rel += d * d / (pb[c] * pb[c] + 1e-2);
                 e.max_error = std::max(e.max_error, std::abs(d));
                 peak = std::max(peak, std::abs(pb[c]));
@@ -31,6 +32,7 @@ ImageError compare_images(const Image& a, const Image& b, std::optional<PixelWin
     double n = 3.0 * double(e.pixels);
     double mse = se / n;
     e.rmse = std::sqrt(mse);
+    e.mae = ae / n;
     e.rel_mse = rel / n;
     e.psnr =
         mse > 0 ? 10 * std::log10(std::max(peak, 1e-300) * std::max(peak, 1e-300) / mse) : INFINITY;

@@ -13,6 +13,7 @@ struct PixelWindow {
 
 struct ImageError {
     double rmse = 0;     // sqrt of the mean over pixels and channels of (a - b)^2
+    double mae = 0;      // the mean over pixels and channels of |a - b| (the L1 error)
     double rel_mse = 0;  // mean of (a - b)^2 / (b^2 + 1e-2), b the reference
     double psnr = 0;     // 10 log10(peak^2 / MSE), peak = the reference's largest value
     double max_error = 0;
