@@ -9,7 +9,8 @@ Usage (paths relative to the repository):
 For each count, writes a tessellated sphere over a floor (bench/dense_sphere.py: 640 x 480,
 a sphere luminaire) and renders it twice, by the default two-pass method and by the path
 tracer at 4 samples per pixel, and prints one Markdown table row per count from the --stats
-files: mesh load, scene build, map layout, light pass and total seconds,
+files: mesh load, scene build, map layout (and its ratio to the build), light pass and total
+seconds,
 map memory, and the peak memory of each run (the total's ratio to the path tracer's too).
 The renders run one at a time (a 10 M-triangle run takes about 5 GB).
 """
@@ -44,9 +45,10 @@ def main():
     args = ap.parse_args()
     binary = os.path.abspath(args.binary)
     work = args.work or tempfile.mkdtemp(prefix="dense-meshes-")
-    print("| triangles | mesh load s | build s | layout s | light pass s | two-pass total s "
-          "| path 4 spp total s | ratio | map MiB | peak GB two-pass | peak GB path |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| triangles | mesh load s | build s | layout s | layout / build | light pass s "
+          "| two-pass total s | path 4 spp total s | ratio | map MiB | peak GB two-pass "
+          "| peak GB path |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in [int(x) for x in args.triangles.split(",")]:
         folder = os.path.join(work, str(n))
         subprocess.run([sys.executable, os.path.join(HERE, "dense_sphere.py"), folder,
@@ -59,7 +61,8 @@ def main():
         t_tp = s["total"] + s.get("mesh load", 0)
         t_pt = p["total"] + p.get("mesh load", 0)
         print(f"| {n:,} | {s.get('mesh load', 0):.2f} | {s['scene build']:.2f} "
-              f"| {s['map layout']:.2f} | {s['light pass']:.2f} | {t_tp:.2f} | {t_pt:.2f} "
+              f"| {s['map layout']:.2f} | {s['map layout'] / s['scene build']:.2f} "
+              f"| {s['light pass']:.2f} | {t_tp:.2f} | {t_pt:.2f} "
               f"| {t_tp / t_pt:.1f} | {tp['figures']['map_memory_bytes'] / 2**20:.0f} "
               f"| {tp['peak_memory_bytes'] / 1e9:.2f} | {pt['peak_memory_bytes'] / 1e9:.2f} |",
               flush=True)
