@@ -109,5 +109,56 @@ TEST(DenseMesh, TessellatedSphereMatchesTheAnalyticSphere) {
     EXPECT_LT(ball_l1, 0.01 + ball_noise);
 }
 
+// --maps-out on a curved mesh: a coarse sphere (24 rows: charts whose planes lie up to 0.03 off
+// it), nothing between it and the luminaire, direct light only. Each texel of the `irradiance`
+// image holds the eye pass's irradiance at the texel's point: the map's visible fraction (1
+// here) times the analytic unoccluded irradiance. Taken on the mesh, the point is where the
+// line along the chart's axis through the texel's centre meets the ball, found here by a ray,
+// with that triangle's normal. Taken on the chart's plane (through a corner of the chart, not
+// tangent to it), with the chart's axis as the normal, as before, it was off by 61% on average
+// and by up to a factor of 6.
+TEST(DenseMesh, MapImagesOfACurvedMeshAreTakenOnItsTriangles) {
+    RenderSettings rs;
+    rs.light_rays = 1 << 16;
+    rs.threads = 2;
+    rs.bounces = 0;
+    Scene scene = ball_over_floor(true, 24);
+    TwoPass tp(scene, rs);
+    EyePass::PartImages parts = tp.eye->map_images();
+    const MapImage* total = nullptr;
+    for (const MapImage& mi : parts.total)
+        if (mi.name == "ball") total = &mi;
+    ASSERT_TRUE(total);
+    const SurfaceMap& m = *tp.occluded().map(total->surface);
+    ASSERT_TRUE(m.mesh);
+    const auto& light = std::get<SphereLuminaire>(scene.luminaires[0]);
+    double err = 0, worst = 0;
+    int lit = 0;
+    for (int c = 0; c < int(m.charts.size()); ++c) {
+        const PlanarChart& ch = m.charts[size_t(c)];
+        for (int j = 1; j + 1 < ch.rect.h; ++j)
+            for (int i = 1; i + 1 < ch.rect.w; ++i) {
+                Vec3 x = from_map(m, {c, i + 0.5, j + 0.5});
+                Ray r{x + ch.n * 0.2, -ch.n, 0.4};
+                Hit h = tp.scene->intersect(r);
+                if (!h.hit_surface() || m.chart_of_prim(h.prim) != c) continue;  // off the chart
+                Vec3 ng = normalize(h.ng);
+                if (dot(ng, ch.n) < 0) ng = -ng;
+                double want = unoccluded_irradiance(light, h.p, ng).x;
+                if (want < 0.2 * light.power.x / (4 * kPi * 9)) continue;  // the terminator
+                double got = total->irradiance.at(ch.rect.x0 + i, ch.rect.y0 + j).x;
+                double d = std::abs(got / want - 1);
+                err += d;
+                worst = std::max(worst, d);
+                ++lit;
+            }
+    }
+    ASSERT_GT(lit, 100);
+    std::printf("irradiance image on the lit side: mean error %.4f, largest %.4f, %d texels\n",
+                err / lit, worst, lit);
+    EXPECT_LT(err / lit, 0.002);
+    EXPECT_LT(worst, 0.01);
+}
+
 }  // namespace
 }  // namespace penumbra

@@ -147,12 +147,18 @@ IrradianceParts EyePass::parts_at(int map, Vec3 p, int prim, Vec3 n) const {
 
 EyePass::PartImages EyePass::map_images() const {
     const IlluminationMaps& layout = maps_.occluded(0);
+    // Each map's surface, so that a curved mesh's texels are drawn on its triangles.
+    std::vector<const Surface*> surfaces(size_t(maps_.sides().map_count()));
+    for (size_t k = 0; k < surfaces.size(); ++k)
+        surfaces[k] = &scene_.surface(maps_.sides().surface_of(int(k)));
     auto part = [&](auto pick) {
-        return layout.images([&](int map, Vec3 p, int prim, Vec3 n) {
-            // A map of a surface's back side faces the other way.
-            if (maps_.sides().side_of(map) == kBack) n = -n;
-            return pick(parts_at(map, p, prim, n));
-        });
+        return layout.images(
+            [&](int map, Vec3 p, int prim, Vec3 n) {
+                // A map of a surface's back side faces the other way.
+                if (maps_.sides().side_of(map) == kBack) n = -n;
+                return pick(parts_at(map, p, prim, n));
+            },
+            surfaces);
     };
     PartImages out;
     out.total = part([](const IrradianceParts& q) { return q.total; });

@@ -734,10 +734,16 @@ void IlluminationMaps::unfold() {
     fold_rows_.clear();
 }
 
-std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
-    // A triangle of each chart, for the meshes' lookups; found once per map.
+std::vector<MapImage> IlluminationMaps::images(const TexelValue& value,
+                                               std::span<const Surface* const> surfaces) const {
+    // A triangle of each chart, for the meshes' lookups off the surface; found once per map.
     const Pyramid* charted = nullptr;
     std::vector<int> chart_prim;
+    // The mesh points under the texels of the chart being drawn (layout_images goes chart by
+    // chart).
+    const SurfaceMap* points_map = nullptr;
+    int points_chart = -1;
+    std::vector<SurfacePoint> points;
     return layout_images([&](const Pyramid& p, int c, int i, int j, size_t) {
         const SurfaceMap& m = p.levels[0];
         if (charted != &p) {
@@ -748,6 +754,16 @@ std::vector<MapImage> IlluminationMaps::images(const TexelValue& value) const {
                     chart_prim[size_t(c)] = m.mesh->tris[size_t(m.mesh->start[size_t(c)])];
         }
         MapCoord centre{c, i + 0.5, j + 0.5};
+        if (m.mesh && size_t(m.surface) < surfaces.size() && surfaces[size_t(m.surface)]) {
+            if (points_map != &m || points_chart != c) {
+                points_map = &m;
+                points_chart = c;
+                points = chart_surface_points(m, *surfaces[size_t(m.surface)], c);
+            }
+            const SurfacePoint& q =
+                points[size_t(j) * size_t(m.charts[size_t(c)].rect.w) + size_t(i)];
+            if (q.prim >= 0) return value(m.surface, q.p, q.prim, q.n);
+        }
         Vec3 x = from_map(m, centre);
         int prim = m.kind == MapKind::Planar ? chart_prim[size_t(c)] : 0;
         return value(m.surface, x, prim, tangent_frame(m, x, centre).n);

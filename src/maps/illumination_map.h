@@ -141,9 +141,13 @@ class IlluminationMaps {
     const std::vector<MapInfo>& info() const;
     std::vector<MapImage> images() const;
     // Images in the same layout as images(), each texel `value(surface, p, prim, n)` at its
-    // centre: p the world point, prim a triangle of its chart (meshes), n the map's normal.
+    // centre: p the world point, prim the triangle there (meshes), n the surface's normal. A
+    // mesh's points are on its triangles (chart_surface_points), given the surfaces the maps
+    // were built from (indexed by MapInfo::surface); without them, on each chart's plane,
+    // with the chart's axis as normal.
     using TexelValue = std::function<Vec3(int surface, Vec3 p, int prim, Vec3 n)>;
-    std::vector<MapImage> images(const TexelValue& value) const;
+    std::vector<MapImage> images(const TexelValue& value,
+                                 std::span<const Surface* const> surfaces = {}) const;
 
     uint64_t splats() const;          // splats deposited
     uint64_t dropped_splats() const;  // splats that found no map or no texel

@@ -1472,6 +1472,62 @@ Vec3 from_map(const SurfaceMap& m, MapCoord c) {
     return {};
 }
 
+std::vector<SurfacePoint> chart_surface_points(const SurfaceMap& m, const Surface& s, int ci) {
+    assert(m.mesh && ci >= 0 && ci < m.mesh->count());
+    const PlanarChart& c = m.charts[size_t(ci)];
+    const GridRect r = c.rect;
+    std::vector<SurfacePoint> out(size_t(r.w) * size_t(r.h));
+    std::vector<double> outside(out.size(), INFINITY);  // how far the centre is off the triangle
+    const MeshCharts& mc = *m.mesh;
+    for (int k = mc.start[size_t(ci)]; k < mc.start[size_t(ci) + 1]; ++k) {
+        const int prim = mc.tris[size_t(k)];
+        const auto& tri = s.mesh_triangles[size_t(prim)];
+        Vec3 v[3];
+        Vec2 q[3];
+        for (int a = 0; a < 3; ++a) {
+            v[a] = s.mesh_vertices[size_t(tri[size_t(a)])];
+            Vec3 d = v[a] - c.origin;
+            q[a] = {dot(d, c.s) / c.hu, dot(d, c.t) / c.hv};
+        }
+        const double det =
+            (q[1].x - q[0].x) * (q[2].y - q[0].y) - (q[2].x - q[0].x) * (q[1].y - q[0].y);
+        if (std::abs(det) < 1e-300) continue;  // degenerate in projection
+        Vec3 n = normalize(cross(v[1] - v[0], v[2] - v[0]));
+        if (dot(n, c.n) < 0) n = -n;
+        const double x0 = std::min({q[0].x, q[1].x, q[2].x}),
+                     x1 = std::max({q[0].x, q[1].x, q[2].x});
+        const double y0 = std::min({q[0].y, q[1].y, q[2].y}),
+                     y1 = std::max({q[0].y, q[1].y, q[2].y});
+        // The texels the triangle reaches, one more each way for the border texels' centres.
+        const int i0 = std::max(0, int(std::floor(x0)) - 1), i1 = std::min(r.w - 1, int(x1) + 1);
+        const int j0 = std::max(0, int(std::floor(y0)) - 1), j1 = std::min(r.h - 1, int(y1) + 1);
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                const double px = i + 0.5, py = j + 0.5;
+                double b1 =
+                    ((px - q[0].x) * (q[2].y - q[0].y) - (q[2].x - q[0].x) * (py - q[0].y)) / det;
+                double b2 =
+                    ((q[1].x - q[0].x) * (py - q[0].y) - (px - q[0].x) * (q[1].y - q[0].y)) / det;
+                double b0 = 1 - b1 - b2;
+                const double off = std::max({0.0, -b0, -b1, -b2});
+                const size_t t = size_t(j) * size_t(r.w) + size_t(i);
+                if (!(off < outside[t])) continue;
+                outside[t] = off;
+                if (off > 0) {  // clamped into the triangle
+                    b0 = std::max(b0, 0.0);
+                    b1 = std::max(b1, 0.0);
+                    b2 = std::max(b2, 0.0);
+                    const double sum = b0 + b1 + b2;
+                    b0 /= sum;
+                    b1 /= sum;
+                    b2 /= sum;
+                }
+                out[t] = {prim, v[0] * b0 + v[1] * b1 + v[2] * b2, n};
+            }
+    }
+    return out;
+}
+
 MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c) {
     if (c.chart < 0) return c;
     if (from.kind == MapKind::Planar) {

@@ -192,6 +192,19 @@ MapCoord to_map(const SurfaceMap& map, Vec3 p, int prim);
 // Map coordinates -> world point (inverse of to_map on the surface).
 Vec3 from_map(const SurfaceMap& map, MapCoord c);
 
+// For each texel of a mesh map's chart (index j * w + i of its rect): the mesh point that
+// projects onto the texel's centre, the triangle it lies on (prim) and that triangle's normal
+// (on the side of the chart's axis). from_map gives the point on the chart's plane instead,
+// which for a curved chart lies off the surface. A texel whose centre is off the chart's
+// triangles takes the nearest point of the triangle it is least outside of; a texel no
+// triangle reaches keeps prim -1.
+struct SurfacePoint {
+    int prim = -1;
+    Vec3 p, n;
+};
+std::vector<SurfacePoint> chart_surface_points(const SurfaceMap& map, const Surface& surface,
+                                               int chart);
+
 // The same surface point on another grid of the same surface (a coarser level of a map
 // pyramid, illumination_map.h): both maps planned from the same Surface, so charts and faces
 // correspond one to one and only the texel scale (and a mesh chart's gutter) differs.
