@@ -268,6 +268,7 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
                       : m.kind == MapKind::Cube ? 6
                                                 : 1;
         info.texels = m.texel_count();
+        for (const PlanarChart& c : m.charts) info.overlapping += size_t(c.overlapping);
         info.levels = int(p.levels.size());
         info.texel_size = nominal_texel_size(m);
         for (const SurfaceMap& l : p.levels) {

@@ -58,6 +58,7 @@ struct MapInfo {
     size_t pyramid_texels = 0;  // all levels
     double texel_size = 0;      // world length of a texel side (nominal; exact for planar maps)
     size_t bytes = 0;           // tables plus one set of texel power, all levels
+    size_t overlapping = 0;     // level-0 texels a mesh chart covers twice (PlanarChart)
 };
 
 struct MapImage {

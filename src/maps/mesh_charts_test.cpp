@@ -2,6 +2,8 @@
 // that areas stay exact, and that kernels run across the seams between charts.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "maps/illumination_map.h"
@@ -172,6 +174,56 @@ TEST(MeshCharts, KernelsCrossSeamsWithoutAJump) {
     EXPECT_LT(seam_mean, 0.0095);
     EXPECT_LT(seam_max, 0.045);
     EXPECT_LT(inner_max, 0.001);
+}
+
+// A ramp winding about the y axis (a helicoid strip of radii 0.4 to 0.8 rising 0.05 a radian:
+// every normal within 7 degrees of +y, so one chart), over `turns` turns.
+Surface ramp(double turns) {
+    Surface s;
+    s.kind = SurfaceKind::Mesh;
+    s.name = "ramp";
+    const int steps = int(std::lround(64 * turns));
+    for (int k = 0; k <= steps; ++k) {
+        double th = 2 * kPi * turns * k / steps, y = 0.05 * th;
+        s.mesh_vertices.push_back(Vec3(0.4 * std::cos(th), y, 0.4 * std::sin(th)));
+        s.mesh_vertices.push_back(Vec3(0.8 * std::cos(th), y, 0.8 * std::sin(th)));
+    }
+    for (int k = 0; k < steps; ++k) {
+        int a = 2 * k, b = a + 1, c = a + 2, d = a + 3;
+        s.mesh_triangles.push_back({a, c, b});
+        s.mesh_triangles.push_back({b, c, d});
+    }
+    s.area = 0;
+    for (size_t t = 0; t < s.mesh_triangles.size(); ++t) {
+        EXPECT_GT(normal_of(s, int(t)).y, std::cos(7.5 * kPi / 180));  // facing up
+        const auto& tri = s.mesh_triangles[t];
+        s.area +=
+            0.5 * length(cross(s.mesh_vertices[size_t(tri[1])] - s.mesh_vertices[size_t(tri[0])],
+                               s.mesh_vertices[size_t(tri[2])] - s.mesh_vertices[size_t(tri[0])]));
+    }
+    return s;
+}
+
+// A chart whose projection overlaps itself is found: the texels its layers share are counted
+// (render warns of them). Short of a whole turn the ramp is a height field and none are.
+TEST(MeshCharts, AChartThatOverlapsItselfIsCounted) {
+    for (double turns : {0.8, 1.3}) {
+        Surface s = ramp(turns);
+        SurfaceMap m = plan_surface_map(s, 0, 64);
+        build_tables(m, s);
+        ASSERT_EQ(m.charts.size(), 1u) << turns;
+        int overlapping = m.charts[0].overlapping, texels = 0;
+        for (size_t t = 0; t < m.texel_count(); ++t) texels += m.area_rel[t] > 0;
+        std::printf("%.1f turns: %d of %d texels covered twice\n", turns, overlapping, texels);
+        if (turns < 1) {
+            EXPECT_EQ(overlapping, 0);
+        } else {
+            // The last 0.3 turn lies over the first: 0.3 of the ring's texels, less the
+            // texels along the two radial ends that the layers share only in part.
+            EXPECT_GT(overlapping, 0.25 * texels);
+            EXPECT_LT(overlapping, 0.31 * texels);
+        }
+    }
 }
 
 }  // namespace

@@ -846,6 +846,8 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
                 raster.add_polygon(pts, n, scale);
         }
         raster.resolve(cov, curved ? &surf_curved : nullptr);
+        c.overlapping =
+            int(std::count_if(cov.begin(), cov.end(), [](double a) { return a > 1 + 1e-6; }));
     }
     const std::vector<double>& surf = curved ? surf_curved : cov;
     // Validity.

@@ -64,6 +64,11 @@ struct PlanarChart {
     std::vector<Vec2> piece_points;
     std::vector<int> piece_start{0};
     std::vector<ChartBorder> borders;
+    // Texels that a mesh chart's triangles cover more than once in projection: the chart
+    // overlaps itself (a ramp winding round an axis within the chart's cone, say), and the
+    // layers share those texels' irradiance. Zero for every chart the segmentation makes of a
+    // surface that is a height field over the chart's plane.
+    int overlapping = 0;
     int piece_count() const { return int(piece_start.size()) - 1; }
     double texel_area() const { return hu * hv; }
 };

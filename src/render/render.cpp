@@ -155,6 +155,14 @@ LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
         std::make_unique<MapSets>(traceable, scene.camera, ms,
                                   MapSetOptions{settings.shadow_form, false, settings.keep_maps});
     out.stats.add_phase("map layout", seconds_since(t0));
+    for (const MapInfo& info : out.maps->sides().maps().info())
+        if (info.overlapping > 0)
+            out.stats.warnings.push_back(
+                "map '" + info.name + "': " + std::to_string(info.overlapping) + " of its " +
+                std::to_string(info.texels) +
+                " texels are covered twice by a mesh chart that overlaps itself in projection; "
+                "the overlapping parts share their illumination there (shadows and light from "
+                "one show on the other)");
 
     out.lp = run_light_pass(traceable, *out.maps, settings, LightPassTuning{}, progress, deadline);
     const LightPassResult& lp = out.lp;
