@@ -159,9 +159,10 @@ Tally& Tally::operator+=(const Tally& o) {
 
 void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
                        const FootprintPair& fp, SplatList& list, const Walls& walls,
-                       const FootprintPair* disc) const {
+                       const FootprintPair* disc, bool smooth) const {
     Splat s;
     s.walls = walls;
+    s.smooth = smooth;
     s.surface = map;
     s.prim = hit.prim;
     s.p = hit.p;
@@ -656,7 +657,8 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     const FootprintPair* disc_or_none = has_disc ? &disc : nullptr;
     if (map >= 0) {
         Walls walls = walls_near(hit, map, nn, kernel_reach(fp, disc_or_none), sink.tally);
-        add(*indirect_, map, hit, beam.power, fp, sink.list, walls, disc_or_none);
+        add(*indirect_, map, hit, beam.power, fp, sink.list, walls, disc_or_none,
+            beam.from_diffuse);
         LightPassCounts& c = sink.tally.counts;
         if (beam.from_diffuse) {
             ++c.diffuse_splats;
@@ -668,7 +670,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         }
         // The copy --maps-out shows alone (not read by the eye pass).
         if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
-            add(*part, map, hit, beam.power, fp, sink.list, walls, disc_or_none);
+            add(*part, map, hit, beam.power, fp, sink.list, walls, disc_or_none, beam.from_diffuse);
     }
     if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;

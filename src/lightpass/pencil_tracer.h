@@ -170,7 +170,7 @@ class PencilTracer {
                        Sink& sink) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
              const struct FootprintPair& fp, SplatList& list, const Walls& walls,
-             const struct FootprintPair* disc = nullptr) const;
+             const struct FootprintPair* disc = nullptr, bool smooth = false) const;
     // Walls standing on the receiver within `reach` of a deposit at h (Wall, splat.h), on map
     // `map` whose side faces n; none where walls do not apply to the map (WallTiles::applies)
     // or the kernel is too small.

@@ -545,6 +545,12 @@ constexpr double kDiscLevelTexels = 12;
 // sigma) or kDiscMinTexels (a disc's minor semi-axis). With the minor axis alone deciding, the
 // demo's light pass made 1.3e9 texel writes, 2700 a splat, and took 115 s.
 constexpr double kTexelBudget = 1500;
+// A smooth deposit (Splat::smooth: interreflection, whose kernels are density estimates as wide
+// as the diffuse rays' spacing) goes to a level kSmoothLevelScale times coarser than the
+// rules above pick, and its budget shrinks by the square: 4 times fewer texel writes. Read
+// back, its variance widens by the tent's 1/6 texel^2 per axis at that level, at most 17%
+// for a sigma of one texel.
+constexpr double kSmoothLevelScale = 2;
 constexpr double kMinMinorTexels = 1;
 constexpr double kDiscMinTexels = 4;
 // A disc under this multiple of the Gaussian's minor sigma is folded into it as the Gaussian
@@ -1038,9 +1044,12 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
         LevelKernel lk = level_kernel(fine, f, sp, kernel);
         const KernelShape& k = lk.gauss;
         if (!k.bilinear) {
+            const double level_sigma = sp.smooth ? kLevelSigma / kSmoothLevelScale : kLevelSigma;
+            const double budget =
+                sp.smooth ? kTexelBudget / (kSmoothLevelScale * kSmoothLevelScale) : kTexelBudget;
             double sigma = minor_sigma(k), r0 = fine.resolution;
             if (lk.has_disc)
-                sigma = std::max(sigma, lk.disc.minor * (0.5 * kLevelSigma / kDiscLevelTexels));
+                sigma = std::max(sigma, lk.disc.minor * (0.5 * level_sigma / kDiscLevelTexels));
             // The cost bound: the support's area in level-0 texels, and the coarsening (as a
             // scale s, level-0 texels per texel) that brings it to the budget, limited by the
             // minor axis's floor.
@@ -1048,19 +1057,19 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
             double area = lk.has_disc ? kPi * (lk.disc.major + kDiscCut * g_major) *
                                             (lk.disc.minor + kDiscCut * g_minor)
                                       : kPi * kTruncation2 * g_major * g_minor;
-            double by_area = std::sqrt(area / kTexelBudget);
+            double by_area = std::sqrt(area / budget);
             double floor = lk.has_disc ? lk.disc.minor / kDiscMinTexels : g_minor / kMinMinorTexels;
-            sigma = std::max(sigma, 0.5 * kLevelSigma * std::min(by_area, floor));
+            sigma = std::max(sigma, 0.5 * level_sigma * std::min(by_area, floor));
             // Cube texels shrink towards the face corners (to 0.44 of the centre's side);
             // choosing by the local size would blend a field of equal kernels differently
             // across a face, so the nominal size 2 r / R decides.
             if (fine.kind == MapKind::Cube) sigma *= r0 / (2 * fine.radius * f.texels_per_unit1);
             while (level < last &&
-                   sigma * levels[size_t(level + 1)]->resolution / r0 >= 0.5 * kLevelSigma)
+                   sigma * levels[size_t(level + 1)]->resolution / r0 >= 0.5 * level_sigma)
                 ++level;
             if (level < last) {
                 double s = sigma * levels[size_t(level)]->resolution / r0;
-                coarser = std::clamp(std::log2(s / (0.5 * kLevelSigma)), 0.0, 1.0);
+                coarser = std::clamp(std::log2(s / (0.5 * level_sigma)), 0.0, 1.0);
             }
         }
     }

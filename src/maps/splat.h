@@ -66,6 +66,9 @@ struct Splat {
     // Walls within the kernel's reach (planar maps of quads and polygons; other maps ignore
     // them).
     Walls walls;
+    // A smooth field's deposit (diffuse interreflection): laid on a level where its sigma is
+    // half as many texels, and with a smaller texel budget (kSmoothLevelScale, splat.cpp).
+    bool smooth = false;
 };
 
 // A uniform disc of radius `a` convolved with a unit Gaussian, at distance `r` from its
