@@ -64,11 +64,17 @@ void BM_LightPassAgainstEmbree(benchmark::State& state, const char* scene) {
     Prepared p = prepare(scene, int(state.range(0)));
     double rays = 0, pass_s = 0, raw_s = 0;
     for (auto _ : state) {
+        // The rays are logged on a first run, and the pass timed on a second without the log
+        // (appending every ray to it costs time of its own); the pass is deterministic.
         penumbra::RayLog log;
-        p.traceable->set_ray_log(&log);
+        {
+            Prepared logged = prepare(scene, int(state.range(0)));
+            logged.traceable->set_ray_log(&log);
+            penumbra::run_light_pass(*logged.traceable, *logged.maps, logged.settings, {}, {});
+            logged.traceable->set_ray_log(nullptr);
+        }
         penumbra::LightPassResult r =
             penumbra::run_light_pass(*p.traceable, *p.maps, p.settings, {}, {});
-        p.traceable->set_ray_log(nullptr);
         auto t = Clock::now();
         benchmark::DoNotOptimize(p.traceable->cast_raw(log));
         raw_s += since(t);
@@ -83,14 +89,12 @@ void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
     penumbra::LightPassResult lp =
         penumbra::run_light_pass(*p.traceable, *p.maps, p.settings, {}, {});
     penumbra::PinholeCamera camera(p.scene.camera);
-    penumbra::EyePass eye(*p.traceable, *p.maps, p.settings.max_depth, lp.wall_tiles.get(),
-                          camera.pixel_angle());
     const int w = p.scene.camera.width, h = p.scene.camera.height;
     double rays = 0, pass_s = 0, raw_s = 0;
-    for (auto _ : state) {
-        penumbra::RayLog log;
-        p.traceable->set_ray_log(&log);
-        auto t = Clock::now();
+    // A new eye pass each time: its per-texel wall cache would spare a second run rays.
+    auto image = [&] {
+        penumbra::EyePass eye(*p.traceable, *p.maps, p.settings.max_depth, lp.wall_tiles.get(),
+                              camera.pixel_angle());
         penumbra::RayCounts counts;
         penumbra::Rgb sum(0.0);
         for (int y = 0; y < h; ++y)
@@ -100,9 +104,17 @@ void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
                         eye.sample(camera.ray(x + 0.25 + 0.5 * (s & 1), y + 0.25 + 0.5 * (s >> 1)),
                                    counts)
                             .radiance;
-        pass_s += since(t);
+        return sum;
+    };
+    for (auto _ : state) {
+        // The rays are logged on a first run and the pass timed on a second, without the log.
+        penumbra::RayLog log;
+        p.traceable->set_ray_log(&log);
+        benchmark::DoNotOptimize(image());
         p.traceable->set_ray_log(nullptr);
-        benchmark::DoNotOptimize(sum);
+        auto t = Clock::now();
+        benchmark::DoNotOptimize(image());
+        pass_s += since(t);
         t = Clock::now();
         benchmark::DoNotOptimize(p.traceable->cast_raw(log));
         raw_s += since(t);
