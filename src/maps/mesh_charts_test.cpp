@@ -204,25 +204,30 @@ Surface ramp(double turns) {
     return s;
 }
 
-// A chart whose projection overlaps itself is found: the texels its layers share are counted
-// (render warns of them). Short of a whole turn the ramp is a height field and none are.
-TEST(MeshCharts, AChartThatOverlapsItselfIsCounted) {
-    for (double turns : {0.8, 1.3}) {
+// A chart whose projection would overlap itself is split until no part does: the ramp past a
+// full turn becomes several charts, none covering a texel twice, and the uniform flux still
+// reads back uniform over it. Short of a whole turn it is one chart, as before.
+TEST(MeshCharts, AChartThatWouldOverlapItselfIsSplit) {
+    for (double turns : {0.8, 1.3, 2.6}) {
         Surface s = ramp(turns);
         SurfaceMap m = plan_surface_map(s, 0, 64);
         build_tables(m, s);
-        ASSERT_EQ(m.charts.size(), 1u) << turns;
-        int overlapping = m.charts[0].overlapping, texels = 0;
-        for (size_t t = 0; t < m.texel_count(); ++t) texels += m.area_rel[t] > 0;
-        std::printf("%.1f turns: %d of %d texels covered twice\n", turns, overlapping, texels);
-        if (turns < 1) {
-            EXPECT_EQ(overlapping, 0);
-        } else {
-            // The last 0.3 turn lies over the first: 0.3 of the ring's texels, less the
-            // texels along the two radial ends that the layers share only in part.
-            EXPECT_GT(overlapping, 0.25 * texels);
-            EXPECT_LT(overlapping, 0.31 * texels);
-        }
+        int overlapping = 0;
+        for (const PlanarChart& c : m.charts) overlapping += c.overlapping;
+        std::printf("%.1f turns: %zu charts, %d texels covered twice\n", turns, m.charts.size(),
+                    overlapping);
+        EXPECT_EQ(overlapping, 0) << turns;
+        if (turns < 1)
+            EXPECT_EQ(m.charts.size(), 1u);
+        else
+            EXPECT_GE(m.charts.size(), size_t(std::ceil(turns))) << turns;
+        // Every triangle is in a chart: the texels' areas add up to the surface's.
+        double area = 0;
+        for (int c = 0; c < int(m.charts.size()); ++c)
+            for (int j = 0; j < m.charts[size_t(c)].rect.h; ++j)
+                for (int i = 0; i < m.charts[size_t(c)].rect.w; ++i)
+                    area += m.texel_area(c, m.texel_index(c, i, j));
+        EXPECT_NEAR(area, s.area, 1e-6 * s.area) << turns;
     }
 }
 

@@ -342,6 +342,109 @@ void merge_small_charts(MeshCharts& mc, const MeshNormals& mn, const std::vector
     mc.axis = std::move(axis);
 }
 
+// Whether a chart's triangles, projected along its axis, cover some point twice: rasterised
+// on a grid of cells about a triangle's size (cell_raster.h), a cell with more than its own
+// area. A chart grown within its cone is a height field over its plane unless it winds round
+// (a ramp past a full turn), and then its layers would share texels.
+bool overlaps_itself(const Surface& s, const std::vector<int>& tris, Vec3 axis) {
+    if (tris.size() < 2) return false;
+    const Frame f(axis);
+    std::vector<std::array<Vec2, 3>> p(tris.size());
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY, area = 0;
+    for (size_t k = 0; k < tris.size(); ++k) {
+        const auto& tri = s.mesh_triangles[size_t(tris[k])];
+        for (int q = 0; q < 3; ++q) {
+            Vec3 v = s.mesh_vertices[size_t(tri[size_t(q)])];
+            p[k][size_t(q)] = {dot(v, f.s), dot(v, f.t)};
+            x0 = std::min(x0, p[k][size_t(q)].x);
+            y0 = std::min(y0, p[k][size_t(q)].y);
+            x1 = std::max(x1, p[k][size_t(q)].x);
+            y1 = std::max(y1, p[k][size_t(q)].y);
+        }
+        area += std::abs(signed_area(p[k].data(), 3));
+    }
+    // Cells of about one triangle's projected area, at most four per triangle.
+    const double box = std::max((x1 - x0) * (y1 - y0), 1e-300);
+    const double cells = std::clamp(box / std::max(area / double(tris.size()), 1e-300), 1.0,
+                                    4.0 * double(tris.size()) + 64);
+    const double cell = std::sqrt(box / cells);
+    const int w = std::max(1, int(std::ceil((x1 - x0) / cell))),
+              h = std::max(1, int(std::ceil((y1 - y0) / cell)));
+    AreaRaster raster(w, h);
+    for (auto& t : p) {
+        for (Vec2& v : t) v = {(v.x - x0) / cell, (v.y - y0) / cell};
+        raster.add_polygon(t.data(), 3, 1);
+    }
+    std::vector<double> cov;
+    raster.resolve(cov, nullptr);
+    return std::any_of(cov.begin(), cov.end(), [](double a) { return a > 1 + 1e-6; });
+}
+
+// Splits every chart that overlaps itself, until none does: the first half of its triangles
+// in breadth-first order from its first one stays, and each edge-connected part of the rest
+// becomes a chart of its own, with the same axis. New charts are numbered after the others.
+void split_overlapping_charts(MeshCharts& mc, const Surface& s, const std::vector<int>& nb) {
+    size_t nt = mc.chart_of.size();
+    std::vector<std::vector<int>> members(mc.axis.size());
+    for (size_t t = 0; t < nt; ++t)
+        if (mc.chart_of[t] >= 0) members[size_t(mc.chart_of[t])].push_back(int(t));
+    std::vector<int> work(members.size());
+    std::iota(work.begin(), work.end(), 0);
+    std::vector<uint8_t> overlapping(members.size(), 0);
+    std::vector<int> queue, rest;
+    while (!work.empty()) {
+        overlapping.assign(mc.axis.size(), 0);
+        parallel_for(work.size(), 0, [&](size_t k) {
+            int c = work[k];
+            overlapping[size_t(c)] = overlaps_itself(s, members[size_t(c)], mc.axis[size_t(c)]);
+        });
+        std::vector<int> next;
+        for (int c : work) {
+            if (!overlapping[size_t(c)]) continue;
+            // Breadth-first from the chart's first triangle, within the chart.
+            std::vector<int>& m = members[size_t(c)];
+            const int half = int(m.size() / 2);
+            queue.assign(1, m[0]);
+            mc.chart_of[size_t(m[0])] = -2;  // visiting
+            for (size_t head = 0; head < queue.size() && int(queue.size()) < half; ++head)
+                for (int q = 0; q < 3 && int(queue.size()) < half; ++q) {
+                    int u = nb[3 * size_t(queue[head]) + size_t(q)];
+                    if (u < 0 || mc.chart_of[size_t(u)] != c) continue;
+                    mc.chart_of[size_t(u)] = -2;
+                    queue.push_back(u);
+                }
+            for (int t : queue) mc.chart_of[size_t(t)] = c;
+            rest.clear();
+            std::sort(queue.begin(), queue.end());
+            for (int t : m)
+                if (!std::binary_search(queue.begin(), queue.end(), t)) rest.push_back(t);
+            m = queue;
+            next.push_back(c);
+            // The rest, part by part: marked -3 until a part takes it.
+            for (int t : rest) mc.chart_of[size_t(t)] = -3;
+            for (int seed : rest) {
+                if (mc.chart_of[size_t(seed)] != -3) continue;
+                int d = int(mc.axis.size());
+                mc.axis.push_back(mc.axis[size_t(c)]);
+                members.emplace_back();
+                std::vector<int> part(1, seed);
+                mc.chart_of[size_t(seed)] = d;
+                for (size_t head = 0; head < part.size(); ++head)
+                    for (int q = 0; q < 3; ++q) {
+                        int u = nb[3 * size_t(part[head]) + size_t(q)];
+                        if (u < 0 || mc.chart_of[size_t(u)] != -3) continue;
+                        mc.chart_of[size_t(u)] = d;
+                        part.push_back(u);
+                    }
+                std::sort(part.begin(), part.end());
+                members.back() = std::move(part);
+                next.push_back(d);
+            }
+        }
+        work = std::move(next);
+    }
+}
+
 PlanarChart chart_axes(const Surface& s, const MeshCharts& mc, int ci, Vec3* o,
                        std::array<double, 4>* bounds);
 
@@ -375,6 +478,7 @@ MeshCharts grow_charts(const Surface& s) {
         }
     }
     merge_small_charts(mc, mn, nb);
+    split_overlapping_charts(mc, s, nb);
     // Each chart's triangles in index order.
     size_t charts = size_t(mc.count());
     mc.start.assign(charts + 1, 0);

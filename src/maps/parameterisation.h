@@ -98,7 +98,9 @@ struct MeshCharts {
 // The charts of a mesh: grown from seeds in triangle order over shared edges (edges used by
 // exactly two triangles), taking a triangle while its normal is within kChartCone of the
 // seed's; then charts of at most 4 triangles join a larger neighbour whose axis is within
-// kMergeConeDegrees of all their normals. Deterministic and linear in the triangle count.
+// kMergeConeDegrees of all their normals; then a chart whose projection covers some point
+// twice is split (breadth-first halves) until none does. Deterministic and linear in the
+// triangle count.
 constexpr double kChartConeDegrees = 30;
 constexpr double kSeamDegrees = 20;
 constexpr double kMergeConeDegrees = 45;
