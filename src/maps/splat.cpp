@@ -535,9 +535,13 @@ constexpr double kDiscReach = 6;     // the table's rows reach r = a + 6 sigma
 constexpr double kDiscCut = 4;       // kernels end 4 sigma past the rim: Phi(-4) = 3e-5
 // A disc kernel goes to the pyramid level where its minor semi-axis is at least this many
 // texels (or the Gaussian's sigma is kLevelSigma / 2, whichever is coarser): the rim is then
-// smoothed by at least the 0.5 texel floor and the read-back's tent, about 5% of the radius
-// (a 1% wider variance), and a splat costs about pi (12 + 2)^2 texel writes at most.
-constexpr double kDiscLevelTexels = 12;
+// smoothed by at least the 0.5 texel floor and the read-back's tent, about 8% of the radius
+// (a 2.6% wider variance), and a round splat costs about pi (8 + 2)^2 texel writes at most.
+// At 12 texels (5%, 1.2%) the exactness family's L1 was the same within 0.0004 (thin disc
+// 0.0039 against 0.0043 here, the rest within 0.0002) and a glass ball's caustic under a
+// disc luminaire 0.0641 against 0.0619 here, for 19% more texel writes on room-spheres. At
+// 6 texels the thin disc and the tilted receiver lost another 0.0003 to 0.0004.
+constexpr double kDiscLevelTexels = 8;
 // A kernel whose support would cover more than this many texels on the level its minor axis
 // picks (a long thin pencil footprint on a receiver at a grazing angle, a caustic near a line
 // focus, such a Gaussian convolved with a confusion disc) goes coarser until it covers about
