@@ -547,8 +547,10 @@ constexpr double kDiscLevelTexels = 8;
 // focus, such a Gaussian convolved with a confusion disc) goes coarser until it covers about
 // this many, but never so coarse that its minor axis falls under kMinMinorTexels (a Gaussian's
 // sigma) or kDiscMinTexels (a disc's minor semi-axis). With the minor axis alone deciding, the
-// demo's light pass made 1.3e9 texel writes, 2700 a splat, and took 115 s.
-constexpr double kTexelBudget = 1500;
+// demo's light pass made 1.3e9 texel writes, 2700 a splat, and took 115 s. At 1500 instead
+// of 750 the exactness family, the caustic profiles and the demo's references were the same
+// to the digits they print, for 10% more texel writes on room-spheres.
+constexpr double kTexelBudget = 750;
 // A smooth deposit (Splat::smooth: interreflection, whose kernels are density estimates as wide
 // as the diffuse rays' spacing) goes to a level kSmoothLevelScale times coarser than the
 // rules above pick, and its budget shrinks by the square: 4 times fewer texel writes. Read
