@@ -1,6 +1,7 @@
 #include "maps/parameterisation.h"
 
 #include <algorithm>
+#include <bit>
 #include <cassert>
 #include <functional>
 #include <numeric>
@@ -1004,6 +1005,15 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
     auto valid = [&](int i, int j) {
         return i >= 0 && j >= 0 && i < r.w && j < r.h && cov[g.at(i, j)] > 1e-12;
     };
+    // Which taps of the 2 x 2 block at (i0, j0) are on the surface: bit di + 2 dj.
+    auto block_taps = [&](int i0, int j0) {
+        return valid(i0, j0) | valid(i0 + 1, j0) << 1 | valid(i0, j0 + 1) << 2 |
+               valid(i0 + 1, j0 + 1) << 3;
+    };
+    // Taps whose renormalised weights are not polynomial: three, or two across a diagonal.
+    auto needs_subcells = [](int taps) {
+        return std::popcount(unsigned(taps)) == 3 || taps == 0b1001 || taps == 0b0110;
+    };
     // Per slot: fine (sub-cells) or not, and where its cells' moments start.
     std::vector<uint8_t> fine(size_t(slots), 0);
     std::vector<size_t> at(size_t(slots) + 1, 0);
@@ -1012,13 +1022,8 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
         const int sl = slot[t];
         if (sl < 0) continue;
         const int i = int(t % size_t(r.w)), j = int(t / size_t(r.w));
-        for (int q = 0; q < 4 && !fine[size_t(sl)]; ++q) {
-            const int i0 = i - 1 + (q & 1), j0 = j - 1 + (q >> 1);
-            const bool v00 = valid(i0, j0), v10 = valid(i0 + 1, j0), v01 = valid(i0, j0 + 1),
-                       v11 = valid(i0 + 1, j0 + 1);
-            const int count = v00 + v10 + v01 + v11;
-            fine[size_t(sl)] = count == 3 || (count == 2 && v00 == v11);
-        }
+        for (int q = 0; q < 4 && !fine[size_t(sl)]; ++q)
+            fine[size_t(sl)] = needs_subcells(block_taps(i - 1 + (q & 1), j - 1 + (q >> 1)));
         at[size_t(sl) + 1] = at[size_t(sl)] + (fine[size_t(sl)] ? kCells : 4);
     }
     // Each slot's pieces on its cells, in cell units from the texel's corner: a piece within
@@ -1109,22 +1114,22 @@ bool build_planar_chart(SurfaceMap& m, const Surface& s, int ci,
             const double ox = qa - 0.5, oy = qb - 0.5;
             const double a = c.a / 4, x = c.x / 8, y = c.y / 8, xy = c.xy / 16;
             const double fx = x - ox * a, fy = y - oy * a, fxy = xy - ox * y - oy * x + ox * oy * a;
-            const bool v00 = valid(i0, j0), v10 = valid(i0 + 1, j0), v01 = valid(i0, j0 + 1),
-                       v11 = valid(i0 + 1, j0 + 1);
+            const int taps = block_taps(i0, j0);
             auto add = [&](int di, int dj, double e) { eff[g.at(i0 + di, j0 + dj)] += e; };
-            if (v00 && v10 && v01 && v11) {
+            if (taps == 0b1111) {
                 add(0, 0, a - fx - fy + fxy);
                 add(1, 0, fx - fxy);
                 add(0, 1, fy - fxy);
                 add(1, 1, fxy);
-            } else if (v00 + v10 + v01 + v11 == 1) {
-                add(v10 || v11, v01 || v11, a);
-            } else if (v00 == v10) {  // one row: weights 1 - fx and fx
-                const int dj = v01 ? 1 : 0;
+            } else if (std::popcount(unsigned(taps)) == 1) {
+                const int k = std::countr_zero(unsigned(taps));
+                add(k & 1, k >> 1, a);
+            } else if (taps == 0b0011 || taps == 0b1100) {  // one row: weights 1 - fx and fx
+                const int dj = taps == 0b1100 ? 1 : 0;
                 add(0, dj, a - fx);
                 add(1, dj, fx);
-            } else {  // one column: 1 - fy and fy
-                const int di = v10 ? 1 : 0;
+            } else {  // one column (0b0101 or 0b1010): 1 - fy and fy
+                const int di = taps == 0b1010 ? 1 : 0;
                 add(di, 0, a - fy);
                 add(di, 1, fy);
             }
