@@ -285,6 +285,7 @@ void IlluminationMaps::build(const std::vector<Surface>& surfaces,
     power_.assign_zero(layout_->texels);
     touched_.assign(layout_->levels, 0);
     written_pages_.assign(page_count(layout_->texels), 0);
+    page_locks_.assign(written_pages_.size(), 0);
     counters_->reset();
 }
 
@@ -294,6 +295,7 @@ IlluminationMaps IlluminationMaps::empty_copy() const {
     copy.power_.assign_zero(layout_->texels);
     copy.touched_.assign(layout_->levels, 0);
     copy.written_pages_.assign(page_count(layout_->texels), 0);
+    copy.page_locks_.assign(copy.written_pages_.size(), 0);
     return copy;
 }
 
@@ -377,7 +379,9 @@ void IlluminationMaps::splat_at_level(const Splat& s, SplatKernel kernel, int le
     splat_impl(s, kernel, level);
 }
 
-PageMarks IlluminationMaps::page_marks() { return {power_.data(), written_pages_.data()}; }
+PageMarks IlluminationMaps::page_marks() {
+    return {power_.data(), written_pages_.data(), page_locks_.data()};
+}
 
 bool IlluminationMaps::maybe_written(const Pyramid& p, int level, size_t index) const {
     PageMarks m{power_.data(), nullptr};
@@ -785,13 +789,14 @@ void IlluminationMaps::add_texel_power(int surface, int level, size_t texel, Vec
     const Pyramid& p = *pyramid(surface);
     int64_t* t = texels_of(p, level)[texel].rgb;
     PageMarks marks = page_marks();
-    std::atomic_ref<uint8_t>(written_pages_[marks.page_of(texels_of(p, level) + texel)])
-        .store(1, std::memory_order_relaxed);
+    size_t page = marks.page_of(texels_of(p, level) + texel);
+    lock_page(marks.locks, page);
+    written_pages_[page] = 1;
     for (int c = 0; c < 3; ++c) {
         double q = power[c] * layout_->quanta_per_watt;
-        std::atomic_ref<int64_t>(t[c]).fetch_add(int64_t(q + (q >= 0 ? 0.5 : -0.5)),
-                                                 std::memory_order_relaxed);
+        t[c] += int64_t(q + (q >= 0 ? 0.5 : -0.5));
     }
+    unlock_page(marks.locks, page);
     touch(p, level);
 }
 

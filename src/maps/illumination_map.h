@@ -4,10 +4,10 @@
 // interpolated bilinearly.
 //
 // Storage is fixed point: each texel channel is an int64 count of quanta of
-// reference_power * 2^-50 (MapSettings), accumulated with relaxed atomic adds. Integer sums do
-// not depend on the order of the adds, so a map built by any number of threads is bit-for-bit
-// the same. The range is +-8192 * reference_power per texel and channel; a quantum is ~1e-15 of
-// the reference, far below what a pencil cell carries.
+// reference_power * 2^-50 (MapSettings), accumulated with plain adds under a lock per 4 KiB
+// page (PageMarks, splat.h). Integer sums do not depend on the order of the adds, so a map
+// built by any number of threads is bit-for-bit the same. The range is +-8192 * reference_power per
+// texel and channel; a quantum is ~1e-15 of the reference, far below what a pencil cell carries.
 //
 // A pyramid per map: level 0 is the map at its chosen resolution R, level k the same
 // parameterisation on a grid of about R / 2^k (a disc's or band's grid, each cube face, each
@@ -181,6 +181,8 @@ class IlluminationMaps {
     std::vector<uint8_t> touched_;
     // Per 4 KiB page of power_: whether a splat wrote it (PageMarks, splat.h).
     std::vector<uint8_t> written_pages_;
+    // Per page of power_: its lock while a splat adds to it (PageMarks::locks).
+    std::vector<uint8_t> page_locks_;
     // fold(): level 0 of every pyramid, RGB irradiance per texel; empty when not folded.
     ZeroedArray<float> folded_;
     // Per folded texel: 1 where a coarser level's taps left the chart or crossed a seam, so

@@ -1,5 +1,6 @@
 #include "maps/splat.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cassert>
@@ -51,8 +52,10 @@ double weight_sum(const Scratch& s) {
 
 // Adds total * weight / sum(weights) quanta to each texel. Rounding every share would lose or
 // gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
-// weight: the texels receive exactly `total`, whatever the kernel.
-int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
+// weight: the texels receive exactly `total`, whatever the kernel. `add(texel, channel, v)`
+// does each addition.
+template <class Add>
+int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add add) {
     double sum = 0;
     size_t best = 0;
     for (size_t k = 0; k < s.weight.size(); ++k) {
@@ -63,28 +66,55 @@ int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const P
     double f[3];
     int64_t acc[3] = {0, 0, 0};
     for (int c = 0; c < 3; ++c) f[c] = double(total[c]) / sum;
-    size_t last_page = SIZE_MAX;
     for (size_t k = 0; k < s.weight.size(); ++k) {
         int64_t* t = texels[s.index[k]].rgb;
-        if (marks) {
-            size_t page = marks->page_of(&texels[s.index[k]]);
-            if (page != last_page) {
-                std::atomic_ref<uint8_t> f(marks->flags[page]);
-                if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
-                last_page = page;
-            }
-        }
         double w = s.weight[k];
         for (int c = 0; c < 3; ++c) {
             int64_t v = round_to_int(f[c] * w);
-            if (v != 0) atomic_add(t[c], v);
+            if (v != 0) add(t[c], v);
             acc[c] += v;
         }
     }
-    // The residual goes to a texel already written above (its page is marked).
     for (int c = 0; c < 3; ++c)
-        if (total[c] != acc[c]) atomic_add(texels[s.index[best]].rgb[c], total[c] - acc[c]);
+        if (total[c] != acc[c]) add(texels[s.index[best]].rgb[c], total[c] - acc[c]);
     return int(s.weight.size());
+}
+
+void mark_page(const PageMarks& marks, size_t page) {
+    std::atomic_ref<uint8_t> f(marks.flags[page]);
+    if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
+}
+
+// Deposits `total` over the texels of s (add_shares), marking the pages written. With page
+// locks (PageMarks), the pages are locked in increasing order and the adds are plain.
+int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
+    if (marks && marks->locks) {
+        thread_local std::vector<size_t> pages;
+        pages.clear();
+        for (size_t index : s.index) {
+            size_t page = marks->page_of(&texels[index]);
+            if (pages.empty() || pages.back() != page) pages.push_back(page);
+        }
+        // Rows come in order, but mirror images and seams add texels out of it.
+        if (!std::is_sorted(pages.begin(), pages.end())) std::sort(pages.begin(), pages.end());
+        pages.erase(std::unique(pages.begin(), pages.end()), pages.end());
+        for (size_t page : pages) {
+            lock_page(marks->locks, page);
+            mark_page(*marks, page);
+        }
+        int n = add_shares(texels, s, total, [](int64_t& t, int64_t v) { t += v; });
+        for (size_t page : pages) unlock_page(marks->locks, page);
+        return n;
+    }
+    if (marks) {
+        size_t last_page = SIZE_MAX;
+        for (size_t index : s.index) {
+            size_t page = marks->page_of(&texels[index]);
+            if (page != last_page) mark_page(*marks, page);
+            last_page = page;
+        }
+    }
+    return add_shares(texels, s, total, [](int64_t& t, int64_t v) { atomic_add(t, v); });
 }
 
 struct Inverse2 {

@@ -26,6 +26,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <span>
 
@@ -119,15 +120,39 @@ constexpr double kLevelSigma = 4.0;
 // Which 4 KiB pages of a texel array were written: page k of the bytes from `base` is marked
 // in flags[k] (relaxed stores). Readers then skip the pages never written, which are zero,
 // without touching them (on some systems a read maps a fresh page).
+//
+// With `locks` (a byte per page, zero when free), a splat takes the locks of the pages its
+// texels start in, in increasing order, and adds to them with plain adds; without, each
+// channel of each texel is an atomic add. A splat writes a few hundred texels over a few
+// dozen pages, so the locks cost a few dozen atomic operations where the adds cost three per
+// texel (27% of a one-thread light pass). Integer sums do not depend on the order of the
+// adds, so the maps stay bit-for-bit the same at any thread count. Every writer of a texel
+// array must then take the locks (IlluminationMaps does).
 struct PageMarks {
     const TexelPower* base = nullptr;
     uint8_t* flags = nullptr;
+    uint8_t* locks = nullptr;
     static constexpr int kShift = 12;
     size_t page_of(const TexelPower* t) const {
         return size_t(reinterpret_cast<const char*>(t) - reinterpret_cast<const char*>(base)) >>
                kShift;
     }
 };
+// The page locks of PageMarks: taken with an atomic exchange, spinning while another thread
+// holds them (they are held for one splat's adds to a page).
+inline void lock_page(uint8_t* locks, size_t page) {
+    std::atomic_ref<uint8_t> l(locks[page]);
+    while (l.exchange(1, std::memory_order_acquire))
+        while (l.load(std::memory_order_relaxed)) {
+#if defined(__x86_64__) || defined(__i386__)
+            __builtin_ia32_pause();
+#endif
+        }
+}
+inline void unlock_page(uint8_t* locks, size_t page) {
+    std::atomic_ref<uint8_t>(locks[page]).store(0, std::memory_order_release);
+}
+
 int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
                double quanta_per_watt, const Splat& splat, SplatKernel kernel, int level = -1,
                unsigned* used = nullptr, const PageMarks* marks = nullptr);
