@@ -30,6 +30,9 @@ TEST(TimeBudget, RoundsOfMorePencilsFillTheBudgetAndKeepTheLastCompleteRound) {
     s.threads = 2;
     s.bounces = 1;
     s.time_limit = 1.5;
+    // Anti-aliasing, run last against the deadline, may be cut short on a loaded machine (a
+    // warning, not an incomplete render): the kept image would then not be the untimed one.
+    s.anti_aliasing = false;
     std::mutex m;
     std::set<std::string> phases;
     RenderResult timed = render(scene, s, [&](const char* phase, double) {
