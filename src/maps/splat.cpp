@@ -52,8 +52,8 @@ double weight_sum(const Scratch& s) {
 
 // Adds total * weight / sum(weights) quanta to each texel. Rounding every share would lose or
 // gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
-// weight: the texels receive exactly `total`, whatever the kernel. `add(texel, channel, v)`
-// does each addition.
+// weight: the texels receive exactly `total`, whatever the kernel. `add(t, v)` does each
+// addition.
 template <class Add>
 int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add add) {
     double sum = 0;
@@ -671,26 +671,31 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     double pm = 0.5 * (pxx + pyy);
     double smax = std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
     double reach = 1 + kDiscCut * smax;  // the support, in normalised radius
+    const double reach2 = reach * reach;
     const double centre = disc_coverage(0, 1 / std::sqrt(std::max(pm, 1e-18)));
-    auto weight = [&](double dx, double dy) {
-        double yx = i00 * dx + i01 * dy, yy = i10 * dx + i11 * dy;
+    const double rim_norm = 1 / (2 * std::sqrt(2 * kPi));
+    // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
+    auto weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;
-        if (r2 >= reach * reach) return 0.0;
+        if (r2 >= reach2) return 0.0;
         double s2 = r2 > 1e-18 ? (pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy) / r2 : pm;
         double sg = std::sqrt(std::max(s2, 1e-18));
         double r = std::sqrt(r2);
         if (r > 1 + kDiscCut * sg) return 0.0;
+        double inv = 1 / sg;
         // Each direction's profile scaled to one common centre value, so that a Gaussian
         // wider along one axis than another does not give the kernel a ridge at its centre.
-        double w = disc_coverage(r / sg, 1 / sg) * (centre / disc_coverage(0, 1 / sg));
+        double w = disc_coverage(r * inv, inv) * (centre / disc_coverage_centre(inv));
         // The rim's curvature term: the isotropic profile holds phi(x) s / 2 of it, the true
         // one phi(x) s_t^2 / (2 s), s_t the spread along the rim (kernels near the ends of a
         // long ellipse, whose rim is sharply curved there, would be 5% off without it).
-        double st2 = std::max(0.0, 2 * pm - s2), x = (1 - r) / sg;
         // The term is first order in s: it fades out by s = 1/2, where the profile is no
         // longer a rim.
-        double fade = std::max(0.0, 1 - 2 * sg);
-        w += fade * std::exp(-0.5 * x * x) * (s2 - st2) / (2 * sg * std::sqrt(2 * kPi));
+        double fade = 1 - 2 * sg;
+        if (fade > 0) {
+            double st2 = std::max(0.0, 2 * pm - s2), x = (1 - r) * inv;
+            w += fade * std::exp(-0.5 * x * x) * (s2 - st2) * inv * rim_norm;
+        }
         return std::max(w, 0.0);
     };
     GridRect rect = m.chart_rect(c.chart);
@@ -726,9 +731,14 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
             size_t row = size_t(rect.y0 + j) * stride;
             int a0 = i0, a1 = i1;
             if (clip.count && !clip.row(j + 0.5, a0, a1)) continue;
-            for (int i = a0; i <= a1; ++i) {
-                Vec2 q = mir.apply({i + 0.5, j + 0.5});
-                double w = weight(q.x - c.x, q.y - c.y);
+            // Along the row, M(q) - c moves by a constant step, and so does its image under
+            // E^-1 (y = E^-1 (M(q) - c)).
+            Vec2 q0 = mir.apply({a0 + 0.5, j + 0.5});
+            double dx = q0.x - c.x, dy = q0.y - c.y;
+            double yx = i00 * dx + i01 * dy, yy = i10 * dx + i11 * dy;
+            const double sx = i00 * mir.l00 + i01 * mir.l10, sy = i10 * mir.l00 + i11 * mir.l10;
+            for (int i = a0; i <= a1; ++i, yx += sx, yy += sy) {
+                double w = weight(yx, yy);
                 if (!(w > 0)) continue;
                 int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
                 size_t idx = row + size_t(rect.x0 + col);
@@ -1018,6 +1028,16 @@ const EdgeTable& edge_table() {
 }
 
 }  // namespace
+
+double disc_coverage_centre(double a) {
+    if (a >= kDiscTableRadius) return a >= kEdgeReach ? 1.0 : disc_coverage(0, a);
+    const DiscTable& t = disc_table();
+    double fa = a / kDiscStep;
+    int ia = std::min(int(fa), t.rows - 2);
+    double wa = fa - ia;
+    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
+    return (1 - wa) * row0[0] + wa * row0[t.cols];
+}
 
 double disc_coverage(double r, double a) {
     if (a >= kDiscTableRadius) {

@@ -77,12 +77,15 @@ struct Splat {
 // Q1(r, a)). Tabulated for a < kDiscTableRadius, the curvature-corrected edge
 // Phi(a - r) - phi(a - r) / (2 a) beyond. Accurate to about 1e-3 (splat_test measures it).
 double disc_coverage(double r, double a);
+// disc_coverage(0, a), the same value by a shorter path (one column of the table).
+double disc_coverage_centre(double a);
 constexpr double kDiscTableRadius = 12;
 // The same by direct quadrature (slow; for the tests and the table).
 double disc_coverage_exact(double r, double a);
 
-// Accumulated power of a texel in fixed point: order-independent under concurrent atomic
-// adds, so maps are identical at any thread count (STYLE.md rule 10).
+// Accumulated power of a texel in fixed point: order-independent under concurrent adds (atomic,
+// or plain under a page lock, PageMarks), so maps are identical at any thread count (STYLE.md
+// rule 10).
 struct TexelPower {
     int64_t rgb[3] = {0, 0, 0};
 };

@@ -378,6 +378,9 @@ TEST(SplatDisc, CoverageMatchesQuadrature) {
     // A wide disc's rim is the error function, half covered on the rim.
     EXPECT_NEAR(disc_coverage(40, 40), 0.5, 0.01);
     EXPECT_NEAR(disc_coverage(0, 40), 1.0, 1e-9);
+    // The centre's shorter path gives the general one's value, in the table and beyond it.
+    for (double a = 0.01; a < 30; a += 0.0173)
+        EXPECT_EQ(disc_coverage_centre(a), disc_coverage(0, a));
 }
 
 // One disc kernel on a quad's map against the numerical convolution of the uniform ellipse
