@@ -1748,6 +1748,8 @@ Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
         ++taps.count;
         sum += w;
     }
+    // A whole stencil's weights sum to 1 already (to rounding); a partial one renormalises.
+    if (taps.count == 4) return taps;
     if (sum > 0) {
         for (int k = 0; k < taps.count; ++k) taps.weight[size_t(k)] /= sum;
         return taps;
