@@ -618,6 +618,64 @@ const DiscTable& disc_table() {
     return table;
 }
 
+// Phi(x) and phi(x) on [-kEdgeReach, kEdgeReach] at spacing 1 / kEdgeSteps, for the wide
+// discs' edge profile: interpolated linearly they are within 1e-5 of erfc and exp, which took
+// 30% of a light pass with many sharp-rimmed caustic discs.
+constexpr int kEdgeSteps = 64;
+constexpr double kEdgeReach = 8;
+struct EdgeTable {
+    std::vector<double> cdf, pdf;
+};
+const EdgeTable& edge_table() {
+    static const EdgeTable table = [] {
+        EdgeTable t;
+        int n = int(2 * kEdgeReach * kEdgeSteps) + 1;
+        for (int i = 0; i < n; ++i) {
+            double x = -kEdgeReach + double(i) / kEdgeSteps;
+            t.cdf.push_back(0.5 * std::erfc(-x / std::sqrt(2.0)));
+            t.pdf.push_back(std::exp(-0.5 * x * x) / std::sqrt(2 * kPi));
+        }
+        return t;
+    }();
+    return table;
+}
+
+// disc_coverage's lookups on its tables, fetched once per kernel rather than per texel.
+inline double coverage(const DiscTable& t, const EdgeTable& e, double r, double a) {
+    if (a >= kDiscTableRadius) {
+        // Phi(x) - phi(x) / (2 a), x = a - r.
+        double x = a - r;
+        if (x <= -kEdgeReach) return 0;
+        if (x >= kEdgeReach) return 1;
+        double f = (x + kEdgeReach) * kEdgeSteps;
+        size_t i = std::min(size_t(f), e.cdf.size() - 2);
+        double w = f - double(i);
+        double cdf = e.cdf[i] + w * (e.cdf[i + 1] - e.cdf[i]);
+        double pdf = e.pdf[i] + w * (e.pdf[i + 1] - e.pdf[i]);
+        return cdf - pdf / (2 * a);
+    }
+    double fa = a / kDiscStep, fr = r / kDiscStep;
+    int ia = std::min(int(fa), t.rows - 2), ir = int(fr);
+    if (ir >= t.cols - 1) return 0;
+    double wa = fa - ia, wr = fr - ir;
+    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
+    const double* row1 = row0 + t.cols;
+    return (1 - wa) * ((1 - wr) * row0[ir] + wr * row0[ir + 1]) +
+           wa * ((1 - wr) * row1[ir] + wr * row1[ir + 1]);
+}
+
+// coverage(t, e, 0, a) by one column of the table; beyond it the centre lies past the edge
+// profile's reach, where coverage is 1.
+static_assert(kDiscTableRadius >= kEdgeReach);
+inline double centre_coverage(const DiscTable& t, double a) {
+    if (a >= kDiscTableRadius) return 1.0;
+    double fa = a / kDiscStep;
+    int ia = std::min(int(fa), t.rows - 2);
+    double wa = fa - ia;
+    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
+    return (1 - wa) * row0[0] + wa * row0[t.cols];
+}
+
 // The disc in texel units on one level: E maps the unit disc onto it, centred at (cx, cy).
 struct DiscTexels {
     double e00 = 0, e01 = 0, e10 = 0, e11 = 0;  // columns: da and db in texels
@@ -672,8 +730,10 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     double smax = std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
     double reach = 1 + kDiscCut * smax;  // the support, in normalised radius
     const double reach2 = reach * reach;
-    const double centre = disc_coverage(0, 1 / std::sqrt(std::max(pm, 1e-18)));
     const double rim_norm = 1 / (2 * std::sqrt(2 * kPi));
+    const DiscTable& table = disc_table();
+    const EdgeTable& edge = edge_table();
+    const double centre = coverage(table, edge, 0, 1 / std::sqrt(std::max(pm, 1e-18)));
     // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
     auto weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;
@@ -685,7 +745,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         double inv = 1 / sg;
         // Each direction's profile scaled to one common centre value, so that a Gaussian
         // wider along one axis than another does not give the kernel a ridge at its centre.
-        double w = disc_coverage(r * inv, inv) * (centre / disc_coverage_centre(inv));
+        double w = coverage(table, edge, r * inv, inv) * (centre / centre_coverage(table, inv));
         // The rim's curvature term: the isotropic profile holds phi(x) s / 2 of it, the true
         // one phi(x) s_t^2 / (2 s), s_t the spread along the rim (kernels near the ends of a
         // long ellipse, whose rim is sharply curved there, would be 5% off without it).
@@ -1003,66 +1063,9 @@ double disc_coverage_exact(double r, double a) {
     return sum * (kPi / n) / std::sqrt(2 * kPi);
 }
 
-namespace {
+double disc_coverage_centre(double a) { return centre_coverage(disc_table(), a); }
 
-// Phi(x) and phi(x) on [-kEdgeReach, kEdgeReach] at spacing 1 / kEdgeSteps, for the wide
-// discs' edge profile: interpolated linearly they are within 1e-5 of erfc and exp, which took
-// 30% of a light pass with many sharp-rimmed caustic discs.
-constexpr int kEdgeSteps = 64;
-constexpr double kEdgeReach = 8;
-struct EdgeTable {
-    std::vector<double> cdf, pdf;
-};
-const EdgeTable& edge_table() {
-    static const EdgeTable table = [] {
-        EdgeTable t;
-        int n = int(2 * kEdgeReach * kEdgeSteps) + 1;
-        for (int i = 0; i < n; ++i) {
-            double x = -kEdgeReach + double(i) / kEdgeSteps;
-            t.cdf.push_back(0.5 * std::erfc(-x / std::sqrt(2.0)));
-            t.pdf.push_back(std::exp(-0.5 * x * x) / std::sqrt(2 * kPi));
-        }
-        return t;
-    }();
-    return table;
-}
-
-}  // namespace
-
-double disc_coverage_centre(double a) {
-    if (a >= kDiscTableRadius) return a >= kEdgeReach ? 1.0 : disc_coverage(0, a);
-    const DiscTable& t = disc_table();
-    double fa = a / kDiscStep;
-    int ia = std::min(int(fa), t.rows - 2);
-    double wa = fa - ia;
-    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
-    return (1 - wa) * row0[0] + wa * row0[t.cols];
-}
-
-double disc_coverage(double r, double a) {
-    if (a >= kDiscTableRadius) {
-        // Phi(x) - phi(x) / (2 a), x = a - r.
-        double x = a - r;
-        if (x <= -kEdgeReach) return 0;
-        if (x >= kEdgeReach) return 1;
-        const EdgeTable& t = edge_table();
-        double f = (x + kEdgeReach) * kEdgeSteps;
-        size_t i = std::min(size_t(f), t.cdf.size() - 2);
-        double w = f - double(i);
-        double cdf = t.cdf[i] + w * (t.cdf[i + 1] - t.cdf[i]);
-        double pdf = t.pdf[i] + w * (t.pdf[i + 1] - t.pdf[i]);
-        return cdf - pdf / (2 * a);
-    }
-    const DiscTable& t = disc_table();
-    double fa = a / kDiscStep, fr = r / kDiscStep;
-    int ia = std::min(int(fa), t.rows - 2), ir = int(fr);
-    if (ir >= t.cols - 1) return 0;
-    double wa = fa - ia, wr = fr - ir;
-    const double* row0 = &t.f[size_t(ia) * size_t(t.cols)];
-    const double* row1 = row0 + t.cols;
-    return (1 - wa) * ((1 - wr) * row0[ir] + wr * row0[ir + 1]) +
-           wa * ((1 - wr) * row1[ir] + wr * row1[ir + 1]);
-}
+double disc_coverage(double r, double a) { return coverage(disc_table(), edge_table(), r, a); }
 
 double major_sigma(const KernelShape& k) {
     double m = 0.5 * (k.sxx + k.syy), d = 0.5 * (k.sxx - k.syy);
