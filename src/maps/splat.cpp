@@ -664,6 +664,16 @@ inline double coverage(const DiscTable& t, const EdgeTable& e, double r, double 
            wa * ((1 - wr) * row1[ir] + wr * row1[ir + 1]);
 }
 
+// phi(x), the standard normal density, from the edge table (within 1e-5 of exp); 0 past its
+// reach, where phi is under 1e-14.
+inline double normal_pdf(const EdgeTable& e, double x) {
+    if (!(std::abs(x) < kEdgeReach)) return 0;
+    double f = (x + kEdgeReach) * kEdgeSteps;
+    size_t i = std::min(size_t(f), e.pdf.size() - 2);
+    double w = f - double(i);
+    return e.pdf[i] + w * (e.pdf[i + 1] - e.pdf[i]);
+}
+
 // coverage(t, e, 0, a) by one column of the table; beyond it the centre lies past the edge
 // profile's reach, where coverage is 1.
 static_assert(kDiscTableRadius >= kEdgeReach);
@@ -730,7 +740,6 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     double smax = std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
     double reach = 1 + kDiscCut * smax;  // the support, in normalised radius
     const double reach2 = reach * reach;
-    const double rim_norm = 1 / (2 * std::sqrt(2 * kPi));
     const DiscTable& table = disc_table();
     const EdgeTable& edge = edge_table();
     const double centre = coverage(table, edge, 0, 1 / std::sqrt(std::max(pm, 1e-18)));
@@ -754,7 +763,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         double fade = 1 - 2 * sg;
         if (fade > 0) {
             double st2 = std::max(0.0, 2 * pm - s2), x = (1 - r) * inv;
-            w += fade * std::exp(-0.5 * x * x) * (s2 - st2) * inv * rim_norm;
+            w += fade * normal_pdf(edge, x) * (s2 - st2) * (0.5 * inv);
         }
         return std::max(w, 0.0);
     };
