@@ -80,41 +80,28 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add
     return int(s.weight.size());
 }
 
-void mark_page(const PageMarks& marks, size_t page) {
-    std::atomic_ref<uint8_t> f(marks.flags[page]);
-    if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
-}
-
-// Deposits `total` over the texels of s (add_shares), marking the pages written. With page
-// locks (PageMarks), the pages are locked in increasing order and the adds are plain.
+// Deposits `total` over the texels of s (add_shares). With PageMarks, the pages are locked in
+// increasing order and marked written, and the adds are plain; without, they are atomic.
 int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
-    if (marks && marks->locks) {
-        thread_local std::vector<size_t> pages;
-        pages.clear();
-        for (size_t index : s.index) {
-            size_t page = marks->page_of(&texels[index]);
-            if (pages.empty() || pages.back() != page) pages.push_back(page);
-        }
-        // Rows come in order, but mirror images and seams add texels out of it.
-        if (!std::is_sorted(pages.begin(), pages.end())) std::sort(pages.begin(), pages.end());
-        pages.erase(std::unique(pages.begin(), pages.end()), pages.end());
-        for (size_t page : pages) {
-            lock_page(marks->locks, page);
-            mark_page(*marks, page);
-        }
-        int n = add_shares(texels, s, total, [](int64_t& t, int64_t v) { t += v; });
-        for (size_t page : pages) unlock_page(marks->locks, page);
-        return n;
+    if (!marks)
+        return add_shares(texels, s, total, [](int64_t& t, int64_t v) { atomic_add(t, v); });
+    assert(marks->locks && marks->flags);
+    thread_local std::vector<size_t> pages;
+    pages.clear();
+    for (size_t index : s.index) {
+        size_t page = marks->page_of(&texels[index]);
+        if (pages.empty() || pages.back() != page) pages.push_back(page);
     }
-    if (marks) {
-        size_t last_page = SIZE_MAX;
-        for (size_t index : s.index) {
-            size_t page = marks->page_of(&texels[index]);
-            if (page != last_page) mark_page(*marks, page);
-            last_page = page;
-        }
+    // Rows come in order, but mirror images and seams add texels out of it.
+    if (!std::is_sorted(pages.begin(), pages.end())) std::sort(pages.begin(), pages.end());
+    pages.erase(std::unique(pages.begin(), pages.end()), pages.end());
+    for (size_t page : pages) {
+        lock_page(marks->locks, page);
+        marks->flags[page] = 1;  // under the page's lock
     }
-    return add_shares(texels, s, total, [](int64_t& t, int64_t v) { atomic_add(t, v); });
+    int n = add_shares(texels, s, total, [](int64_t& t, int64_t v) { t += v; });
+    for (size_t page : pages) unlock_page(marks->locks, page);
+    return n;
 }
 
 struct Inverse2 {
@@ -640,6 +627,19 @@ const EdgeTable& edge_table() {
     return table;
 }
 
+// Linear interpolation on the edge table at x in (-kEdgeReach, kEdgeReach): the entry below
+// and the weight of the one above.
+struct EdgeTap {
+    size_t i;
+    double w;
+    double of(const std::vector<double>& v) const { return v[i] + w * (v[i + 1] - v[i]); }
+};
+inline EdgeTap edge_tap(const EdgeTable& e, double x) {
+    double f = (x + kEdgeReach) * kEdgeSteps;
+    size_t i = std::min(size_t(f), e.pdf.size() - 2);
+    return {i, f - double(i)};
+}
+
 // disc_coverage's lookups on its tables, fetched once per kernel rather than per texel.
 inline double coverage(const DiscTable& t, const EdgeTable& e, double r, double a) {
     if (a >= kDiscTableRadius) {
@@ -647,12 +647,8 @@ inline double coverage(const DiscTable& t, const EdgeTable& e, double r, double 
         double x = a - r;
         if (x <= -kEdgeReach) return 0;
         if (x >= kEdgeReach) return 1;
-        double f = (x + kEdgeReach) * kEdgeSteps;
-        size_t i = std::min(size_t(f), e.cdf.size() - 2);
-        double w = f - double(i);
-        double cdf = e.cdf[i] + w * (e.cdf[i + 1] - e.cdf[i]);
-        double pdf = e.pdf[i] + w * (e.pdf[i + 1] - e.pdf[i]);
-        return cdf - pdf / (2 * a);
+        EdgeTap tap = edge_tap(e, x);
+        return tap.of(e.cdf) - tap.of(e.pdf) / (2 * a);
     }
     double fa = a / kDiscStep, fr = r / kDiscStep;
     int ia = std::min(int(fa), t.rows - 2), ir = int(fr);
@@ -667,11 +663,7 @@ inline double coverage(const DiscTable& t, const EdgeTable& e, double r, double 
 // phi(x), the standard normal density, from the edge table (within 1e-5 of exp); 0 past its
 // reach, where phi is under 1e-14.
 inline double normal_pdf(const EdgeTable& e, double x) {
-    if (!(std::abs(x) < kEdgeReach)) return 0;
-    double f = (x + kEdgeReach) * kEdgeSteps;
-    size_t i = std::min(size_t(f), e.pdf.size() - 2);
-    double w = f - double(i);
-    return e.pdf[i] + w * (e.pdf[i + 1] - e.pdf[i]);
+    return std::abs(x) < kEdgeReach ? edge_tap(e, x).of(e.pdf) : 0.0;
 }
 
 // coverage(t, e, 0, a) by one column of the table; beyond it the centre lies past the edge
@@ -742,7 +734,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     const double reach2 = reach * reach;
     const DiscTable& table = disc_table();
     const EdgeTable& edge = edge_table();
-    const double centre = coverage(table, edge, 0, 1 / std::sqrt(std::max(pm, 1e-18)));
+    const double centre = centre_coverage(table, 1 / std::sqrt(std::max(pm, 1e-18)));
     // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
     auto weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;

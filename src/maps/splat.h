@@ -124,13 +124,13 @@ constexpr double kLevelSigma = 4.0;
 // in flags[k] (relaxed stores). Readers then skip the pages never written, which are zero,
 // without touching them (on some systems a read maps a fresh page).
 //
-// With `locks` (a byte per page, zero when free), a splat takes the locks of the pages its
-// texels start in, in increasing order, and adds to them with plain adds; without, each
-// channel of each texel is an atomic add. A splat writes a few hundred texels over a few
-// dozen pages, so the locks cost a few dozen atomic operations where the adds cost three per
-// texel (27% of a one-thread light pass). Integer sums do not depend on the order of the
-// adds, so the maps stay bit-for-bit the same at any thread count. Every writer of a texel
-// array must then take the locks (IlluminationMaps does).
+// `locks` holds a byte per page, zero when free: a splat takes the locks of the pages its
+// texels start in, in increasing order, and adds to them with plain adds. A splat without
+// PageMarks (a lone texel array, as in the tests) makes an atomic add per texel channel. A splat
+// writes a few hundred texels over a few dozen pages, so the locks cost a few dozen atomic
+// operations where the adds cost three per texel (27% of a one-thread light pass). Integer sums do
+// not depend on the order of the adds, so the maps stay bit-for-bit the same at any thread count.
+// Every writer of a texel array must then take the locks (IlluminationMaps does).
 struct PageMarks {
     const TexelPower* base = nullptr;
     uint8_t* flags = nullptr;
