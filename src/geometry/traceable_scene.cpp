@@ -213,19 +213,21 @@ TraceableScene::~TraceableScene() = default;
 
 namespace {
 
-RTCRay to_embree(const Ray& r) {
-    RTCRay e{};
+// Written in place, field by field: a ray built apart and copied in whole would be read back
+// in 16-byte pieces from its separate 4-byte stores, which the processor cannot forward.
+void to_embree(const Ray& r, RTCRay& e) {
     e.org_x = float(r.origin.x);
     e.org_y = float(r.origin.y);
     e.org_z = float(r.origin.z);
+    e.tnear = 0.0f;
     e.dir_x = float(r.direction.x);
     e.dir_y = float(r.direction.y);
     e.dir_z = float(r.direction.z);
-    e.tnear = 0.0f;
+    e.time = 0.0f;
     e.tfar = std::isfinite(r.tmax) ? float(r.tmax) : INFINITY;
     e.mask = 0xFFFFFFFFu;
+    e.id = 0;
     e.flags = 0;
-    return e;
 }
 
 }  // namespace
@@ -236,8 +238,8 @@ Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
     ctx.query = q;
-    RTCRayHit rh{};
-    rh.ray = to_embree(ray);
+    RTCRayHit rh;
+    to_embree(ray, rh.ray);
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(accel_->scene, &ctx.embree, &rh);
@@ -283,7 +285,8 @@ bool TraceableScene::occluded(const Ray& ray, RayQuery q) const {
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
     ctx.query = q;
-    RTCRay r = to_embree(ray);
+    RTCRay r;
+    to_embree(ray, r);
     rtcOccluded1(accel_->scene, &ctx.embree, &r);
     return r.tfar < 0;
 }
@@ -296,12 +299,13 @@ size_t TraceableScene::cast_raw(const RayLog& log) const {
         ctx.ray = &e.ray;
         ctx.query = e.query;
         if (e.any_hit) {
-            RTCRay r = to_embree(e.ray);
+            RTCRay r;
+            to_embree(e.ray, r);
             rtcOccluded1(accel_->scene, &ctx.embree, &r);
             hits += r.tfar < 0;
         } else {
-            RTCRayHit rh{};
-            rh.ray = to_embree(e.ray);
+            RTCRayHit rh;
+            to_embree(e.ray, rh.ray);
             rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
             rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
             rtcIntersect1(accel_->scene, &ctx.embree, &rh);

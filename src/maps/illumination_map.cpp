@@ -428,9 +428,10 @@ Vec3 IlluminationMaps::irradiance(MapPoint& at) const {
         int f = fold_level_[size_t(py - layout_->maps.data())];
         if (f < 0) return Vec3(0.0);  // nothing was deposited on any level
         if (at.level != f) {
-            at.taps = f == 0 ? bilinear_taps(fine, at.c)
-                             : bilinear_taps(py->levels[size_t(f)],
-                                             to_level(fine, py->levels[size_t(f)], at.c));
+            const SurfaceMap& m = py->levels[size_t(f)];
+            MapCoord c = f == 0 ? at.c : to_level(fine, m, at.c);
+            // Written in place: a whole Taps copied in would stall on its own pieces.
+            if (!interior_taps(m, c, at.taps)) at.taps = bilinear_taps_general(m, c);
             at.level = f;
         }
         const Taps& taps = at.taps;

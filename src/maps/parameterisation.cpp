@@ -1639,18 +1639,6 @@ std::vector<SurfacePoint> chart_surface_points(const SurfaceMap& m, const Surfac
     return out;
 }
 
-MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c) {
-    if (c.chart < 0) return c;
-    if (from.kind == MapKind::Planar) {
-        const PlanarChart &a = from.charts[size_t(c.chart)], &b = to.charts[size_t(c.chart)];
-        Vec3 d = a.origin - b.origin;  // the charts share their axes s, t
-        return {c.chart, (c.x * a.hu + dot(d, a.s)) / b.hu, (c.y * a.hv + dot(d, a.t)) / b.hv};
-    }
-    // Discs, bands and cube faces: the grids span the same domain.
-    GridRect ra = from.chart_rect(c.chart), rb = to.chart_rect(c.chart);
-    return {c.chart, c.x * rb.w / ra.w, c.y * rb.h / ra.h};
-}
-
 TangentFrame tangent_frame(const SurfaceMap& m, Vec3 p, MapCoord c) {
     TangentFrame f;
     switch (m.kind) {
@@ -1730,7 +1718,7 @@ bool resolve_texel(const SurfaceMap& m, int chart, int i, int j, size_t* index) 
     return false;
 }
 
-Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
+Taps bilinear_taps_general(const SurfaceMap& m, MapCoord c) {
     Taps taps;
     if (c.chart < 0) return taps;
     double fx = c.x - 0.5, fy = c.y - 0.5;

@@ -25,6 +25,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -215,7 +216,17 @@ std::vector<SurfacePoint> chart_surface_points(const SurfaceMap& map, const Surf
 // The same surface point on another grid of the same surface (a coarser level of a map
 // pyramid, illumination_map.h): both maps planned from the same Surface, so charts and faces
 // correspond one to one and only the texel scale (and a mesh chart's gutter) differs.
-MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c);
+inline MapCoord to_level(const SurfaceMap& from, const SurfaceMap& to, MapCoord c) {
+    if (c.chart < 0) return c;
+    if (from.kind == MapKind::Planar) {
+        const PlanarChart &a = from.charts[size_t(c.chart)], &b = to.charts[size_t(c.chart)];
+        Vec3 d = a.origin - b.origin;  // the charts share their axes s, t
+        return {c.chart, (c.x * a.hu + dot(d, a.s)) / b.hu, (c.y * a.hv + dot(d, a.t)) / b.hv};
+    }
+    // Discs, bands and cube faces: the grids span the same domain.
+    GridRect ra = from.chart_rect(c.chart), rb = to.chart_rect(c.chart);
+    return {c.chart, c.x * rb.w / ra.w, c.y * rb.h / ra.h};
+}
 
 // Orthonormal tangent axes at a point of the surface, and how many texels one world unit
 // spans along each (exact for planar charts and bands; for discs and spheres an isotropic
@@ -233,7 +244,60 @@ bool resolve_texel(const SurfaceMap& map, int chart, int i, int j, size_t* index
 
 // Bilinear taps at a map point over the texels on the surface, renormalised: the lookup's
 // basis and the deposit of a kernel smaller than a texel (ALGORITHM.md section 5).
-Taps bilinear_taps(const SurfaceMap& map, MapCoord c);
+// The common case, inline for the eye pass, whose every lookup takes it: all four taps inside
+// one grid (chart, disc, band or cube face), none of zero weight. Writes them to `out` and
+// returns true, or returns false and leaves `out` alone; bilinear_taps_general takes every
+// case and gives the same taps in this one.
+inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
+    if (c.chart < 0) return false;
+    double fx = c.x - 0.5, fy = c.y - 0.5;
+    const int i0 = int(std::floor(fx)), j0 = int(std::floor(fy));
+    fx -= i0;
+    fy -= j0;
+    if (!(fx > 0 && fy > 0)) return false;
+    size_t base = 0, row = 0;
+    switch (m.kind) {
+        case MapKind::Planar: {
+            const GridRect& r = m.charts[size_t(c.chart)].rect;
+            if (i0 < 0 || j0 < 0 || i0 + 1 >= r.w || j0 + 1 >= r.h) return false;
+            row = size_t(m.width);
+            base = size_t(r.y0 + j0) * row + size_t(r.x0 + i0);
+            if (!(m.area_rel[base] > 0 && m.area_rel[base + 1] > 0 && m.area_rel[base + row] > 0 &&
+                  m.area_rel[base + row + 1] > 0))
+                return false;
+            break;
+        }
+        case MapKind::Disc:
+        case MapKind::Band:
+            // A band's seam (i0 + 1 == width) wraps: the general path takes it.
+            if (i0 < 0 || j0 < 0 || i0 + 1 >= m.width || j0 + 1 >= m.height) return false;
+            row = size_t(m.width);
+            base = size_t(j0) * row + size_t(i0);
+            break;
+        case MapKind::Cube: {
+            const int r = m.resolution;
+            if (i0 < 0 || j0 < 0 || i0 + 1 >= r || j0 + 1 >= r) return false;
+            row = size_t(r);
+            base = (size_t(c.chart) * size_t(r) + size_t(j0)) * size_t(r) + size_t(i0);
+            break;
+        }
+    }
+    out.count = 4;
+    out.index[0] = base;
+    out.index[1] = base + 1;
+    out.index[2] = base + row;
+    out.index[3] = base + row + 1;
+    out.weight[0] = (1 - fx) * (1 - fy);
+    out.weight[1] = fx * (1 - fy);
+    out.weight[2] = (1 - fx) * fy;
+    out.weight[3] = fx * fy;
+    return true;
+}
+Taps bilinear_taps_general(const SurfaceMap& map, MapCoord c);
+inline Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
+    Taps taps;
+    return interior_taps(m, c, taps) ? taps : bilinear_taps_general(m, c);
+}
 
 // The shape-specific maps, exposed for tests.
 Vec2 square_to_disc(Vec2 square);  // [-1,1]^2 -> unit disc, Jacobian pi/4 everywhere
