@@ -413,7 +413,8 @@ MapPoint IlluminationMaps::locate(int surface, Vec3 p, int prim) const {
     const Pyramid* py = pyramid(surface);
     if (!py) return at;
     at.surface = surface;
-    at.c = to_map(py->levels[0], p, prim);
+    const SurfaceMap& m = py->levels[0];
+    at.c = m.kind == MapKind::Planar ? planar_to_map(m, p, prim) : to_map(m, p, prim);
     at.layout = layout_.get();
     return at;
 }

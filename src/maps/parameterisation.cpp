@@ -1525,13 +1525,8 @@ double cube_solid_angle(double u0, double v0, double u1, double v1) {
 
 MapCoord to_map(const SurfaceMap& m, Vec3 p, int prim) {
     switch (m.kind) {
-        case MapKind::Planar: {
-            int chart = m.chart_of_prim(prim);
-            if (chart < 0) return {-1, 0, 0};
-            const PlanarChart& c = m.charts[size_t(chart)];
-            Vec3 d = p - c.origin;
-            return {chart, dot(d, c.s) / c.hu, dot(d, c.t) / c.hv};
-        }
+        case MapKind::Planar:
+            return planar_to_map(m, p, prim);
         case MapKind::Disc: {
             Vec3 d = p - m.center;
             Vec2 l{dot(d, m.frame.s) / m.radius, dot(d, m.frame.t) / m.radius};

@@ -196,6 +196,14 @@ void build_tables(std::span<SurfaceMap* const> levels, const Surface& surface);
 // World point -> map coordinates. For meshes `prim` selects the chart; points are projected
 // onto the surface first.
 MapCoord to_map(const SurfaceMap& map, Vec3 p, int prim);
+// to_map of a planar map (a polygon's chart, or a mesh's), inline for the eye pass's lookups.
+inline MapCoord planar_to_map(const SurfaceMap& m, Vec3 p, int prim) {
+    int chart = m.chart_of_prim(prim);
+    if (chart < 0) return {-1, 0, 0};
+    const PlanarChart& c = m.charts[size_t(chart)];
+    Vec3 d = p - c.origin;
+    return {chart, dot(d, c.s) / c.hu, dot(d, c.t) / c.hv};
+}
 
 // Map coordinates -> world point (inverse of to_map on the surface).
 Vec3 from_map(const SurfaceMap& map, MapCoord c);
@@ -251,7 +259,10 @@ bool resolve_texel(const SurfaceMap& map, int chart, int i, int j, size_t* index
 inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
     if (c.chart < 0) return false;
     double fx = c.x - 0.5, fy = c.y - 0.5;
-    const int i0 = int(std::floor(fx)), j0 = int(std::floor(fy));
+    // Both non-negative (and in int range), so truncation is the floor: one instruction, where
+    // std::floor without SSE4.1 is a dozen. The rest are off the grid, for the general path.
+    if (!(fx >= 0 && fy >= 0 && fx < 0x1p30 && fy < 0x1p30)) return false;
+    const int i0 = int(fx), j0 = int(fy);
     fx -= i0;
     fy -= j0;
     if (!(fx > 0 && fy > 0)) return false;
