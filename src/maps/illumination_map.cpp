@@ -551,6 +551,38 @@ std::vector<std::array<int, 2>> rows_of(const SurfaceMap& m) {
     return rows;
 }
 
+// Whether a coarse level's bilinear interpolant may bend inside the fine texel whose centre
+// is at (x, y) on it, a texel whose taps there leave the grid or touch a partly covered texel
+// (IlluminationMaps::fold); sx and sy are the coarse length of a fine texel. Inside the grid
+// the interpolant bends only by its second differences at the coarse texel centres, which a
+// fine bilinear lookup of the folded samples follows closely. Elsewhere:
+//  - across a cube seam the taps continue on the next face, whose grid is not this one's;
+//  - by a partly covered or missing texel (a polygon's slanted edge, a mesh chart's outline)
+//    the renormalised taps change with the effective areas;
+//  - past the straight edge of a grid of whole texels (a quad's, a disc's, a band's ends)
+//    the renormalised taps carry the edge texels' values outward unchanged: flat beyond the
+//    last texel centres, where the slope drops to zero. That bend is as large as the slope,
+//    so the fine texels whose lookups straddle it (those within a fine texel of that line,
+//    on its outer side) are flagged; beyond it the field is flat, and read as such.
+bool bends_near(const SurfaceMap& cm, GridRect r, int chart, double x, double y, double sx,
+                double sy) {
+    if (cm.kind == MapKind::Cube) return true;
+    if (cm.kind == MapKind::Planar) {
+        const int i0 = int(std::floor(x - 0.5)), j0 = int(std::floor(y - 0.5));
+        for (int k = 0; k < 4; ++k) {
+            int i = i0 + (k & 1), j = j0 + (k >> 1);
+            if (i < 0 || j < 0 || i >= r.w || j >= r.h) continue;
+            size_t index = cm.texel_index(chart, i, j);
+            if (!(cm.area_rel[index] > 0) || !cm.whole_texel(index)) return true;
+        }
+    }
+    const bool wraps = cm.kind == MapKind::Band;  // round the band: no edge in x
+    auto near_edge = [](double v, double n, double step) {
+        return std::abs(v - 0.5) < step || std::abs(v - (n - 0.5)) < step;
+    };
+    return (!wraps && near_edge(x, r.w, std::abs(sx))) || near_edge(y, r.h, std::abs(sy));
+}
+
 }  // namespace
 
 void IlluminationMaps::fold(const IlluminationMaps* support) {
@@ -691,6 +723,7 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
                     }
                 }
                 double sx = next.x - at.x;
+                double sy = to_level(m, cm, {c, 0.5, j + 1.5}).y - at.y;
                 for (int i = 0; i < rect.w; ++i) {
                     if (!on[size_t(i)]) continue;
                     double x = at.x + sx * i;
@@ -703,10 +736,11 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
                         for (int q = 0; q < 3; ++q) o[q] += (1 - fx) * a[q] + fx * a[3 + q];
                     } else {
                         // Taps off the chart or the face (renormalised, or across a seam), or
-                        // on partly covered texels. The coarse interpolant may bend inside
-                        // this texel, so lookups near it sum the levels instead (irradiance()).
-                        edge[first + size_t(i)] = 1;
+                        // on partly covered texels.
                         Taps t = bilinear_taps(cm, {c, x, at.y});
+                        // Where the coarse interpolant may bend inside this texel, lookups
+                        // near it sum the levels instead (irradiance()).
+                        if (bends_near(cm, crect, c, x, at.y, sx, sy)) edge[first + size_t(i)] = 1;
                         for (int k = 0; k < t.count; ++k) {
                             const float* a = lv.e.data() + 3 * t.index[size_t(k)];
                             for (int q = 0; q < 3; ++q) o[q] += t.weight[size_t(k)] * a[q];
