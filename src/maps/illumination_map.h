@@ -118,13 +118,13 @@ class IlluminationMaps {
     // Folds every pyramid for the eye pass: each texel of its finest written level (level 0,
     // unless only coarser kernels reached the surface) takes the sum of all levels'
     // irradiance at its centre, kept as three floats per texel. A lookup then costs one
-    // bilinear interpolation instead of one per level. The folded field differs
-    // from the direct sum of the levels only where a coarser level's interpolant bends inside
-    // a level-0 texel. Where that bend can reach 0.5% (across cube seams, by partly covered
-    // texels, and along the line through a grid's outermost texel centres, past which the
-    // interpolant runs flat to the edge),
-    // lookups still sum the levels (bends_near in the .cpp; illumination_map_test measures
-    // both). Splatting again drops the fold (clear() does); fold() again after.
+    // bilinear interpolation instead of one per level. The folded field differs from the
+    // direct sum of the levels only where a coarser level's interpolant bends inside a level-0
+    // texel. Where that bend can reach 0.5% (across cube seams, by partly covered texels, and
+    // along the line through a grid's outermost texel centres, past which the interpolant runs
+    // flat to the edge), lookups still sum the levels (bends_near in the .cpp;
+    // illumination_map_test measures both). Splatting again drops the fold (clear() does);
+    // fold() again after.
     //
     // With `support` (another set on the same layout, folded already), texels are folded only
     // next to the support's non-zero ones and read zero elsewhere: the ratio form's U is read
