@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <array>
 #include <cassert>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "core/parallel.h"
@@ -438,20 +440,18 @@ Vec3 IlluminationMaps::irradiance(MapPoint& at) const {
         const Taps& taps = at.taps;
         // Fewer than four taps (a point by a polygon's slanted edge, its other taps off the
         // surface) renormalise: that extrapolates the coarse levels' share, so sum them.
-        const uint8_t* edge = fold_edge_.data() + py->fold_offset;
-        folded = taps.count == 4;
-        for (int k = 0; k < taps.count; ++k) folded = folded && !edge[taps.index[size_t(k)]];
-        if (folded) {
+        if (taps.count == 4) {
             const float* base = folded_.data() + 3 * py->fold_offset;
             double r = 0, g = 0, b = 0;
-            for (int k = 0; k < taps.count; ++k) {
+            for (int k = 0; k < 4; ++k) {
                 const float* t = base + 3 * taps.index[size_t(k)];
                 double w = taps.weight[size_t(k)];
                 r += double(t[0]) * w;
                 g += double(t[1]) * w;
                 b += double(t[2]) * w;
             }
-            return {r, g, b};
+            // A tap by a bend of a coarser level holds NaN (fold()): then sum the levels.
+            if (!std::isnan(r)) return {r, g, b};
         }
     }
     Vec3 e(0.0);
@@ -593,8 +593,6 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
     // neither the time to clear them nor memory.
     ZeroedArray<float> folded;
     folded.assign_zero(3 * layout_->fold_texels);
-    ZeroedArray<uint8_t> edges;
-    edges.assign_zero(layout_->fold_texels);
     // Each texel of the finest level written takes its own irradiance plus, for every coarser
     // level, that level's bilinear lookup at the texel's centre: the sum a lookup would make
     // there. Coarser levels are first turned into irradiance (floats) once per texel; a level
@@ -646,26 +644,26 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
         }
         const SurfaceMap& m = p.levels[size_t(f)];
         float* out = folded.data() + 3 * p.fold_offset;
-        uint8_t* edge = edges.data() + p.fold_offset;
         std::vector<std::array<int, 2>> rows = rows_of(m);
         parallel_for(rows.size(), 0, [&](size_t r) {
             auto [c, j] = rows[r];
             GridRect rect = m.chart_rect(c);
             const size_t first = m.texel_index(c, 0, j);  // the row's texels are consecutive
             std::vector<uint8_t> on(size_t(rect.w));
+            std::vector<uint8_t> edge(size_t(rect.w), 0);  // by a coarser level's bend
             if (need) {
                 // The support's texels in rows j - 1 .. j + 1 that are non-zero or sum the levels
-                // (edges): a bilinear lookup where the support is non-zero has all its taps in
-                // their 3 x 3 neighbourhoods. Rows flagged all zero are not read.
+                // (NaN, which is not zero either): a bilinear lookup where the support is
+                // non-zero has all its taps in their 3 x 3 neighbourhoods. Rows flagged all zero
+                // are not read.
                 const float* sv = need->folded_.data() + 3 * p.fold_offset;
-                const uint8_t* se = need->fold_edge_.data() + p.fold_offset;
                 bool any = false;
                 for (int jj = std::max(0, j - 1); jj <= std::min(rect.h - 1, j + 1); ++jj) {
                     if (!need->fold_rows_[p.fold_row_offset + size_t(rect.y0 + jj)]) continue;
                     size_t base = m.texel_index(c, 0, jj);
                     for (int i = 0; i < rect.w; ++i) {
                         size_t t = base + size_t(i);
-                        if (se[t] || sv[3 * t] != 0 || sv[3 * t + 1] != 0 || sv[3 * t + 2] != 0) {
+                        if (sv[3 * t] != 0 || sv[3 * t + 1] != 0 || sv[3 * t + 2] != 0) {
                             for (int ii = std::max(0, i - 1); ii <= std::min(rect.w - 1, i + 1);
                                  ++ii)
                                 on[size_t(ii)] = 1;
@@ -740,7 +738,7 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
                         Taps t = bilinear_taps(cm, {c, x, at.y});
                         // Where the coarse interpolant may bend inside this texel, lookups
                         // near it sum the levels instead (irradiance()).
-                        if (bends_near(cm, crect, c, x, at.y, sx, sy)) edge[first + size_t(i)] = 1;
+                        if (bends_near(cm, crect, c, x, at.y, sx, sy)) edge[size_t(i)] = 1;
                         for (int k = 0; k < t.count; ++k) {
                             const float* a = lv.e.data() + 3 * t.index[size_t(k)];
                             for (int q = 0; q < 3; ++q) o[q] += t.weight[size_t(k)] * a[q];
@@ -748,14 +746,20 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
                     }
                 }
             }
-            // Zeros are not written, so the pages they would fill stay unmapped.
+            // Zeros are not written, so the pages they would fill stay unmapped. A texel by a bend
+            // takes NaN: a lookup with it among its taps sums the levels instead, so its own
+            // value would never be read.
             bool any = false;
-            for (size_t k = 0; k < row.size(); k += 3)
-                if (row[k] != 0 || row[k + 1] != 0 || row[k + 2] != 0) {
+            for (size_t k = 0; k < row.size(); k += 3) {
+                if (edge[k / 3]) {
+                    for (size_t q = 0; q < 3; ++q)
+                        out[3 * first + k + q] = std::numeric_limits<float>::quiet_NaN();
+                    any = true;
+                } else if (row[k] != 0 || row[k + 1] != 0 || row[k + 2] != 0) {
                     for (size_t q = 0; q < 3; ++q) out[3 * first + k + q] = float(row[k + q]);
                     any = true;
                 }
-            for (int i = 0; i < rect.w && !any; ++i) any = edge[first + size_t(i)] != 0;
+            }
             // Mesh charts packed side by side share storage rows.
             if (any)
                 std::atomic_ref<uint8_t>(fold_rows[p.fold_row_offset + size_t(rect.y0 + j)])
@@ -763,14 +767,12 @@ void IlluminationMaps::fold(const IlluminationMaps* support) {
         });
     }
     folded_ = std::move(folded);
-    fold_edge_ = std::move(edges);
     fold_level_ = std::move(fold_level);
     fold_rows_ = std::move(fold_rows);
 }
 
 void IlluminationMaps::unfold() {
     folded_.assign_zero(0);
-    fold_edge_.assign_zero(0);
     fold_level_.clear();
     fold_rows_.clear();
 }

@@ -132,7 +132,7 @@ class IlluminationMaps {
     // kept where no shadow is.
     void fold(const IlluminationMaps* support = nullptr);
     bool is_folded() const { return folded_.size() > 0; }
-    size_t folded_bytes() const { return folded_.size() * sizeof(float) + fold_edge_.size(); }
+    size_t folded_bytes() const { return folded_.size() * sizeof(float); }
 
     // Sum of the power deposited on a surface, or on all of them.
     Vec3 surface_power(int surface) const;
@@ -185,11 +185,10 @@ class IlluminationMaps {
     std::vector<uint8_t> written_pages_;
     // Per page of power_: its lock while a splat adds to it (PageMarks::locks).
     std::vector<uint8_t> page_locks_;
-    // fold(): level 0 of every pyramid, RGB irradiance per texel; empty when not folded.
+    // fold(): the fold level of every pyramid, RGB irradiance per texel; empty when not
+    // folded. NaN where a coarser level's interpolant may bend inside the texel (its taps left
+    // the chart or crossed a seam): lookups with such a tap sum the levels instead.
     ZeroedArray<float> folded_;
-    // Per folded texel: 1 where a coarser level's taps left the chart or crossed a seam, so
-    // that its interpolant may bend inside the texel; lookups touching one sum the levels.
-    ZeroedArray<uint8_t> fold_edge_;
     // Per pyramid: the level folded into (the finest one written), or -1 if none was.
     std::vector<int8_t> fold_level_;
     // Per level-0 storage row of every pyramid (the fold level's rows): whether the folded
