@@ -1386,6 +1386,22 @@ SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution,
     return m;
 }
 
+namespace {
+
+// PlanarChart::full of every chart, once its area_rel is known.
+void note_full_charts(SurfaceMap& m) {
+    for (int ci = 0; ci < int(m.charts.size()); ++ci) {
+        PlanarChart& c = m.charts[size_t(ci)];
+        bool full = c.rect.w > 0 && c.rect.h > 0;
+        for (int j = 0; j < c.rect.h && full; ++j)
+            for (int i = 0; i < c.rect.w && full; ++i)
+                full = m.area_rel[m.texel_index(ci, i, j)] > 0;
+        c.full = full;
+    }
+}
+
+}  // namespace
+
 void build_tables(SurfaceMap& m, const Surface& s) {
     assert(!m.too_large);
     if (m.kind == MapKind::Cube) {
@@ -1422,6 +1438,7 @@ void build_tables(SurfaceMap& m, const Surface& s) {
             m.whole.clear();  // flat charts: area_rel == 1 says which texels are whole
             m.whole.shrink_to_fit();
         }
+        note_full_charts(m);
     }
 }
 
@@ -1476,6 +1493,7 @@ void build_tables(std::span<SurfaceMap* const> levels, const Surface& s) {
             m->whole.clear();  // flat charts: area_rel == 1 says which texels are whole
             m->whole.shrink_to_fit();
         }
+    for (SurfaceMap* m : levels) note_full_charts(*m);
 }
 
 // --- Coordinates -----------------------------------------------------------------------------

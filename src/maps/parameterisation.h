@@ -70,6 +70,9 @@ struct PlanarChart {
     // layers share those texels' irradiance. Zero for every chart the segmentation makes of a
     // surface that is a height field over the chart's plane.
     int overlapping = 0;
+    // Every texel of the rectangle is on the surface (area_rel > 0): a quad's chart, say. Set
+    // with the tables (build_tables); lookups inside it need not check each tap.
+    bool full = false;
     int piece_count() const { return int(piece_start.size()) - 1; }
     double texel_area() const { return hu * hv; }
 };
@@ -269,12 +272,13 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
     size_t base = 0, row = 0;
     switch (m.kind) {
         case MapKind::Planar: {
-            const GridRect& r = m.charts[size_t(c.chart)].rect;
+            const PlanarChart& ch = m.charts[size_t(c.chart)];
+            const GridRect& r = ch.rect;
             if (i0 < 0 || j0 < 0 || i0 + 1 >= r.w || j0 + 1 >= r.h) return false;
             row = size_t(m.width);
             base = size_t(r.y0 + j0) * row + size_t(r.x0 + i0);
-            if (!(m.area_rel[base] > 0 && m.area_rel[base + 1] > 0 && m.area_rel[base + row] > 0 &&
-                  m.area_rel[base + row + 1] > 0))
+            if (!ch.full && !(m.area_rel[base] > 0 && m.area_rel[base + 1] > 0 &&
+                              m.area_rel[base + row] > 0 && m.area_rel[base + row + 1] > 0))
                 return false;
             break;
         }
