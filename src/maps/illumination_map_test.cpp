@@ -268,6 +268,53 @@ TEST(IlluminationMaps, FoldsKeepTheFinestLevelWrittenAndFollowTheirSupport) {
     }
 }
 
+// A field linear across a coarse level's grid folds exactly, right up to the grid's edges. The
+// interpolant of a linear field is linear between texel centres, and past the outermost centres
+// the renormalised taps carry the edge values flat to the edge: it bends only on the lines
+// through those centres. The fold flags the fine texels whose lookups straddle such a line (they
+// sum the levels) and reads the rest from the folded samples, which are exact there. A fold that
+// flagged too little reads the bend as a straight line through it (off by up to a quarter of
+// the slope over a fine texel: 2e-3 to 5e-3 of the peak here); one that flagged every texel near
+// an edge reads the same values, by the slow path, and is caught only by the benchmarks.
+TEST(IlluminationMaps, LinearFieldOnACoarseLevelFoldsExactlyUpToTheEdges) {
+    std::vector<Surface> surfaces{make_quad(), make_disc(), make_band()};
+    IlluminationMaps maps = build_maps(surfaces, 6);
+    const int level = 2;
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        const SurfaceMap& m = *maps.map(si, level);
+        ASSERT_LE(m.charts.size(), 1u);
+        GridRect r = m.chart_rect(0);
+        // Round the band the field must stay periodic: a ramp along its axis only.
+        const double ax = surfaces[size_t(si)].kind == SurfaceKind::CylinderBand ? 0 : 0.15;
+        for (int j = 0; j < r.h; ++j)
+            for (int i = 0; i < r.w; ++i) {
+                size_t index = m.texel_index(0, i, j);
+                double e = 1 + ax * (i + 0.5) + 0.2 * (j + 0.5);
+                maps.add_texel_power(si, level, index, Vec3(e * m.texel_area(0, index)));
+            }
+        // One deposit on level 0, so that the fold is kept there.
+        maps.add_texel_power(si, 0, 0, Vec3(1e-3 * maps.map(si)->texel_area(0, 0)));
+    }
+    std::vector<std::vector<Vec3>> before(surfaces.size());
+    auto points = [&](int si) { return random_points(surfaces[size_t(si)], 4000, 47); };
+    for (int si = 0; si < int(surfaces.size()); ++si)
+        for (const AreaSample& at : points(si))
+            before[size_t(si)].push_back(maps.irradiance(si, at.p, at.prim));
+    maps.fold();
+    for (int si = 0; si < int(surfaces.size()); ++si) {
+        double peak = 0, worst = 0;
+        auto pts = points(si);
+        for (size_t k = 0; k < pts.size(); ++k) {
+            Vec3 b = before[size_t(si)][k];
+            peak = std::max(peak, max_component(b));
+            worst =
+                std::max(worst, max_abs_component(maps.irradiance(si, pts[k].p, pts[k].prim) - b));
+        }
+        ASSERT_GT(peak, 1) << surfaces[size_t(si)].name;
+        EXPECT_LT(worst, 1e-6 * peak) << surfaces[size_t(si)].name;
+    }
+}
+
 // Up to the border: the part of a kernel that falls across a straight border is folded back
 // (splat.h), so a uniform field of splats of sigma 2, 4 and 8 texels (levels 0, 1 and 2 of the
 // pyramid) reads back uniform right up to a quad's edges and corners and the band's ends, and
