@@ -426,8 +426,7 @@ Vec3 IlluminationMaps::irradiance(MapPoint& at) const {
     if (!py) return Vec3(0.0);
     assert(at.layout == layout_.get() && "a MapPoint is read on the layout it was located on");
     const SurfaceMap& fine = py->levels[0];
-    bool folded = folded_.size() > 0;
-    if (folded) {
+    if (is_folded()) {
         int f = fold_level_[size_t(py - layout_->maps.data())];
         if (f < 0) return Vec3(0.0);  // nothing was deposited on any level
         if (at.level != f) {

@@ -253,19 +253,17 @@ TangentFrame tangent_frame(const SurfaceMap& map, Vec3 p, MapCoord c);
 // height never extend past their rectangle, so kernels stop at chart borders and gutters.
 bool resolve_texel(const SurfaceMap& map, int chart, int i, int j, size_t* index);
 
-// Bilinear taps at a map point over the texels on the surface, renormalised: the lookup's
-// basis and the deposit of a kernel smaller than a texel (ALGORITHM.md section 5).
-// The common case, inline for the eye pass, whose every lookup takes it: all four taps inside
-// one grid (chart, disc, band or cube face), none of zero weight. Writes them to `out` and
-// returns true, or returns false and leaves `out` alone; bilinear_taps_general takes every
-// case and gives the same taps in this one.
+// The common case of bilinear_taps, inline for the eye pass, whose every lookup takes it: all
+// four taps inside one grid (chart, disc, band or cube face), none of zero weight. Writes them
+// to `out` and returns true, or returns false and leaves `out` alone; bilinear_taps_general
+// takes every case and gives the same taps in this one.
 inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
     if (c.chart < 0) return false;
     double fx = c.x - 0.5, fy = c.y - 0.5;
     // Both non-negative (and in int range), so truncation is the floor: one instruction, where
     // std::floor without SSE4.1 is a dozen. The rest are off the grid, for the general path.
     if (!(fx >= 0 && fy >= 0 && fx < 0x1p30 && fy < 0x1p30)) return false;
-    const int i0 = int(fx), j0 = int(fy);
+    const int i0 = int(fx), j0 = int(fy);  // so both are non-negative below
     fx -= i0;
     fy -= j0;
     if (!(fx > 0 && fy > 0)) return false;
@@ -274,7 +272,7 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
         case MapKind::Planar: {
             const PlanarChart& ch = m.charts[size_t(c.chart)];
             const GridRect& r = ch.rect;
-            if (i0 < 0 || j0 < 0 || i0 + 1 >= r.w || j0 + 1 >= r.h) return false;
+            if (i0 + 1 >= r.w || j0 + 1 >= r.h) return false;
             row = size_t(m.width);
             base = size_t(r.y0 + j0) * row + size_t(r.x0 + i0);
             if (!ch.full && !(m.area_rel[base] > 0 && m.area_rel[base + 1] > 0 &&
@@ -285,13 +283,13 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
         case MapKind::Disc:
         case MapKind::Band:
             // A band's seam (i0 + 1 == width) wraps: the general path takes it.
-            if (i0 < 0 || j0 < 0 || i0 + 1 >= m.width || j0 + 1 >= m.height) return false;
+            if (i0 + 1 >= m.width || j0 + 1 >= m.height) return false;
             row = size_t(m.width);
             base = size_t(j0) * row + size_t(i0);
             break;
         case MapKind::Cube: {
             const int r = m.resolution;
-            if (i0 < 0 || j0 < 0 || i0 + 1 >= r || j0 + 1 >= r) return false;
+            if (i0 + 1 >= r || j0 + 1 >= r) return false;
             row = size_t(r);
             base = (size_t(c.chart) * size_t(r) + size_t(j0)) * size_t(r) + size_t(i0);
             break;
@@ -309,6 +307,8 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
     return true;
 }
 Taps bilinear_taps_general(const SurfaceMap& map, MapCoord c);
+// Bilinear taps at a map point over the texels on the surface, renormalised: the lookup's
+// basis and the deposit of a kernel smaller than a texel (ALGORITHM.md section 5).
 inline Taps bilinear_taps(const SurfaceMap& m, MapCoord c) {
     Taps taps;
     return interior_taps(m, c, taps) ? taps : bilinear_taps_general(m, c);
