@@ -490,7 +490,9 @@ TEST(AreaLuminaires, ClosedRoomUnderACeilingPanel) {
         RenderSettings options;
         options.light_rays = 1 << 16;
         options.bounces = 0;
-        TwoPass tp(empty, options);
+        LightPassTuning whole_u;
+        whole_u.unoccluded_near_shadows = false;  // U holds every line: its power is weighed
+        TwoPass tp(empty, options, {}, whole_u);
         double u = tp.unoccluded()->total_power().x;
         std::printf("panel room: unoccluded map holds %.5f of the panel's power\n", u / 60);
         EXPECT_NEAR(u, 60, 60 * 2e-3);

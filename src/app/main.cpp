@@ -179,11 +179,12 @@ void print_summary(const RenderStats& s, double seconds, const std::string& out)
                  s.samples_per_pixel, seconds, out.c_str());
     std::fprintf(stderr,
                  "  rays: camera %llu, shadow %llu, bounce %llu, feeler %llu, light %llu, "
-                 "caustic %llu, diffuse %llu, wall %llu\n",
+                 "caustic %llu, diffuse %llu, wall %llu, unoccluded %llu\n",
                  (unsigned long long)s.rays.camera, (unsigned long long)s.rays.shadow,
                  (unsigned long long)s.rays.bounce, (unsigned long long)s.rays.feeler,
                  (unsigned long long)s.rays.light, (unsigned long long)s.rays.caustic,
-                 (unsigned long long)s.rays.diffuse, (unsigned long long)s.rays.wall);
+                 (unsigned long long)s.rays.diffuse, (unsigned long long)s.rays.wall,
+                 (unsigned long long)s.rays.unoccluded);
     for (const auto& [name, sec] : s.phase_seconds)
         std::fprintf(stderr, "  %-16s %8.3f s\n", name.c_str(), sec);
     for (const auto& [name, v] : s.figures) std::fprintf(stderr, "  %s: %g\n", name.c_str(), v);

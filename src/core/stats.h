@@ -10,16 +10,18 @@ namespace penumbra {
 
 // Rays cast, by what they are for. Integers, so sums are exact in any order.
 struct RayCounts {
-    uint64_t camera = 0;   // eye rays from the camera (and their specular continuations)
-    uint64_t shadow = 0;   // visibility rays: next-event estimation, or the light pass's
-                           // negative-power continuation lines
-    uint64_t bounce = 0;   // path-tracer continuation rays after a scattering event
-    uint64_t feeler = 0;   // light pass: coarse rays that look for geometry
-    uint64_t light = 0;    // light pass: axial and paraxial rays from luminaires
-    uint64_t caustic = 0;  // light pass: rays continued through mirrors and glass
-    uint64_t diffuse = 0;  // light pass: interreflection rays shot from diffuse hits
-    uint64_t wall = 0;     // short rays along a receiver that look for walls on it (light
-                           // pass; eye pass, at lookups seen through mirrors and glass)
+    uint64_t camera = 0;      // eye rays from the camera (and their specular continuations)
+    uint64_t shadow = 0;      // visibility rays: next-event estimation, or the light pass's
+                              // negative-power continuation lines
+    uint64_t bounce = 0;      // path-tracer continuation rays after a scattering event
+    uint64_t feeler = 0;      // light pass: coarse rays that look for geometry
+    uint64_t light = 0;       // light pass: axial and paraxial rays from luminaires
+    uint64_t caustic = 0;     // light pass: rays continued through mirrors and glass
+    uint64_t diffuse = 0;     // light pass: interreflection rays shot from diffuse hits
+    uint64_t wall = 0;        // short rays along a receiver that look for walls on it (light
+                              // pass; eye pass, at lookups seen through mirrors and glass)
+    uint64_t unoccluded = 0;  // light pass, ratio form: the shadow lines cast again for U's
+                              // deposits (light_pass.cpp, the second sweep)
 
     RayCounts& operator+=(const RayCounts& o) {
         camera += o.camera;
@@ -30,10 +32,11 @@ struct RayCounts {
         caustic += o.caustic;
         diffuse += o.diffuse;
         wall += o.wall;
+        unoccluded += o.unoccluded;
         return *this;
     }
     uint64_t total() const {
-        return camera + shadow + bounce + feeler + light + caustic + diffuse + wall;
+        return camera + shadow + bounce + feeler + light + caustic + diffuse + wall + unoccluded;
     }
 };
 

@@ -22,6 +22,7 @@ std::string stats_to_json(const RenderStats& s, double total_seconds, long peak_
     rays["caustic"] = s.rays.caustic;
     rays["diffuse"] = s.rays.diffuse;
     rays["wall"] = s.rays.wall;
+    rays["unoccluded"] = s.rays.unoccluded;
     rays["total"] = s.rays.total();
     auto& phases = j["seconds"];
     for (const auto& [name, sec] : s.phase_seconds) phases[name] = sec;

@@ -71,7 +71,9 @@ TEST(Adaptive, PowerIsConservedThroughRefinement) {
         lps.keep_spots = true;
         MapSettings ms;
         ms.map_density = 100;  // fine enough for refinement to go all three levels
-        testing::TwoPass tp(s, lps, ms);
+        LightPassTuning whole_u;
+        whole_u.unoccluded_near_shadows = false;  // U holds every line: its power is weighed
+        testing::TwoPass tp(s, lps, ms, whole_u);
         double cells = 0;
         for (const SpotSample& sp : tp.light.spots[0]) cells += double(sp.cu) * double(sp.cv);
         EXPECT_NEAR(cells, 1.0, 1e-6);  // float cell extents

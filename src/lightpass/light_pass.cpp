@@ -283,7 +283,7 @@ class AdaptiveSampler {
         if (!ev.empty()) {
             if (depth < field_->max_level() &&
                 scale > field_->f_min(ev, pu, pv, 0.5 * scale, 0.5 * scale).f * (1 + 1e-9)) {
-                ++tally.counts.refined_cells;
+                if (first_sweep()) ++tally.counts.refined_cells;
                 for (int k = 0; k < 4; ++k)
                     sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally);
                 return;
@@ -307,6 +307,7 @@ class AdaptiveSampler {
         SplatList list;
         SampleOutcome out = tracer_.trace(cell, rng, list, tally);
         list.apply(options_.kernel);
+        if (!first_sweep()) return;
         ++tally.counts.samples;
         if (options_.keep_spots && out.hit) {
             SpotKind kind = depth > 0     ? added
@@ -317,6 +318,9 @@ class AdaptiveSampler {
                                    kind, uint8_t(depth)});
         }
     }
+
+    // The second sweep retraces the cells of the first: they are counted once.
+    bool first_sweep() const { return tracer_.sweep() != Sweep::Unoccluded; }
 
     const PencilTracer& tracer_;
     const RenderSettings& options_;
@@ -521,6 +525,70 @@ std::vector<SourceGrid> source_grids(const TraceableScene& scene, const RenderSe
 
 }  // namespace
 
+namespace {
+
+// The tiles of where O's deposits can be read (the ratio form's two sweeps), in level-0 texels:
+// finer tiles keep fewer of U's deposits far from a shadow, and cost a byte per tile.
+constexpr int kReachTile = 8;
+
+// One source grid's pass: its pencil tracer, feeler, refinement field and sampler, kept for both
+// sweeps of the ratio form (PencilTracer's Sweep), and which rows its first sweep did.
+struct SourceRun {
+    const SourceGrid& sg;
+    Frame frame;
+    Feeler feeler;
+    PencilTracer tracer;
+    RefinementField field;
+    bool refine;
+    AdaptiveSampler sampler;
+    std::vector<uint8_t> row_done;
+
+    SourceRun(const TraceableScene& scene, MapSets& maps, const RenderSettings& options,
+              const LightPassTuning& tuning, const SourceGrid& g, WallTiles* wall_tiles,
+              const Deadline& deadline, LightPassResult& out)
+        : sg(g),
+          frame(grid_frame(scene, g.source.origin)),
+          feeler(scene, g.source, frame, g.grid, options.feeler_block, options.feeler),
+          tracer(scene, maps, options, tuning, g.light, g.source, diffuse_rays(tuning, g),
+                 shoot(tuning, g), frame),
+          // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its
+          // caustics' kernels widen back over as many of the luminaire's cells, the same
+          // angle. (Caustics only: shadow edges keep their gradings, which the ratio form's
+          // O / U relies on patch by patch; widening them over fewer cells too made the pass
+          // 2.5 times faster on room-panel but took a box's penumbra under a quad from 0.74%
+          // to 1.07% L1. With the caustic floor of PencilSource::confusion_scale, room-panel
+          // at 64 px and 2^16 light rays: light pass 49 -> 41 s, caustic rays 550 k -> 424 k;
+          // the disc's caustic in tests/area_luminaire_test.cpp 6.2% -> 6.4% L1.)
+          field(g.grid, tuning.refine_grading, tuning.shadow_grading,
+                tuning.refine_grading / std::sqrt(double(g.sources)), options.max_refine),
+          refine(options.adaptive && options.max_refine > 0 && !deadline.expired()),
+          sampler(tracer, options, g.grid, refine ? &field : nullptr),
+          row_done(size_t(g.grid.nu), 0) {
+        out.rays.feeler += uint64_t(feeler.rays);
+        tracer.set_wall_tiles(wall_tiles);
+    }
+
+    // The feeler's view also sizes the interreflection kernels. A luminaire's patches share
+    // its interreflection rays, and their kernels are sized for all of them: the patches'
+    // deposits add up to one density estimate.
+    double hits(const SourceGrid& g) const {
+        return double(g.grid.cells()) * feeler.diffuse_fraction();
+    }
+    static double shoot_of(const LightPassTuning& tuning, const SourceGrid& g, double hits) {
+        double rays = double(tuning.diffuse_rays) / double(g.sources);
+        return hits > 0 ? std::min(1.0, rays / hits) : 1.0;
+    }
+    double diffuse_rays(const LightPassTuning& tuning, const SourceGrid& g) const {
+        double h = hits(g);
+        return h * shoot_of(tuning, g, h) * double(g.sources);
+    }
+    double shoot(const LightPassTuning& tuning, const SourceGrid& g) const {
+        return shoot_of(tuning, g, hits(g));
+    }
+};
+
+}  // namespace
+
 LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                                const RenderSettings& options, const LightPassTuning& tuning,
                                const ProgressFn& progress, const Deadline& deadline) {
@@ -532,74 +600,26 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
     out.wall_tiles = wall_tiles;
     const auto& lights = scene.luminaires();
     std::vector<SourceGrid> sources = source_grids(scene, options);
+    // The ratio form's two sweeps (PencilTracer's Sweep): U's deposits wait for O's.
+    const bool two_sweeps = tuning.unoccluded_near_shadows && maps.unoccluded(0) != nullptr;
     int64_t rows_total = 0;
     for (const SourceGrid& sg : sources) rows_total += sg.grid.nu;
+    // Progress counts the rows of both sweeps.
+    const int64_t progress_rows = rows_total * (two_sweeps ? 2 : 1);
     std::atomic<int64_t> rows_done{0};
     std::mutex progress_mutex;
+    auto row_finished = [&] {
+        int64_t done = ++rows_done;
+        if (progress && (done % 16 == 0 || done == progress_rows)) {
+            std::lock_guard<std::mutex> lock(progress_mutex);
+            progress("light pass", double(done) / double(progress_rows));
+        }
+    };
     out.spots.resize(lights.size());
 
     std::atomic<int64_t> rows_skipped{0};
-    for (const SourceGrid& sg : sources) {
-        const size_t li = sg.light;
-        const Grid grid = sg.grid;
-        if (deadline.expired()) {
-            // Out of time (or asked to stop) before this source: it deposits nothing.
-            rows_skipped += grid.nu;
-            rows_done += grid.nu;
-            out.counts.cells += uint64_t(grid.cells());
-            continue;
-        }
-        Frame frame = grid_frame(scene, sg.source.origin);
-        Feeler feeler(scene, sg.source, frame, grid, options.feeler_block, options.feeler);
-        out.rays.feeler += uint64_t(feeler.rays);
-        // The feeler's view also sizes the interreflection kernels. A luminaire's patches
-        // share its interreflection rays, and their kernels are sized for all of them: the
-        // patches' deposits add up to one density estimate.
-        double diffuse_hits = double(grid.cells()) * feeler.diffuse_fraction();
-        double rays = double(tuning.diffuse_rays) / double(sg.sources);
-        double shoot = diffuse_hits > 0 ? std::min(1.0, rays / diffuse_hits) : 1.0;
-        PencilTracer tracer(scene, maps, options, tuning, li, sg.source,
-                            diffuse_hits * shoot * double(sg.sources), shoot, frame);
-        tracer.set_wall_tiles(wall_tiles.get());
-        std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
-        // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its
-        // caustics' kernels widen back over as many of the luminaire's cells, the same angle.
-        // (Caustics only: shadow edges keep their gradings, which the ratio form's O / U
-        // relies on patch by patch; widening them over fewer cells too made the pass 2.5
-        // times faster on room-panel but took a box's penumbra under a quad from 0.74% to
-        // 1.07% L1. With the caustic floor of PencilSource::confusion_scale, room-panel at 64
-        // px and 2^16 light rays: light pass 49 -> 41 s, caustic rays 550 k -> 424 k; the
-        // disc's caustic in tests/area_luminaire_test.cpp 6.2% -> 6.4% L1.)
-        RefinementField field(grid, tuning.refine_grading, tuning.shadow_grading,
-                              tuning.refine_grading / std::sqrt(double(sg.sources)),
-                              options.max_refine);
-        bool refine = options.adaptive && options.max_refine > 0 && !deadline.expired();
-        if (refine)
-            find_events(tracer, feeler, grid, options, tuning, deadline, rows, out.rays, field);
-        AdaptiveSampler sampler(tracer, options, grid, refine ? &field : nullptr);
-        parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
-            Tally& t = rows[i];
-            // Rows are the unit a time limit or a stop request cuts at: a row not started
-            // deposits nothing (its directions cast no shadows and carry no caustics).
-            if (deadline.expired()) {
-                ++rows_skipped;
-                ++rows_done;
-                return;
-            }
-            for (int j = 0; j < grid.nv; ++j) {
-                if (!feeler.sampled(int(i), j)) {
-                    ++t.counts.skipped_cells;
-                    continue;
-                }
-                sampler.sample_cell(int(i), j, t);
-            }
-            int64_t done = ++rows_done;
-            if (progress && (done % 16 == 0 || done == rows_total)) {
-                std::lock_guard<std::mutex> lock(progress_mutex);
-                progress("light pass", double(done) / double(rows_total));
-            }
-        });
-        // Rows in order: the sums do not depend on the threads.
+    // Rows of tallies, summed in order: the sums do not depend on the threads.
+    auto add_tallies = [&](const std::vector<Tally>& rows, size_t li) {
         Tally sum(scene.surfaces().size());
         for (const Tally& t : rows) sum += t;
         out.rays += sum.rays;
@@ -608,7 +628,73 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
             out.shadow_rays_by_surface[s] += sum.by_surface[s];
         auto& spots = out.spots[li];
         spots.insert(spots.end(), sum.spots.begin(), sum.spots.end());
-        out.counts.cells += uint64_t(grid.cells());
+    };
+    for (size_t first = 0; first < sources.size();) {
+        // The sources of one luminaire: [first, last).
+        const size_t li = sources[first].light;
+        size_t last = first;
+        while (last < sources.size() && sources[last].light == li) ++last;
+        std::unique_ptr<MapTiles> reach;
+        if (two_sweeps) reach = std::make_unique<MapTiles>(maps.occluded(li), kReachTile);
+        std::vector<std::unique_ptr<SourceRun>> runs;
+        for (size_t k = first; k < last; ++k) {
+            const SourceGrid& sg = sources[k];
+            const Grid grid = sg.grid;
+            out.counts.cells += uint64_t(grid.cells());
+            if (deadline.expired()) {
+                // Out of time (or asked to stop) before this source: it deposits nothing.
+                rows_skipped += grid.nu;
+                for (int i = 0; i < grid.nu * (two_sweeps ? 2 : 1); ++i) row_finished();
+                continue;
+            }
+            auto run = std::make_unique<SourceRun>(scene, maps, options, tuning, sg,
+                                                   wall_tiles.get(), deadline, out);
+            run->tracer.set_sweep(two_sweeps ? Sweep::Occluded : Sweep::All, reach.get());
+            std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
+            if (run->refine)
+                find_events(run->tracer, run->feeler, grid, options, tuning, deadline, rows,
+                            out.rays, run->field);
+            SourceRun& r = *run;
+            parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
+                Tally& t = rows[i];
+                // Rows are the unit a time limit or a stop request cuts at: a row not started
+                // deposits nothing (its directions cast no shadows and carry no caustics).
+                if (deadline.expired()) {
+                    ++rows_skipped;
+                    row_finished();
+                    return;
+                }
+                for (int j = 0; j < grid.nv; ++j) {
+                    if (!r.feeler.sampled(int(i), j)) {
+                        ++t.counts.skipped_cells;
+                        continue;
+                    }
+                    r.sampler.sample_cell(int(i), j, t);
+                }
+                r.row_done[i] = 1;
+                row_finished();
+            });
+            add_tallies(rows, li);
+            runs.push_back(std::move(run));
+        }
+        // The second sweep: every row the first one did, whatever the deadline (U must have
+        // what can be read beside O; it costs the shadow lines' rays again and the U deposits
+        // that are kept, a small part of the first).
+        for (std::unique_ptr<SourceRun>& run : runs) {
+            if (!two_sweeps) break;
+            SourceRun& r = *run;
+            r.tracer.set_sweep(Sweep::Unoccluded, reach.get());
+            const Grid grid = r.sg.grid;
+            std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
+            parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
+                if (r.row_done[i])
+                    for (int j = 0; j < grid.nv; ++j)
+                        if (r.feeler.sampled(int(i), j)) r.sampler.sample_cell(int(i), j, rows[i]);
+                row_finished();
+            });
+            add_tallies(rows, li);
+        }
+        first = last;
     }
     // The eye pass reads one folded level per map instead of summing the pyramid.
     auto t_fold = std::chrono::steady_clock::now();

@@ -84,6 +84,10 @@ struct LightPassTuning {
     // Refine at the folds of caustics too: where neighbouring cells' pencils reach the same
     // receiver by the same path with opposite orientations, the caustic surface crosses it.
     bool refine_focus = true;
+    // Ratio form: U's deposits only where a lookup beside O's can read them (PencilTracer's
+    // Sweep); elsewhere U is never read. Off, U holds every unoccluded line (for tests that
+    // weigh U's power).
+    bool unoccluded_near_shadows = true;
 };
 
 // The light pass's counters, one row each: type, member, figure name in the statistics ("" = not
@@ -92,6 +96,7 @@ struct LightPassTuning {
 #define PENUMBRA_LIGHT_PASS_COUNTERS(X)                                                        \
     X(uint64_t, cells, "light_pass_cells", "cells of the initial grids")                       \
     X(uint64_t, shadow_splats, "shadow_splats", "splats of shadow lines (O and U)")             \
+    X(uint64_t, unoccluded_skipped, "unoccluded_skipped", "U splats no lookup beside O reads")  \
     X(uint64_t, caustic_splats, "caustic_splats", "splats of light through mirrors and glass") \
     X(uint64_t, diffuse_splats, "diffuse_splats", "splats of interreflection rays")            \
     X(uint64_t, samples, "light_pass_samples", "samples traced (cells and refined children)") \

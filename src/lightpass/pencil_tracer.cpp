@@ -157,9 +157,8 @@ Tally& Tally::operator+=(const Tally& o) {
     return *this;
 }
 
-void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
-                       const FootprintPair& fp, SplatList& list, const Walls& walls,
-                       const FootprintPair* disc, bool smooth) const {
+Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const FootprintPair& fp,
+                               const Walls& walls, const FootprintPair* disc, bool smooth) const {
     Splat s;
     s.walls = walls;
     s.smooth = smooth;
@@ -173,7 +172,7 @@ void PencilTracer::add(IlluminationMaps& maps, int map, const Hit& hit, Rgb powe
         s.da = disc->a;
         s.db = disc->b;
     }
-    list.add(maps, s);
+    return s;
 }
 
 SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list,
@@ -186,11 +185,12 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
 
     Ray ray{source_.origin, pencil.axis, INFINITY};
     Hit hit = scene_.intersect(ray, kLightQuery);
-    ++tally.rays.light;
+    ++(sweep_ == Sweep::Unoccluded ? tally.rays.unoccluded : tally.rays.light);
     if (!hit.hit_surface()) return out;
     out.hit = true;
     const double kernel = tuning_.footprint_sigma * cell.kernel_scale;
     shadow_line(pencil.axis, pencil.du * kernel, pencil.dv * kernel, hit, cell_power, sink);
+    if (sweep_ == Sweep::Unoccluded) return out;
 
     const Material& m = scene_.material_of(hit.surface);
     if (m.type == MaterialType::Diffuse) {
@@ -418,17 +418,28 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                 fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
             }
         }
+        bool to_o = occluded_line && sweep_ != Sweep::Unoccluded;
+        bool to_u = unoccluded_ && sweep_ != Sweep::Occluded;
+        if (to_u && sweep_ == Sweep::Unoccluded &&
+            !unoccluded_->reaches(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel,
+                                  *reach_)) {
+            ++sink.tally.counts.unoccluded_skipped;
+            to_u = false;
+        }
+        if (!to_o && !to_u) return true;
         // O and U share the walls (found for the wider of their kernels), so O / U stays
         // exact up to a wall's foot.
         Walls walls =
             walls_near(h, map, n, kernel_reach(fp, has_disc ? &disc : nullptr), sink.tally);
-        if (occluded_line) {
+        if (to_o) {
             bool negate = options_.shadow_form == ShadowForm::Negative;
-            add(*occluded_, map, h, negate ? -power : power, fp, sink.list, walls,
-                has_disc ? &disc : nullptr);
+            sink.list.add(
+                *occluded_,
+                make_splat(map, h, negate ? -power : power, fp, walls, has_disc ? &disc : nullptr),
+                sweep_ == Sweep::Occluded ? reach_ : nullptr);
             ++sink.tally.counts.shadow_splats;
         }
-        if (unoccluded_) {
+        if (to_u) {
             add(*unoccluded_, map, h, power, pencil_fp, sink.list, walls);
             ++sink.tally.counts.shadow_splats;
         }
@@ -439,9 +450,14 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
     for (int crossing = 1; crossing < tuning_.max_crossings; ++crossing) {
         Ray ray = scene_.spawn_ray(hit, axis);
         hit = scene_.intersect(ray, kLightQuery);
-        ++sink.tally.rays.shadow;
-        if (!hit.hit_surface()) return;
-        ++sink.tally.by_surface[size_t(hit.surface)];
+        if (sweep_ == Sweep::Unoccluded) {
+            ++sink.tally.rays.unoccluded;
+            if (!hit.hit_surface()) return;
+        } else {
+            ++sink.tally.rays.shadow;
+            if (!hit.hit_surface()) return;
+            ++sink.tally.by_surface[size_t(hit.surface)];
+        }
         if (deposit(hit, true)) sink.out.shadow = true;
         chord.cross(scene_, hit, axis);
     }

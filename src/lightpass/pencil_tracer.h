@@ -127,6 +127,16 @@ struct PencilSource {
 inline constexpr size_t kMaxPatches = 1024;
 std::vector<PencilSource> pencil_sources(const Emitter& e, int patches);
 
+// Which deposits trace() makes. The ratio form's U is read only where O is non-zero
+// (EyePass::irradiance_at), so the light pass can sweep the grid twice (light_pass.cpp): first
+// everything but U, marking where O's deposits can be read; then the shadow lines alone again,
+// depositing into U only what can be read there.
+enum class Sweep : uint8_t {
+    All,         // every deposit
+    Occluded,    // all but U's; O's deposits mark their ReadBox in the reach tiles
+    Unoccluded,  // the shadow line's U deposits alone, those that reach a marked tile
+};
+
 class PencilTracer {
   public:
     // `grid` turns the direction grid's pole (light_pass.cpp, grid_frame). The pencils start
@@ -148,6 +158,13 @@ class PencilTracer {
     const PencilSource& source() const { return source_; }
     // Where deposits found walls is marked there; null: walls are not looked for.
     void set_wall_tiles(WallTiles* tiles) { wall_tiles_ = tiles; }
+    // The deposits trace() makes, and the tiles of where O's deposits can be read (marked in
+    // the Occluded sweep, read in the Unoccluded one; unused in All).
+    void set_sweep(Sweep sweep, MapTiles* reach) {
+        sweep_ = sweep;
+        reach_ = reach;
+    }
+    Sweep sweep() const { return sweep_; }
     // The direction at (u, v) of the luminaire's grid.
     Vec3 direction(double u, double v) const { return grid_.to_world(sphere_direction(u, v)); }
 
@@ -168,9 +185,14 @@ class PencilTracer {
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
                        Sink& sink) const;
+    Splat make_splat(int map, const Hit& hit, Rgb power, const struct FootprintPair& fp,
+                     const Walls& walls, const struct FootprintPair* disc = nullptr,
+                     bool smooth = false) const;
     void add(IlluminationMaps& maps, int map, const Hit& hit, Rgb power,
              const struct FootprintPair& fp, SplatList& list, const Walls& walls,
-             const struct FootprintPair* disc = nullptr, bool smooth = false) const;
+             const struct FootprintPair* disc = nullptr, bool smooth = false) const {
+        list.add(maps, make_splat(map, hit, power, fp, walls, disc, smooth));
+    }
     // Walls standing on the receiver within `reach` of a deposit at h (Wall, splat.h), on map
     // `map` whose side faces n; none where walls do not apply to the map (WallTiles::applies)
     // or the kernel is too small.
@@ -202,6 +224,8 @@ class PencilTracer {
     double shoot_probability_;         // of a first diffuse hit shooting an interreflection ray
     std::vector<double> texel_size_;   // per map
     WallTiles* wall_tiles_ = nullptr;  // null: no walls looked for (--no-clip-walls)
+    Sweep sweep_ = Sweep::All;
+    MapTiles* reach_ = nullptr;
     IlluminationMaps* occluded_ = nullptr;
     IlluminationMaps* unoccluded_ = nullptr;
     IlluminationMaps* indirect_ = nullptr;

@@ -7,22 +7,31 @@
 #include <vector>
 
 #include "maps/illumination_map.h"
+#include "maps/map_tiles.h"
 
 namespace penumbra {
 
 struct Deposit {
     IlluminationMaps* maps;
     Splat splat;
+    MapTiles* reach = nullptr;  // marked with the splat's ReadBox (IlluminationMaps::splat)
 };
 
 class SplatList {
   public:
-    void add(IlluminationMaps& maps, const Splat& s) { items_.push_back({&maps, s}); }
+    void add(IlluminationMaps& maps, const Splat& s, MapTiles* reach = nullptr) {
+        items_.push_back({&maps, s, reach});
+    }
     void clear() { items_.clear(); }
     bool empty() const { return items_.empty(); }
     const std::vector<Deposit>& items() const { return items_; }
     void apply(SplatKernel kernel) const {
-        for (const Deposit& d : items_) d.maps->splat(d.splat, kernel);
+        for (const Deposit& d : items_) {
+            if (d.reach)
+                d.maps->splat(d.splat, kernel, *d.reach);
+            else
+                d.maps->splat(d.splat, kernel);
+        }
     }
 
   private:

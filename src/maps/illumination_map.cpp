@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "core/parallel.h"
+#include "maps/map_tiles.h"
 
 namespace penumbra {
 
@@ -347,18 +348,20 @@ bool IlluminationMaps::touched(const Pyramid& p, int level) const {
     return std::atomic_ref<uint8_t>(flag).load(std::memory_order_relaxed) != 0;
 }
 
-void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level) {
+void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level, MapTiles* reach) {
     assert(folded_.size() == 0 && "splat after fold(): call unfold first (clear() does)");
     Counters::Shard& c = counters_->mine();
     const Pyramid* p = pyramid(s.surface);
     int written = 0;
     unsigned used = 0;
+    ReadBox box;
     if (p) {
         std::array<TexelPower*, kMaxLevels> texels;
         for (size_t k = 0; k < p->levels.size(); ++k) texels[k] = texels_of(*p, int(k));
         PageMarks marks = page_marks();
         written = splat_into(p->level_ptrs, std::span(texels.data(), p->levels.size()),
-                             layout_->quanta_per_watt, s, kernel, level, &used, &marks);
+                             layout_->quanta_per_watt, s, kernel, level, &used, &marks,
+                             reach && reach->applies(s.surface) ? &box : nullptr);
     }
     if (written == 0) {
         c.dropped.fetch_add(1, std::memory_order_relaxed);
@@ -366,8 +369,24 @@ void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level)
     }
     for (int k = 0; k < int(p->levels.size()); ++k)
         if (used >> k & 1) touch(*p, k);
+    if (!box.empty()) reach->mark(s.surface, box.x0, box.y0, box.x1, box.y1);
     c.splats.fetch_add(1, std::memory_order_relaxed);
     c.updates.fetch_add(uint64_t(written), std::memory_order_relaxed);
+}
+
+void IlluminationMaps::splat(const Splat& s, SplatKernel kernel, MapTiles& reach) {
+    splat_impl(s, kernel, -1, &reach);
+}
+
+bool IlluminationMaps::reaches(const Splat& s, SplatKernel kernel, const MapTiles& reach) {
+    if (!reach.applies(s.surface)) return true;
+    const Pyramid* p = pyramid(s.surface);
+    if (!p) return true;
+    PredictedReach r = predict_reach(p->level_ptrs, s, kernel);
+    if (!r.bounded || reach.any_in(s.surface, r.box.x0, r.box.y0, r.box.x1, r.box.y1)) return true;
+    for (int k = 0; k < int(p->levels.size()); ++k)
+        if (r.used >> k & 1) touch(*p, k);
+    return false;
 }
 
 void IlluminationMaps::splat(const Splat& s, SplatKernel kernel) { splat_impl(s, kernel, -1); }

@@ -43,6 +43,8 @@
 
 namespace penumbra {
 
+class MapTiles;  // map_tiles.h
+
 // One map, for statistics and --maps-out.
 struct MapInfo {
     int surface = -1;
@@ -105,6 +107,14 @@ class IlluminationMaps {
     // splat on a surface without a map is ignored (and counted).
     void splat(const Splat& splat, SplatKernel kernel);
     void splat(std::span<const Splat> splats, SplatKernel kernel);
+    // The same, and the tiles that the splat's ReadBox (splat.h) overlaps are marked in
+    // `reach` (on maps that have tiles).
+    void splat(const Splat& splat, SplatKernel kernel, MapTiles& reach);
+    // Whether the splat, laid, could be read where `reach` is marked: false only on a map with
+    // tiles where the bound on its ReadBox (predict_reach) overlaps no marked tile. A splat
+    // found unneeded marks the levels it would have written as written, so that fold() keeps
+    // the level the whole field would have given it.
+    bool reaches(const Splat& splat, SplatKernel kernel, const MapTiles& reach);
 
     // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle), all
     // pyramid levels summed; zero on surfaces without a map. After fold(), one bilinear
@@ -201,7 +211,7 @@ class IlluminationMaps {
     TexelPower* texels_of(const Pyramid& p, int level);
     void touch(const Pyramid& p, int level);
     bool touched(const Pyramid& p, int level) const;
-    void splat_impl(const Splat& splat, SplatKernel kernel, int level);
+    void splat_impl(const Splat& splat, SplatKernel kernel, int level, MapTiles* reach = nullptr);
     template <typename TexelFn>
     std::vector<MapImage> layout_images(TexelFn texel) const;
     Vec3 lookup(const Pyramid& p, int level, MapCoord c) const;

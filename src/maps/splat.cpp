@@ -1085,22 +1085,29 @@ int splat_into(const SurfaceMap& m, TexelPower* texels, double scale, const Spla
     return splat_into(levels, level_texels, scale, sp, kernel);
 }
 
-int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
-               double scale, const Splat& sp, SplatKernel kernel, int level, unsigned* used,
-               const PageMarks* marks) {
-    assert(!levels.empty() && levels.size() == texels.size());
-    const SurfaceMap& fine = *levels[0];
-    MapCoord c = to_map(fine, sp.p, sp.prim);
-    if (c.chart < 0) return 0;
-    int last = int(levels.size()) - 1;
-    // The share of the power that goes one level coarser.
+namespace {
+
+// Where a splat goes in a pyramid: its level-0 coordinates, the level, and the share of its
+// power that goes one level coarser.
+struct Placement {
+    MapCoord c;
+    int level = 0;
     double coarser = 0;
+};
+
+Placement place(std::span<const SurfaceMap* const> levels, const Splat& sp, SplatKernel kernel,
+                int level) {
+    const SurfaceMap& fine = *levels[0];
+    Placement out;
+    out.c = to_map(fine, sp.p, sp.prim);
+    if (out.c.chart < 0) return out;
+    int last = int(levels.size()) - 1;
     if (level < 0) {
         // lambda = log2(sigma / (kLevelSigma / 2)) in level-0 texels: level floor(lambda),
         // blended into the next by its fraction. The grids halve from level to level up to
         // rounding their sides up, so sigma is rescaled by the actual resolutions.
         level = 0;
-        TangentFrame f = tangent_frame(fine, sp.p, c);
+        TangentFrame f = tangent_frame(fine, sp.p, out.c);
         LevelKernel lk = level_kernel(fine, f, sp, kernel);
         const KernelShape& k = lk.gauss;
         if (!k.bilinear) {
@@ -1129,17 +1136,69 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
                 ++level;
             if (level < last) {
                 double s = sigma * levels[size_t(level)]->resolution / r0;
-                coarser = std::clamp(std::log2(s / (0.5 * level_sigma)), 0.0, 1.0);
+                out.coarser = std::clamp(std::log2(s / (0.5 * level_sigma)), 0.0, 1.0);
             }
         }
     }
-    level = std::min(level, last);
+    out.level = std::min(level, last);
+    return out;
+}
+
+// Maps whose splats have read boxes: planar, one chart (no seams to carry kernels elsewhere).
+bool boxed(const SurfaceMap& m) { return m.kind == MapKind::Planar && !m.mesh; }
+
+// The read margin of ReadBox: two texels of a level, in level-0 texels along x and y.
+Vec2 read_margin(const SurfaceMap& fine, const SurfaceMap& m, int chart) {
+    const PlanarChart &c0 = fine.charts[size_t(chart)], &c = m.charts[size_t(chart)];
+    return {2 * c.hu / c0.hu, 2 * c.hv / c0.hv};
+}
+
+// Adds to `box` the texels of s (on level m of a pyramid whose level 0 is `fine`), with the
+// read margin.
+void add_read_box(const SurfaceMap& fine, const SurfaceMap& m, int chart, const Scratch& s,
+                  ReadBox& box) {
+    if (s.index.empty()) return;
+    GridRect r = m.chart_rect(chart);
+    size_t stride = size_t(m.width);
+    size_t lo_y = SIZE_MAX, hi_y = 0, lo_x = SIZE_MAX, hi_x = 0;
+    for (size_t idx : s.index) {
+        size_t y = idx / stride, x = idx - y * stride;
+        lo_x = std::min(lo_x, x);
+        hi_x = std::max(hi_x, x);
+        lo_y = std::min(lo_y, y);
+        hi_y = std::max(hi_y, y);
+    }
+    // Texel centres, in this level's chart coordinates, then on level 0 (to_level is affine
+    // and increasing along each axis).
+    MapCoord a = to_level(m, fine, {chart, double(lo_x) - r.x0 + 0.5, double(lo_y) - r.y0 + 0.5});
+    MapCoord b = to_level(m, fine, {chart, double(hi_x) - r.x0 + 0.5, double(hi_y) - r.y0 + 0.5});
+    Vec2 margin = read_margin(fine, m, chart);
+    box.chart = chart;
+    box.x0 = std::min(box.x0, a.x - margin.x);
+    box.y0 = std::min(box.y0, a.y - margin.y);
+    box.x1 = std::max(box.x1, b.x + margin.x);
+    box.y1 = std::max(box.y1, b.y + margin.y);
+}
+
+}  // namespace
+
+int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
+               double scale, const Splat& sp, SplatKernel kernel, int level, unsigned* used,
+               const PageMarks* marks, ReadBox* read) {
+    assert(!levels.empty() && levels.size() == texels.size());
+    Placement at = place(levels, sp, kernel, level);
+    const MapCoord c = at.c;
+    if (c.chart < 0) return 0;
+    level = at.level;
+    const double coarser = at.coarser;
     int64_t total[3];
     for (int q = 0; q < 3; ++q) {
         double t = sp.power[q] * scale;
         assert(std::abs(t) < 0x1p62);
         total[q] = round_to_int(t);
     }
+    const SurfaceMap& fine = *levels[0];
+    const bool box = read && boxed(fine);
     Scratch& a = scratch(0);
     gather_on_level(levels, level, sp, c, kernel, a);
     if (coarser > 0) {
@@ -1154,16 +1213,59 @@ int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* 
                 part_a[q] = total[q] - part_b[q];
             }
             if (used) *used = 3u << level;
+            if (box) {
+                add_read_box(fine, *levels[size_t(level)], c.chart, a, *read);
+                add_read_box(fine, *levels[size_t(level + 1)], c.chart, b, *read);
+            }
             return commit(texels[size_t(level)], a, part_a, marks) +
                    commit(texels[size_t(level + 1)], b, part_b, marks);
         }
         if (on_b) {
             if (used) *used = 2u << level;
+            if (box) add_read_box(fine, *levels[size_t(level + 1)], c.chart, b, *read);
             return commit(texels[size_t(level + 1)], b, total, marks);
         }
     }
     if (used) *used = 1u << level;
+    if (box && weight_sum(a) > 0) add_read_box(fine, *levels[size_t(level)], c.chart, a, *read);
     return commit(texels[size_t(level)], a, total, marks);
+}
+
+PredictedReach predict_reach(std::span<const SurfaceMap* const> levels, const Splat& sp,
+                             SplatKernel kernel) {
+    PredictedReach out;
+    const SurfaceMap& fine = *levels[0];
+    Placement at = place(levels, sp, kernel, -1);
+    if (at.c.chart < 0) return out;
+    out.used = (at.coarser > 0 ? 3u : 1u) << at.level;
+    if (!boxed(fine)) return out;
+    const PlanarChart& c0 = fine.charts[size_t(at.c.chart)];
+    ReadBox box;
+    box.chart = at.c.chart;
+    for (int l = at.level; l <= at.level + (at.coarser > 0 ? 1 : 0); ++l) {
+        const SurfaceMap& m = *levels[size_t(l)];
+        MapCoord c = l == 0 ? at.c : to_level(fine, m, at.c);
+        TangentFrame f = tangent_frame(m, sp.p, c);
+        LevelKernel lk = level_kernel(m, f, sp, kernel);
+        if (lk.has_disc) return out;
+        const PlanarChart& ch = m.charts[size_t(at.c.chart)];
+        double h = std::max(ch.hu, ch.hv);
+        // The support's radius in world units (3 sigma along the major axis; the bilinear taps
+        // of a sub-texel kernel, or of one that found no texel, lie within a texel). Mirror
+        // images across a border or wall foot the support reaches lie within 3 radii of the
+        // centre, and the half turn about a right-angled corner within 1 + 2 sqrt(2) radii
+        // (splat.cpp, find_mirrors): 4 radii bound them all.
+        double radius = lk.gauss.bilinear ? h : 3 * major_sigma(deblurred(lk.gauss)) * h + h;
+        double reach = 4 * radius;
+        Vec2 margin = read_margin(fine, m, at.c.chart);
+        box.x0 = std::min(box.x0, at.c.x - reach / c0.hu - margin.x);
+        box.x1 = std::max(box.x1, at.c.x + reach / c0.hu + margin.x);
+        box.y0 = std::min(box.y0, at.c.y - reach / c0.hv - margin.y);
+        box.y1 = std::max(box.y1, at.c.y + reach / c0.hv + margin.y);
+    }
+    out.box = box;
+    out.bounded = true;
+    return out;
 }
 
 }  // namespace penumbra

@@ -156,8 +156,35 @@ inline void unlock_page(uint8_t* locks, size_t page) {
     std::atomic_ref<uint8_t>(locks[page]).store(0, std::memory_order_release);
 }
 
+// Where the eye pass can read what a splat wrote, on a planar map of one chart (a quad's or a
+// polygon's): a box in level-0 texel coordinates holding every texel centre written, widened
+// by two texels of the level written on each side. A lookup at a point reads, on each level,
+// texels within one texel of it (its bilinear taps, or the taps of the folded texels around it,
+// which read the level within one of its texels of their centres: fold() in
+// illumination_map.h), and no coarser folded level than the one read. So a lookup that reads
+// the splat's texels lies in its box. Empty (chart -1) on other maps or if nothing was written.
+struct ReadBox {
+    int chart = -1;
+    double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+    bool empty() const { return chart < 0; }
+};
+
+// `read`, if given, receives the splat's ReadBox.
 int splat_into(std::span<const SurfaceMap* const> levels, std::span<TexelPower* const> texels,
                double quanta_per_watt, const Splat& splat, SplatKernel kernel, int level = -1,
-               unsigned* used = nullptr, const PageMarks* marks = nullptr);
+               unsigned* used = nullptr, const PageMarks* marks = nullptr, ReadBox* read = nullptr);
+
+// A bound on the ReadBox the splat would have, from its kernel alone (nothing is laid): the
+// kernel's support, grown to hold its mirror images across the chart's borders and walls, and
+// the read margin. *used receives the levels it would write (bit k: level k). `bounded` is
+// false where no bound is made: maps other than one-chart planar ones, and kernels with a
+// confusion disc.
+struct PredictedReach {
+    ReadBox box;
+    unsigned used = 0;
+    bool bounded = false;
+};
+PredictedReach predict_reach(std::span<const SurfaceMap* const> levels, const Splat& splat,
+                             SplatKernel kernel);
 
 }  // namespace penumbra

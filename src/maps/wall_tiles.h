@@ -9,14 +9,11 @@
 #include "core/stats.h"
 #include "geometry/traceable_scene.h"
 #include "maps/illumination_map.h"
+#include "maps/map_tiles.h"
 #include "maps/splat.h"
 
 namespace penumbra {
 
-// Where the light pass found walls standing on a surface (Wall, splat.h): per map of a quad or
-// polygon, tiles of kTile x kTile texels of level 0, set where a deposit's walls reach. The eye
-// pass looks for walls only there (EyePass::off_walls). Filled by many threads at once with
-// relaxed stores of 1, so what it holds does not depend on their order.
 // The wall a ray along a surface meets, if it meets one: a hit on another surface than
 // `surface`, steeper than 60 degrees to the surface's normal n (luminaires are passed through).
 // Its foot normal w lies in the surface's plane and faces back along the ray; q is the hit point.
@@ -24,27 +21,27 @@ namespace penumbra {
 std::optional<Wall> wall_along(const TraceableScene& scene, int surface, const Ray& ray, Vec3 n,
                                RayCounts& rays);
 
+// Where the light pass found walls standing on a surface (Wall, splat.h): per map of a quad or
+// polygon, tiles of kTile x kTile texels of level 0, set where a deposit's walls reach. The eye
+// pass looks for walls only there (EyePass::off_walls). Filled by many threads at once with
+// relaxed stores of 1, so what it holds does not depend on their order.
 class WallTiles {
   public:
     static constexpr int kTile = 16;
-    explicit WallTiles(const IlluminationMaps& layout);
+    explicit WallTiles(const IlluminationMaps& layout) : tiles_(layout, kTile) {}
     // Marks the tiles within `radius` texels of map point c.
-    void mark(int map, MapCoord c, double radius);
-    bool near(int map, MapCoord c) const;
+    void mark(int map, MapCoord c, double radius) {
+        if (c.chart == 0) tiles_.mark(map, c.x - radius, c.y - radius, c.x + radius, c.y + radius);
+    }
+    bool near(int map, MapCoord c) const { return c.chart == 0 && tiles_.at(map, c.x, c.y); }
     // Whether walls apply to map `map` at all (a quad's or polygon's), and whether any tile of
     // it, or of any map, is marked.
-    bool applies(int map) const {
-        return map >= 0 && size_t(map) < maps_.size() && !maps_[size_t(map)].flags.empty();
-    }
-    bool any(int map) const;
-    bool any() const;
+    bool applies(int map) const { return tiles_.applies(map); }
+    bool any(int map) const { return tiles_.any(map); }
+    bool any() const { return tiles_.any(); }
 
   private:
-    struct Tiles {
-        int nx = 0, ny = 0;
-        std::vector<uint8_t> flags;  // empty: not a map walls apply to
-    };
-    std::vector<Tiles> maps_;
+    MapTiles tiles_;
 };
 
 }  // namespace penumbra
