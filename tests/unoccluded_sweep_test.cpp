@@ -3,6 +3,7 @@
 // the light pass that keeps U whole, lookup by lookup, to the bit.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "tests/room.h"
@@ -28,11 +29,14 @@ std::vector<Rgb> lookups(const TwoPass& tp, Vec3 origin, Vec3 e1, Vec3 e2, Vec3 
     return out;
 }
 
-// A room lit by a wide sphere luminaire (soft shadows reaching far), with a ball in the air and
-// a box standing on the floor against the back wall (a contact and walls that clip kernels).
+// A room lit by a wide sphere luminaire (soft shadows reaching far), with a ball in the air, a
+// smaller one casting a shadow on it, and a box standing on the floor against the back wall
+// (a contact, and walls that clip kernels).
 TEST(UnoccludedSweep, SkippedDepositsLeaveEveryLookupTheSame) {
     Scene s = testing::closed_room(48, SphereLuminaire{{0.3, 1.7, 0.2}, 0.25, Rgb(80, 70, 60)});
     s.shapes.push_back({testing::box_mesh({0.2, 0, -1.2}, {0.7, 0.5, -0.7}), 0, "box"});
+    // A small ball between the luminaire and the big one: a shadow on a sphere's map.
+    s.shapes.push_back({SphereShape{{-0.12, 1.05, -0.2}, 0.12}, 0, "small ball"});
     RenderSettings options;
     options.light_rays = 1 << 16;
     options.bounces = 1;
@@ -81,6 +85,23 @@ TEST(UnoccludedSweep, SkippedDepositsLeaveEveryLookupTheSame) {
                 }
         EXPECT_EQ(differ, 0) << r.name << ": largest relative difference " << worst;
     }
+    // The big ball, from all round: a sphere's map, whose U is skipped only where O holds
+    // nothing on the whole map (here it holds the small ball's shadow).
+    const Vec3 centre{-0.4, 0.4, -0.5};
+    int differ = 0;
+    for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 96; ++i) {
+            double z = 1 - 2 * (j + 0.5) / 48, phi = 2 * kPi * (i + 0.5) / 96;
+            double rho = std::sqrt(1 - z * z);
+            Vec3 d{rho * std::cos(phi), z, rho * std::sin(phi)};
+            Ray ray{centre + d * 0.41, -d, INFINITY};
+            Hit ha = skipping.scene->intersect(ray), hb = kept.scene->intersect(ray);
+            if (!ha.hit_surface() || !hb.hit_surface()) continue;
+            Rgb a = skipping.eye->irradiance(ha, ray.direction);
+            Rgb b = kept.eye->irradiance(hb, ray.direction);
+            differ += a[0] != b[0] || a[1] != b[1] || a[2] != b[2];
+        }
+    EXPECT_EQ(differ, 0) << "ball";
 }
 
 }  // namespace

@@ -369,7 +369,12 @@ void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level,
     }
     for (int k = 0; k < int(p->levels.size()); ++k)
         if (used >> k & 1) touch(*p, k);
-    if (!box.empty()) reach->mark(s.surface, box.x0, box.y0, box.x1, box.y1);
+    if (reach) {
+        if (!box.empty())
+            reach->mark(s.surface, box.x0, box.y0, box.x1, box.y1);
+        else if (!reach->applies(s.surface))
+            reach->mark_map(s.surface);
+    }
     c.splats.fetch_add(1, std::memory_order_relaxed);
     c.updates.fetch_add(uint64_t(written), std::memory_order_relaxed);
 }
@@ -379,11 +384,14 @@ void IlluminationMaps::splat(const Splat& s, SplatKernel kernel, MapTiles& reach
 }
 
 bool IlluminationMaps::reaches(const Splat& s, SplatKernel kernel, const MapTiles& reach) {
-    if (!reach.applies(s.surface)) return true;
     const Pyramid* p = pyramid(s.surface);
     if (!p) return true;
     PredictedReach r = predict_reach(p->level_ptrs, s, kernel);
-    if (!r.bounded || reach.any_in(s.surface, r.box.x0, r.box.y0, r.box.x1, r.box.y1)) return true;
+    bool needed =
+        reach.applies(s.surface)
+            ? !r.bounded || reach.any_in(s.surface, r.box.x0, r.box.y0, r.box.x1, r.box.y1)
+            : reach.map_marked(s.surface);
+    if (needed) return true;
     for (int k = 0; k < int(p->levels.size()); ++k)
         if (r.used >> k & 1) touch(*p, k);
     return false;

@@ -108,12 +108,13 @@ class IlluminationMaps {
     void splat(const Splat& splat, SplatKernel kernel);
     void splat(std::span<const Splat> splats, SplatKernel kernel);
     // The same, and the tiles that the splat's ReadBox (splat.h) overlaps are marked in
-    // `reach` (on maps that have tiles).
+    // `reach`; on maps without tiles, the map is.
     void splat(const Splat& splat, SplatKernel kernel, MapTiles& reach);
-    // Whether the splat, laid, could be read where `reach` is marked: false only on a map with
-    // tiles where the bound on its ReadBox (predict_reach) overlaps no marked tile. A splat
-    // found unneeded marks the levels it would have written as written, so that fold() keeps
-    // the level the whole field would have given it.
+    // Whether the splat, laid, could be read where `reach` is marked: false on a map with
+    // tiles where the bound on its ReadBox (predict_reach) overlaps no marked tile, and on a
+    // map without tiles that is not marked (MapTiles::map_marked) at all. A splat found
+    // unneeded marks the levels it would have written as written, so that fold() keeps the
+    // level the whole field would have given it.
     bool reaches(const Splat& splat, SplatKernel kernel, const MapTiles& reach);
 
     // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle), all

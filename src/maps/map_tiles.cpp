@@ -8,6 +8,8 @@ namespace penumbra {
 
 MapTiles::MapTiles(const IlluminationMaps& layout, int tile) : tile_(std::max(1, tile)) {
     for (const MapInfo& info : layout.info()) {
+        if (info.surface >= 0 && size_t(info.surface) >= whole_.size())
+            whole_.resize(size_t(info.surface) + 1, 0);
         if (info.surface < 0 || info.kind != SurfaceKind::Polygon) continue;
         if (size_t(info.surface) >= maps_.size()) maps_.resize(size_t(info.surface) + 1);
         const SurfaceMap* m = layout.map(info.surface);
@@ -47,6 +49,12 @@ bool MapTiles::any_in(int map, double x0, double y0, double x1, double y1) const
         for (int x = s.x0; x <= s.x1; ++x)
             if (t.flags[size_t(y) * size_t(t.nx) + size_t(x)]) return true;
     return false;
+}
+
+void MapTiles::mark_map(int map) {
+    if (map < 0 || size_t(map) >= whole_.size()) return;
+    std::atomic_ref<uint8_t> f(whole_[size_t(map)]);
+    if (!f.load(std::memory_order_relaxed)) f.store(1, std::memory_order_relaxed);
 }
 
 bool MapTiles::at(int map, double x, double y) const { return any_in(map, x, y, x, y); }

@@ -33,6 +33,13 @@ class MapTiles {
     bool any(int map) const;
     bool any() const;
 
+    // One flag per map of any kind, for maps without tiles (spheres, discs, cylinders, meshes):
+    // set by mark_map, read by map_marked. Relaxed stores of 1, as the tiles.
+    void mark_map(int map);
+    bool map_marked(int map) const {
+        return map >= 0 && size_t(map) < whole_.size() && whole_[size_t(map)] != 0;
+    }
+
   private:
     struct Tiles {
         int nx = 0, ny = 0;
@@ -44,6 +51,7 @@ class MapTiles {
     Span span(const Tiles& t, double x0, double y0, double x1, double y1) const;
     int tile_;
     std::vector<Tiles> maps_;
+    std::vector<uint8_t> whole_;  // per map of the layout
 };
 
 }  // namespace penumbra
