@@ -1,5 +1,6 @@
 #include "lightpass/light_pass.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -174,27 +175,48 @@ class RefinementField {
 
     void build(std::vector<CellEvent> events, int threads) {
         events_ = std::move(events);
-        // Cells within reach of an event: a separable dilation (v wraps around).
-        int reach = this->reach();
-        std::vector<uint8_t> rows(events_.size(), 0);
         near_.assign(events_.size(), 0);
-        parallel_for(size_t(grid_.nu), threads, [&](size_t i) {
-            for (int j = 0; j < grid_.nv; ++j)
-                for (int di = -reach; di <= reach; ++di) {
-                    int ii = int(i) + di;
-                    if (grid_.has_row(ii) && events_[grid_.index(ii, j)].level) {
-                        rows[grid_.index(int(i), j)] = 1;
-                        break;
-                    }
-                }
+        if (std::none_of(events_.begin(), events_.end(),
+                         [](const CellEvent& e) { return e.level; }))
+            return;
+        // Cells within reach of an event: a separable dilation (v wraps around), each axis by
+        // a running count over the window, so a cell costs the same whatever the reach.
+        const int reach = this->reach();
+        std::vector<uint8_t> rows(events_.size(), 0);
+        // Along u, in blocks of columns (each row of a block is contiguous).
+        constexpr int kBlock = 64;
+        const int blocks = (grid_.nv + kBlock - 1) / kBlock;
+        parallel_for(size_t(blocks), threads, [&](size_t b) {
+            const int j0 = int(b) * kBlock, j1 = std::min(grid_.nv, j0 + kBlock);
+            std::vector<int> count(size_t(j1 - j0), 0);
+            auto add = [&](int i, int sign) {
+                if (!grid_.has_row(i)) return;
+                for (int j = j0; j < j1; ++j)
+                    if (events_[grid_.index(i, j)].level) count[size_t(j - j0)] += sign;
+            };
+            for (int i = -reach; i < reach; ++i) add(i, 1);
+            for (int i = 0; i < grid_.nu; ++i) {
+                add(i + reach, 1);  // the window is now [i - reach, i + reach]
+                for (int j = j0; j < j1; ++j) rows[grid_.index(i, j)] = count[size_t(j - j0)] > 0;
+                add(i - reach, -1);
+            }
         });
+        // Along v, round the wrap: a window of 2 reach + 1 cells, or the whole row.
         parallel_for(size_t(grid_.nu), threads, [&](size_t i) {
-            for (int j = 0; j < grid_.nv; ++j)
-                for (int dj = -reach; dj <= reach; ++dj)
-                    if (rows[grid_.wrapped(int(i), j + dj)]) {
-                        near_[grid_.index(int(i), j)] = 1;
-                        break;
-                    }
+            const int n = grid_.nv, w = std::min(2 * reach + 1, n);
+            const uint8_t* r = &rows[grid_.index(int(i), 0)];
+            uint8_t* out = &near_[grid_.index(int(i), 0)];
+            if (w == n) {
+                bool any = std::any_of(r, r + n, [](uint8_t x) { return x != 0; });
+                std::fill(out, out + n, uint8_t(any));
+                return;
+            }
+            int count = 0;
+            for (int d = -reach; d <= reach; ++d) count += r[grid_.wrap(d)];
+            for (int j = 0; j < n; ++j) {
+                out[j] = count > 0;
+                count += r[grid_.wrap(j + reach + 1)] - r[grid_.wrap(j - reach)];
+            }
         });
     }
 
