@@ -403,10 +403,19 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         Side side = arrival_side(axis, h.ng);
         int map = sides_.map_index(h.surface, side);
         if (map < 0) return false;
+        bool to_o = occluded_line && sweep_ != Sweep::Unoccluded;
+        bool to_u = unoccluded_ && sweep_ != Sweep::Occluded;
+        if (!to_o && !to_u) return true;
         Vec3 n = side == kFront ? h.ng : -h.ng;
         double t = length(h.p - source_.origin);
         const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
                                       footprint_on_plane(axis, dv, t, n)};
+        if (to_u && sweep_ == Sweep::Unoccluded &&
+            !unoccluded_->reaches(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel,
+                                  *reach_)) {
+            ++sink.tally.counts.unoccluded_skipped;
+            return true;
+        }
         FootprintPair fp = pencil_fp, disc;
         bool has_disc = false;
         if (occluded_line && options_.confusion) {
@@ -418,15 +427,6 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                 fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
             }
         }
-        bool to_o = occluded_line && sweep_ != Sweep::Unoccluded;
-        bool to_u = unoccluded_ && sweep_ != Sweep::Occluded;
-        if (to_u && sweep_ == Sweep::Unoccluded &&
-            !unoccluded_->reaches(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel,
-                                  *reach_)) {
-            ++sink.tally.counts.unoccluded_skipped;
-            to_u = false;
-        }
-        if (!to_o && !to_u) return true;
         // O and U share the walls (found for the wider of their kernels), so O / U stays
         // exact up to a wall's foot.
         Walls walls =
