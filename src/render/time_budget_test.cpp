@@ -32,7 +32,11 @@ TEST(TimeBudget, RoundsOfMorePencilsFillTheBudgetAndKeepTheLastCompleteRound) {
     s.time_limit = 1.5;
     // Anti-aliasing, run last against the deadline, may be cut short on a loaded machine (a
     // warning, not an incomplete render): the kept image would then not be the untimed one.
+    // So may the eye pass's passes after its first, which it always completes: one sample a
+    // pixel keeps the comparison to the maps, which are what this test is about (it failed
+    // once in a dozen runs beside a busy render with the default 4).
     s.anti_aliasing = false;
+    s.spp = 1;
     std::mutex m;
     std::set<std::string> phases;
     RenderResult timed = render(scene, s, [&](const char* phase, double) {
