@@ -88,6 +88,11 @@ struct LightPassTuning {
     // Sweep); elsewhere U is never read. Off, U holds every unoccluded line (for tests that
     // weigh U's power).
     bool unoccluded_near_shadows = true;
+    // A pass cut short by its deadline still runs the second sweep over the rows the first one
+    // did, whatever the deadline, so that its partial image has its shadows. Off where such a
+    // pass is thrown away (the later rounds of --time-limit), the second sweep is skipped after
+    // a cut first sweep and stops at the deadline too, making the pass incomplete.
+    bool finish_cut_short = true;
 };
 
 // The light pass's counters, one row each: type, member, figure name in the statistics ("" = not
@@ -97,6 +102,7 @@ struct LightPassTuning {
     X(uint64_t, cells, "light_pass_cells", "cells of the initial grids")                       \
     X(uint64_t, shadow_splats, "shadow_splats", "splats of shadow lines (O and U)")             \
     X(uint64_t, unoccluded_skipped, "unoccluded_skipped", "U splats no lookup beside O reads")  \
+    X(uint64_t, unoccluded_kept, "", "U splats of the second sweep (taken off the skipped)")   \
     X(uint64_t, caustic_splats, "caustic_splats", "splats of light through mirrors and glass") \
     X(uint64_t, diffuse_splats, "diffuse_splats", "splats of interreflection rays")            \
     X(uint64_t, samples, "light_pass_samples", "samples traced (cells and refined children)") \

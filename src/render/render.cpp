@@ -135,9 +135,11 @@ struct LitMaps {
 };
 
 // The two-pass method's first half: map layout, light pass and fold.
+// `kept_if_cut`: whether a light pass cut short by the deadline still makes an image (false for
+// the later rounds of a time budget, which are thrown away then).
 LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
                     const RenderSettings& settings, const ProgressFn& progress,
-                    const Deadline& deadline) {
+                    const Deadline& deadline, bool kept_if_cut = true) {
     LitMaps out;
     out.stats.method = "twopass";
 
@@ -164,7 +166,9 @@ LitMaps light_stage(const Scene& scene, const TraceableScene& traceable,
                 "the overlapping parts share their illumination there (shadows and light from "
                 "one show on the other)");
 
-    out.lp = run_light_pass(traceable, *out.maps, settings, LightPassTuning{}, progress, deadline);
+    LightPassTuning tuning;
+    tuning.finish_cut_short = kept_if_cut;
+    out.lp = run_light_pass(traceable, *out.maps, settings, tuning, progress, deadline);
     const LightPassResult& lp = out.lp;
     out.stats.add_phase("light pass", lp.seconds - lp.fold_seconds);
     out.stats.add_phase("map fold", lp.fold_seconds);
@@ -396,7 +400,7 @@ RenderResult render_twopass_rounds(const Scene& scene, const TraceableScene& tra
             Deadline::after(std::max(1e-9, deadline.remaining() - kPredictionMargin * eye_seconds));
         auto t2 = std::chrono::steady_clock::now();
         LitMaps candidate =
-            light_stage(scene, traceable, next, labelled(rounds + 1), light_deadline);
+            light_stage(scene, traceable, next, labelled(rounds + 1), light_deadline, false);
         double seconds = seconds_since(t2);
         all_rays += candidate.lp.rays.total();
         if (!candidate.lp.complete()) {
