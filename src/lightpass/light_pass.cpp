@@ -281,63 +281,22 @@ class RefinementField {
 // kernels are f at its centre, in its own spacing (between 1 and about 2.8 times the usual
 // footprint). Deciding before tracing means no sample's deposits ever have to be thrown away;
 // the splat list still holds each sample's whole ray tree until the sample is done.
-// Where a sampled cell's U deposits would be read, noted in the ratio form's first sweep: per
-// map, the union of its deposits' bounds (predict_reach) in whole level-0 texels, widened
-// outwards; or the whole map, where no bound is made. The second sweep retraces only the
-// cells that one of these says can reach a tile or map O marked.
-struct UnoccludedReads {
-    int j;    // the cell's column
-    int map;  // the deposits' map
-    bool whole;
-    int x0, y0, x1, y1;
-};
-
-void add_read(std::vector<UnoccludedReads>& reads, int j, const SplatList::UnoccludedRead& r) {
-    bool whole = !r.reach.bounded;
-    auto lo = [](double v) { return int(std::clamp(std::floor(v), -1e9, 1e9)); };
-    auto hi = [](double v) { return int(std::clamp(std::ceil(v), -1e9, 1e9)); };
-    // The cell's samples come one after another: join a box of the same cell and map.
-    for (size_t k = reads.size(); k-- > 0 && reads[k].j == j;) {
-        UnoccludedReads& e = reads[k];
-        if (e.map != r.map) continue;
-        e.whole = e.whole || whole;
-        if (!whole) {
-            e.x0 = std::min(e.x0, lo(r.reach.box.x0));
-            e.y0 = std::min(e.y0, lo(r.reach.box.y0));
-            e.x1 = std::max(e.x1, hi(r.reach.box.x1));
-            e.y1 = std::max(e.y1, hi(r.reach.box.y1));
-        }
-        return;
-    }
-    reads.push_back({j, r.map, whole, whole ? 0 : lo(r.reach.box.x0),
-                     whole ? 0 : lo(r.reach.box.y0), whole ? 0 : hi(r.reach.box.x1),
-                     whole ? 0 : hi(r.reach.box.y1)});
-}
-
-// Whether one of the reads reaches what O marked (IlluminationMaps::reaches, for their union).
-bool reaches(const UnoccludedReads& r, const MapTiles& reach) {
-    if (!reach.applies(r.map)) return reach.map_marked(r.map);
-    return r.whole || reach.any_in(r.map, r.x0, r.y0, r.x1, r.y1);
-}
-
 class AdaptiveSampler {
   public:
     AdaptiveSampler(const PencilTracer& tracer, const RenderSettings& options, Grid g,
                     const RefinementField* field)
         : tracer_(tracer), options_(options), grid_(g), field_(field) {}
 
-    // `reads`, in the ratio form's first sweep: where the cell's U deposits would be read.
-    void sample_cell(int i, int j, Tally& tally,
-                     std::vector<UnoccludedReads>* reads = nullptr) const {
+    void sample_cell(int i, int j, Tally& tally) const {
         std::vector<RefinementField::Event> events;
         if (field_ && field_->near(i, j)) events = field_->events_near(i, j);
-        sample(i, j, 0, events, i, j, tally, reads);
+        sample(i, j, 0, events, i, j, tally);
     }
 
   private:
     // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid).
     void sample(int64_t iu, int64_t iv, int depth, const std::vector<RefinementField::Event>& ev,
-                int i, int j, Tally& tally, std::vector<UnoccludedReads>* reads) const {
+                int i, int j, Tally& tally) const {
         double scale = std::ldexp(1.0, -depth);
         // Centre and half extent in initial cells.
         double pu = (double(iu) + 0.5) * scale, pv = (double(iv) + 0.5) * scale;
@@ -348,7 +307,7 @@ class AdaptiveSampler {
                 scale > field_->f_min(ev, pu, pv, 0.5 * scale, 0.5 * scale).f * (1 + 1e-9)) {
                 if (first_sweep()) ++tally.counts.refined_cells;
                 for (int k = 0; k < 4; ++k)
-                    sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally, reads);
+                    sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally);
                 return;
             }
             RefinementField::Width w = field_->f_min(ev, pu, pv, 0, 0);
@@ -370,9 +329,6 @@ class AdaptiveSampler {
         SplatList list;
         SampleOutcome out = tracer_.trace(cell, rng, list, tally);
         list.apply(options_.kernel);
-        if (reads)
-            for (const SplatList::UnoccludedRead& r : list.unoccluded_reads())
-                add_read(*reads, j, r);
         if (!first_sweep()) return;
         ++tally.counts.samples;
         if (options_.keep_spots && out.hit) {
@@ -608,8 +564,6 @@ struct SourceRun {
     bool refine;
     AdaptiveSampler sampler;
     std::vector<uint8_t> row_done;
-    // Ratio form: per row, where its cells' U deposits would be read (UnoccludedReads).
-    std::vector<std::vector<UnoccludedReads>> row_reads;
 
     SourceRun(const TraceableScene& scene, MapSets& maps, const RenderSettings& options,
               const LightPassTuning& tuning, const SourceGrid& g, WallTiles* wall_tiles,
@@ -631,8 +585,7 @@ struct SourceRun {
                 tuning.refine_grading / std::sqrt(double(g.sources)), options.max_refine),
           refine(options.adaptive && options.max_refine > 0 && !deadline.expired()),
           sampler(tracer, options, g.grid, refine ? &field : nullptr),
-          row_done(size_t(g.grid.nu), 0),
-          row_reads(size_t(g.grid.nu)) {
+          row_done(size_t(g.grid.nu), 0) {
         out.rays.feeler += uint64_t(feeler.rays);
         tracer.set_wall_tiles(wall_tiles);
     }
@@ -738,7 +691,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                         ++t.counts.skipped_cells;
                         continue;
                     }
-                    r.sampler.sample_cell(int(i), j, t, two_sweeps ? &r.row_reads[i] : nullptr);
+                    r.sampler.sample_cell(int(i), j, t);
                 }
                 r.row_done[i] = 1;
                 row_finished();
@@ -764,24 +717,15 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                     row_finished();
                     return;
                 }
-                // Only the cells whose U deposits can be read: their reads come in column order.
-                const std::vector<UnoccludedReads>& reads = r.row_reads[i];
-                for (size_t k = 0; k < reads.size();) {
-                    const int j = reads[k].j;
-                    bool needed = false;
-                    for (; k < reads.size() && reads[k].j == j; ++k)
-                        needed = needed || reaches(reads[k], *reach);
-                    if (needed) r.sampler.sample_cell(int(i), j, rows[i]);
-                }
-                std::vector<UnoccludedReads>().swap(r.row_reads[i]);
+                if (r.row_done[i])
+                    for (int j = 0; j < grid.nv; ++j)
+                        if (r.feeler.sampled(int(i), j)) r.sampler.sample_cell(int(i), j, rows[i]);
                 row_finished();
             });
             add_tallies(rows, li);
         }
         first = last;
     }
-    // Every U deposit was counted as skipped when the first sweep noted it.
-    out.counts.unoccluded_skipped -= out.counts.unoccluded_kept;
     // The eye pass reads one folded level per map instead of summing the pyramid.
     auto t_fold = std::chrono::steady_clock::now();
     maps.fold();

@@ -102,7 +102,6 @@ struct LightPassTuning {
     X(uint64_t, cells, "light_pass_cells", "cells of the initial grids")                       \
     X(uint64_t, shadow_splats, "shadow_splats", "splats of shadow lines (O and U)")             \
     X(uint64_t, unoccluded_skipped, "unoccluded_skipped", "U splats no lookup beside O reads")  \
-    X(uint64_t, unoccluded_kept, "", "U splats of the second sweep (taken off the skipped)")   \
     X(uint64_t, caustic_splats, "caustic_splats", "splats of light through mirrors and glass") \
     X(uint64_t, diffuse_splats, "diffuse_splats", "splats of interreflection rays")            \
     X(uint64_t, samples, "light_pass_samples", "samples traced (cells and refined children)") \

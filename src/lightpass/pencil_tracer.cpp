@@ -405,22 +405,15 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (map < 0) return false;
         bool to_o = occluded_line && sweep_ != Sweep::Unoccluded;
         bool to_u = unoccluded_ && sweep_ != Sweep::Occluded;
-        const bool note_u = unoccluded_ && sweep_ == Sweep::Occluded;
-        if (!to_o && !to_u && !note_u) return true;
+        if (!to_o && !to_u) return true;
         Vec3 n = side == kFront ? h.ng : -h.ng;
         double t = length(h.p - source_.origin);
         const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
                                       footprint_on_plane(axis, dv, t, n)};
-        if (note_u) {
-            ++sink.tally.counts.unoccluded_skipped;  // until the second sweep keeps it
-            sink.list.note_unoccluded(
-                map,
-                unoccluded_->claim(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel));
-        }
-        if (!to_o && !to_u) return true;
         if (to_u && sweep_ == Sweep::Unoccluded &&
             !unoccluded_->reaches(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel,
                                   *reach_)) {
+            ++sink.tally.counts.unoccluded_skipped;
             return true;
         }
         FootprintPair fp = pencil_fp, disc;
@@ -449,7 +442,6 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (to_u) {
             add(*unoccluded_, map, h, power, pencil_fp, sink.list, walls);
             ++sink.tally.counts.shadow_splats;
-            if (sweep_ == Sweep::Unoccluded) ++sink.tally.counts.unoccluded_kept;
         }
         return true;
     };

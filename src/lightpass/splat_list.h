@@ -22,18 +22,7 @@ class SplatList {
     void add(IlluminationMaps& maps, const Splat& s, MapTiles* reach = nullptr) {
         items_.push_back({&maps, s, reach});
     }
-    void clear() {
-        items_.clear();
-        reads_.clear();
-    }
-    // The ratio form's first sweep (PencilTracer's Sweep): where the sample's U deposits,
-    // made only in the second sweep, would be read (the map and the bound on their ReadBox).
-    struct UnoccludedRead {
-        int map;
-        PredictedReach reach;
-    };
-    void note_unoccluded(int map, const PredictedReach& r) { reads_.push_back({map, r}); }
-    const std::vector<UnoccludedRead>& unoccluded_reads() const { return reads_; }
+    void clear() { items_.clear(); }
     bool empty() const { return items_.empty(); }
     const std::vector<Deposit>& items() const { return items_; }
     void apply(SplatKernel kernel) const {
@@ -47,7 +36,6 @@ class SplatList {
 
   private:
     std::vector<Deposit> items_;
-    std::vector<UnoccludedRead> reads_;
 };
 
 }  // namespace penumbra

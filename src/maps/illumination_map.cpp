@@ -397,15 +397,6 @@ bool IlluminationMaps::reaches(const Splat& s, SplatKernel kernel, const MapTile
     return false;
 }
 
-PredictedReach IlluminationMaps::claim(const Splat& s, SplatKernel kernel) {
-    const Pyramid* p = pyramid(s.surface);
-    if (!p) return {};
-    PredictedReach r = predict_reach(p->level_ptrs, s, kernel);
-    for (int k = 0; k < int(p->levels.size()); ++k)
-        if (r.used >> k & 1) touch(*p, k);
-    return r;
-}
-
 void IlluminationMaps::splat(const Splat& s, SplatKernel kernel) { splat_impl(s, kernel, -1); }
 
 void IlluminationMaps::splat(std::span<const Splat> splats, SplatKernel kernel) {

@@ -116,10 +116,6 @@ class IlluminationMaps {
     // unneeded marks the levels it would have written as written, so that fold() keeps the
     // level the whole field would have given it.
     bool reaches(const Splat& splat, SplatKernel kernel, const MapTiles& reach);
-    // The bound on where the splat, laid, could be read (predict_reach), for a later test
-    // against `reach`'s marks (MapTiles::any_in, map_marked). The levels it would write are
-    // marked as written now, as reaches() marks them for a splat it finds unneeded.
-    PredictedReach claim(const Splat& splat, SplatKernel kernel);
 
     // Irradiance (W/m^2, RGB) at point p of a surface (prim selects a mesh's triangle), all
     // pyramid levels summed; zero on surfaces without a map. After fold(), one bilinear
