@@ -58,6 +58,10 @@ void report(benchmark::State& state, double rays, double pass_s, double raw_s) {
     state.counters["embree_rays_per_s"] = rays / raw_s;
     state.counters["ratio"] = raw_s / pass_s;
     state.counters["rays"] = rays;
+    // The seconds too: a pass that stops casting rays it does not need (the unoccluded map's
+    // wall rays, say) gets faster and yet reads a lower ratio.
+    state.counters["pass_s"] = pass_s;
+    state.counters["embree_s"] = raw_s;
 }
 
 void BM_LightPassAgainstEmbree(benchmark::State& state, const char* scene) {
