@@ -467,6 +467,12 @@ Vec3 IlluminationMaps::irradiance(MapPoint& at) const {
         // Fewer than four taps (a point by a polygon's slanted edge, its other taps off the
         // surface) renormalise: that extrapolates the coarse levels' share, so sum them.
         if (taps.count == 4) {
+            // Both rows of the taps hold nothing (a shadow map away from its shadows): zero,
+            // without touching the texels.
+            if (taps.row >= 0) {
+                const uint8_t* rows = fold_rows_.data() + py->fold_row_offset;
+                if (!rows[taps.row] && !rows[taps.row + 1]) return Vec3(0.0);
+            }
             const float* base = folded_.data() + 3 * py->fold_offset;
             double r = 0, g = 0, b = 0;
             for (int k = 0; k < 4; ++k) {

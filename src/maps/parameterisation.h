@@ -119,6 +119,8 @@ struct MapCoord {
 // Up to four texels with normalised weights (bilinear taps restricted to the surface).
 struct Taps {
     int count = 0;
+    // interior_taps: the storage row of taps 0 and 1 (2 and 3 lie on the next); -1 otherwise.
+    int row = -1;
     std::array<size_t, 4> index{};
     std::array<double, 4> weight{};
 };
@@ -268,13 +270,15 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
     fy -= j0;
     if (!(fx > 0 && fy > 0)) return false;
     size_t base = 0, row = 0;
+    int storage_row = j0;
     switch (m.kind) {
         case MapKind::Planar: {
             const PlanarChart& ch = m.charts[size_t(c.chart)];
             const GridRect& r = ch.rect;
             if (i0 + 1 >= r.w || j0 + 1 >= r.h) return false;
             row = size_t(m.width);
-            base = size_t(r.y0 + j0) * row + size_t(r.x0 + i0);
+            storage_row = r.y0 + j0;
+            base = size_t(storage_row) * row + size_t(r.x0 + i0);
             if (!ch.full && !(m.area_rel[base] > 0 && m.area_rel[base + 1] > 0 &&
                               m.area_rel[base + row] > 0 && m.area_rel[base + row + 1] > 0))
                 return false;
@@ -291,11 +295,13 @@ inline bool interior_taps(const SurfaceMap& m, MapCoord c, Taps& out) {
             const int r = m.resolution;
             if (i0 + 1 >= r || j0 + 1 >= r) return false;
             row = size_t(r);
-            base = (size_t(c.chart) * size_t(r) + size_t(j0)) * size_t(r) + size_t(i0);
+            storage_row = c.chart * r + j0;
+            base = size_t(storage_row) * size_t(r) + size_t(i0);
             break;
         }
     }
     out.count = 4;
+    out.row = storage_row;
     out.index[0] = base;
     out.index[1] = base + 1;
     out.index[2] = base + row;
