@@ -57,6 +57,12 @@ TEST(UnoccludedSweep, SkippedDepositsLeaveEveryLookupTheSame) {
     double u_kept = kept.unoccluded()->total_power().x;
     double u_skipping = skipping.unoccluded()->total_power().x;
     EXPECT_LT(u_skipping, 0.8 * u_kept);
+    // And U's pages that the skipped deposits would have written stay unwritten.
+    size_t w_kept = kept.unoccluded()->written_bytes();
+    size_t w_skipping = skipping.unoccluded()->written_bytes();
+    std::printf("U written: %zu bytes kept whole, %zu skipping\n", w_kept, w_skipping);
+    EXPECT_LT(double(w_skipping), 0.8 * double(w_kept));
+    EXPECT_LE(w_kept, kept.unoccluded()->texel_bytes() + kept.unoccluded()->folded_bytes());
     // O and the indirect light are the same set for set.
     EXPECT_EQ(skipping.occluded().total_power().x, kept.occluded().total_power().x);
     EXPECT_EQ(skipping.indirect().total_power().x, kept.indirect().total_power().x);

@@ -521,6 +521,23 @@ Vec3 IlluminationMaps::total_power() const {
 size_t IlluminationMaps::layout_bytes() const { return layout_->table_bytes; }
 size_t IlluminationMaps::texel_bytes() const { return power_.size() * sizeof(TexelPower); }
 
+size_t IlluminationMaps::written_bytes() const {
+    size_t pages = size_t(std::count_if(written_pages_.begin(), written_pages_.end(),
+                                        [](uint8_t w) { return w != 0; }));
+    size_t bytes = std::min(pages << PageMarks::kShift, texel_bytes());
+    if (!is_folded()) return bytes;
+    for (size_t pi = 0; pi < layout_->maps.size(); ++pi) {
+        int f = fold_level_[pi];
+        if (f < 0) continue;
+        const Pyramid& p = layout_->maps[pi];
+        const SurfaceMap& m = p.levels[size_t(f)];
+        for (int r = 0; r < m.height; ++r)
+            if (fold_rows_[p.fold_row_offset + size_t(r)])
+                bytes += 3 * sizeof(float) * size_t(m.width);
+    }
+    return bytes;
+}
+
 const std::vector<MapInfo>& IlluminationMaps::info() const { return layout_->info; }
 
 // Every map's level-0 layout as an image, texel(pyramid, chart, i, j, index) at each texel on

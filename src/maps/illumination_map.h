@@ -152,6 +152,10 @@ class IlluminationMaps {
     size_t memory_bytes() const { return layout_bytes() + texel_bytes(); }
     size_t layout_bytes() const;  // the layout tables, shared by every set made by empty_copy()
     size_t texel_bytes() const;   // this set's texel power, all levels
+    // Of texel_bytes() and folded_bytes(), what was written: the texel power's 4 KiB pages that
+    // splats wrote, and the folded rows that hold anything. Pages never written are never read
+    // either (PageMarks), so on Linux they take no memory.
+    size_t written_bytes() const;
     const std::vector<MapInfo>& info() const;
     std::vector<MapImage> images() const;
     // Images in the same layout as images(), each texel `value(surface, p, prim, n)` at its

@@ -46,9 +46,11 @@ int MapSets::add_set() {
 MapSetTotals MapSets::totals() const {
     MapSetTotals t;
     t.memory_bytes = sides_.maps().layout_bytes();
+    t.written_bytes = t.memory_bytes;
     for (size_t k = 0; k <= extra_.size(); ++k) {
         const IlluminationMaps& m = set(int(k));
         t.memory_bytes += m.texel_bytes() + m.folded_bytes();
+        t.written_bytes += m.written_bytes();
         t.splats += m.splats();
         t.dropped_splats += m.dropped_splats();
         t.texel_updates += m.texel_updates();

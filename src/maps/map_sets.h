@@ -25,7 +25,8 @@ struct MapSetOptions {
 
 // Statistics of every set together, the shared layout counted once.
 struct MapSetTotals {
-    size_t memory_bytes = 0;  // layout, texel power, and the folded maps
+    size_t memory_bytes = 0;   // layout, texel power, and the folded maps
+    size_t written_bytes = 0;  // layout, and what was written of the rest (written_bytes())
     uint64_t splats = 0, dropped_splats = 0, texel_updates = 0;
 };
 

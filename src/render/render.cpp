@@ -122,6 +122,7 @@ void add_twopass_figures(RenderStats& stats, const LightPassResult& lp, const Ma
     stats.add_figure("texel_updates", double(t.texel_updates));
     stats.add_figure("maps", double(maps.sides().maps().info().size()));
     stats.add_figure("map_memory_bytes", double(t.memory_bytes));
+    stats.add_figure("map_written_bytes", double(t.written_bytes));
     // Counted, not assumed: whatever the eye pass's samples tallied as shadow rays.
     stats.add_figure("eye_pass_shadow_rays", double(eye.rays.shadow));
     stats.add_figure("shadow_rays_per_pixel", double(lp.rays.shadow) / double(pixels));
