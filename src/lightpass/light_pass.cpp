@@ -556,9 +556,25 @@ constexpr int kReachTile = 8;
 // One source grid's pass: its pencil tracer, feeler, refinement field and sampler, kept for both
 // sweeps of the ratio form (PencilTracer's Sweep), and which rows its first sweep did.
 struct SourceRun {
+    // The feeler's view also sizes the interreflection kernels. A luminaire's patches share
+    // its interreflection rays, and their kernels are sized for all of them: the patches'
+    // deposits add up to one density estimate. `rays` of them, each diffuse hit shooting with
+    // probability `shoot`.
+    struct DiffuseBudget {
+        double rays, shoot;
+    };
+    static DiffuseBudget diffuse_budget(const LightPassTuning& tuning, const SourceGrid& g,
+                                        const Feeler& feeler) {
+        double hits = double(g.grid.cells()) * feeler.diffuse_fraction();
+        double rays = double(tuning.diffuse_rays) / double(g.sources);
+        double shoot = hits > 0 ? std::min(1.0, rays / hits) : 1.0;
+        return {hits * shoot * double(g.sources), shoot};
+    }
+
     const SourceGrid& sg;
     Frame frame;
     Feeler feeler;
+    DiffuseBudget diffuse;
     PencilTracer tracer;
     RefinementField field;
     bool refine;
@@ -571,8 +587,9 @@ struct SourceRun {
         : sg(g),
           frame(grid_frame(scene, g.source.origin)),
           feeler(scene, g.source, frame, g.grid, options.feeler_block, options.feeler),
-          tracer(scene, maps, options, tuning, g.light, g.source, diffuse_rays(tuning, g),
-                 shoot(tuning, g), frame),
+          diffuse(diffuse_budget(tuning, g, feeler)),
+          tracer(scene, maps, options, tuning, g.light, g.source, diffuse.rays, diffuse.shoot,
+                 frame),
           // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its
           // caustics' kernels widen back over as many of the luminaire's cells, the same
           // angle. (Caustics only: shadow edges keep their gradings, which the ratio form's
@@ -588,24 +605,6 @@ struct SourceRun {
           row_done(size_t(g.grid.nu), 0) {
         out.rays.feeler += uint64_t(feeler.rays);
         tracer.set_wall_tiles(wall_tiles);
-    }
-
-    // The feeler's view also sizes the interreflection kernels. A luminaire's patches share
-    // its interreflection rays, and their kernels are sized for all of them: the patches'
-    // deposits add up to one density estimate.
-    double hits(const SourceGrid& g) const {
-        return double(g.grid.cells()) * feeler.diffuse_fraction();
-    }
-    static double shoot_of(const LightPassTuning& tuning, const SourceGrid& g, double hits) {
-        double rays = double(tuning.diffuse_rays) / double(g.sources);
-        return hits > 0 ? std::min(1.0, rays / hits) : 1.0;
-    }
-    double diffuse_rays(const LightPassTuning& tuning, const SourceGrid& g) const {
-        double h = hits(g);
-        return h * shoot_of(tuning, g, h) * double(g.sources);
-    }
-    double shoot(const LightPassTuning& tuning, const SourceGrid& g) const {
-        return shoot_of(tuning, g, hits(g));
     }
 };
 
@@ -703,8 +702,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         // what can be read beside O; it costs the shadow lines' rays again and the U deposits
         // that are kept, a small part of the first), unless a pass cut short is not kept.
         const bool cut = rows_skipped > 0;  // the pass is incomplete
+        if (!two_sweeps || (cut && !tuning.finish_cut_short)) runs.clear();
         for (std::unique_ptr<SourceRun>& run : runs) {
-            if (!two_sweeps || (cut && !tuning.finish_cut_short)) break;
             SourceRun& r = *run;
             r.tracer.set_sweep(Sweep::Unoccluded, reach.get());
             const Grid grid = r.sg.grid;

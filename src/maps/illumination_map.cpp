@@ -370,10 +370,12 @@ void IlluminationMaps::splat_impl(const Splat& s, SplatKernel kernel, int level,
     for (int k = 0; k < int(p->levels.size()); ++k)
         if (used >> k & 1) touch(*p, k);
     if (reach) {
-        if (!box.empty())
-            reach->mark(s.surface, box.x0, box.y0, box.x1, box.y1);
-        else if (!reach->applies(s.surface))
+        if (!reach->applies(s.surface))
             reach->mark_map(s.surface);
+        else if (!box.empty())
+            reach->mark(s.surface, box.x0, box.y0, box.x1, box.y1);
+        else  // written, yet no box (splat_into makes one on every map with tiles): all of it
+            reach->mark(s.surface, -INFINITY, -INFINITY, INFINITY, INFINITY);
     }
     c.splats.fetch_add(1, std::memory_order_relaxed);
     c.updates.fetch_add(uint64_t(written), std::memory_order_relaxed);

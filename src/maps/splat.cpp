@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <cassert>
+#include <optional>
 #include <vector>
 
 namespace penumbra {
@@ -1093,6 +1094,8 @@ struct Placement {
     MapCoord c;
     int level = 0;
     double coarser = 0;
+    // The kernel on level 0, where the choice of level needed it (predict_reach reuses it).
+    std::optional<LevelKernel> fine_kernel;
 };
 
 Placement place(std::span<const SurfaceMap* const> levels, const Splat& sp, SplatKernel kernel,
@@ -1108,7 +1111,7 @@ Placement place(std::span<const SurfaceMap* const> levels, const Splat& sp, Spla
         // rounding their sides up, so sigma is rescaled by the actual resolutions.
         level = 0;
         TangentFrame f = tangent_frame(fine, sp.p, out.c);
-        LevelKernel lk = level_kernel(fine, f, sp, kernel);
+        const LevelKernel& lk = out.fine_kernel.emplace(level_kernel(fine, f, sp, kernel));
         const KernelShape& k = lk.gauss;
         if (!k.bilinear) {
             const double level_sigma = sp.smooth ? kLevelSigma / kSmoothLevelScale : kLevelSigma;
@@ -1244,9 +1247,13 @@ PredictedReach predict_reach(std::span<const SurfaceMap* const> levels, const Sp
     box.chart = at.c.chart;
     for (int l = at.level; l <= at.level + (at.coarser > 0 ? 1 : 0); ++l) {
         const SurfaceMap& m = *levels[size_t(l)];
-        MapCoord c = l == 0 ? at.c : to_level(fine, m, at.c);
-        TangentFrame f = tangent_frame(m, sp.p, c);
-        LevelKernel lk = level_kernel(m, f, sp, kernel);
+        LevelKernel lk;
+        if (l == 0) {
+            lk = *at.fine_kernel;  // place() chose the level from it
+        } else {
+            MapCoord c = to_level(fine, m, at.c);
+            lk = level_kernel(m, tangent_frame(m, sp.p, c), sp, kernel);
+        }
         if (lk.has_disc) return out;
         const PlanarChart& ch = m.charts[size_t(at.c.chart)];
         double h = std::max(ch.hu, ch.hv);
