@@ -95,9 +95,11 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
 }
 
 // Measured (L1 / umbra, heights 0.5, 1.0, 1.6 across, R/d 0.02, 0.1, 0.3 along):
-//   h 0.5: 0.0077 / 0.0030, 0.0059 / 0.0039, 0.0163 / 0
-//   h 1.0: 0.0048 / 0.0037, 0.0064 / 0.0026, 0.0096 / 0
-//   h 1.6: 0.0052 / 0.0027, 0.0046 / 0.0009, 0.0098 / 0
+//   h 0.5: 0.0077 / 0.0030, 0.0065 / 0.0040, 0.0167 / 0
+//   h 1.0: 0.0048 / 0.0037, 0.0050 / 0.0025, 0.0090 / 0
+//   h 1.6: 0.0054 / 0.0029, 0.0044 / 0.0009, 0.0096 / 0
+// Before the split shadow lines beside wide-disc edges (PencilTracer::split_shadow):
+// 0.0077 0.0059 0.0163 / 0.0048 0.0064 0.0096 / 0.0052 0.0046 0.0098.
 // Before the wide-confusion edges refined further and widened back gradually (light_pass.h):
 // L1 0.0145 0.0103 0.0171 / 0.0094 0.0098 0.0131 / 0.0072 0.0091 0.0121. Before issue 12 (the
 // exit apex, Gaussian kernels): 0.0119 0.0278 0.0653 / 0.0075 0.0305 0.0561 / 0.0085 0.0341
@@ -230,18 +232,38 @@ TEST(Exactness, TiltedReceiver) {
     EXPECT_LT(e.umbra, 0.005);
 }
 
-// A long thin rod (a capped cylinder of radius 0.03) across the floor at height 0.8.
-TEST(Exactness, LongThinRod) {
-    Scene s = small_floor({0.2, 3, 0.1}, 0.15);
-    s.shapes.push_back(Shape{CylinderShape{{-1.2, 0.8, 0}, {1.2, 0.8, 0}, 0.03, true}, 0, "rod"});
+// A long thin rod (a capped cylinder of radius 0.03) across the floor at height 0.8, turned
+// `degrees` about the vertical from the x axis. Along x its shadow lines lie along a row of
+// the luminaire's direction grid, and along z along a column: there each column (row) used
+// to hit the rod or miss it in step, and the shadow came out 2.07% (1.78%) off, against 0.71%
+// at 30 degrees. The split shadow lines beside edges (PencilTracer::split_shadow) take that
+// out: 0.62%, 0.56% and 0.78%.
+class LongThinRod : public ::testing::TestWithParam<double> {};
+
+TEST_P(LongThinRod, PenumbraMatchesQuadrature) {
+    double a = GetParam() * kPi / 180;
+    auto turn = [&](Vec3 p) {
+        return Vec3{std::cos(a) * p.x + std::sin(a) * p.z, p.y,
+                    -std::sin(a) * p.x + std::cos(a) * p.z};
+    };
+    Scene s = small_floor({0.2, 3, 0.1}, 0.15, 3.0);
+    s.shapes.push_back(
+        Shape{CylinderShape{turn({-1.2, 0.8, 0}), turn({1.2, 0.8, 0}), 0.03, true}, 0, "rod"});
     TwoPass tp = two_pass(s);
-    ShadowErrors e = floor_errors(tp, s, -1.2, 1.2, -0.5, 0.5, 36);
-    print("long thin rod", e);
-    // Missed: 2.07% (2.83% before the wide-confusion edges; 4.04% before issue 12). One more
-    // level of refinement under its wide discs gives 1.01%, at a cost (light_pass.h).
-    EXPECT_LT(e.l1, 0.0225);
+    const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
+    ShadowErrors e = testing::shadow_errors(tp, l, turn({-1.2, 0, -0.5}), turn({2.4, 0, 0}),
+                                            turn({0, 0, 1.0}), {0, 1, 0}, 36);
+    char name[64];
+    std::snprintf(name, sizeof name, "long thin rod at %.0f degrees", GetParam());
+    print(name, e);
+    EXPECT_LT(e.l1, 0.01);
     EXPECT_LT(e.umbra, 0.005);
 }
+
+INSTANTIATE_TEST_SUITE_P(Exactness, LongThinRod, ::testing::Values(0.0, 30.0, 90.0),
+                         [](const ::testing::TestParamInfo<double>& info) {
+                             return "turned" + std::to_string(int(info.param));
+                         });
 
 }  // namespace
 }  // namespace penumbra

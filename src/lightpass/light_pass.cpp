@@ -120,6 +120,7 @@ struct CellEvent {
     SpotKind kind = SpotKind::EdgeAdded;
     bool gradual = false;
     bool caustic = false;  // on a specular path: widens back over `caustic_grading`
+    bool split = false;    // a shadow edge under a wide disc: split_shadow beside it
 };
 
 // The pole of a luminaire's direction grid. The grid is uniform in cos theta, so near its
@@ -161,6 +162,7 @@ class RefinementField {
         double f2;    // its f^2
         double grading;
         SpotKind kind;
+        bool split;
     };
 
     // `long_grading` and `short_grading`: cells over which kernels widen back, for events
@@ -234,7 +236,7 @@ class RefinementField {
                 if (!e.level) continue;
                 double f = std::ldexp(1.0, -int(e.level));
                 double grading = e.caustic ? caustic_ : e.gradual ? long_ : short_;
-                out.push_back({ii + 0.5, j + dj + 0.5, f * f, grading, e.kind});
+                out.push_back({ii + 0.5, j + dj + 0.5, f * f, grading, e.kind, e.split});
             }
         }
         return out;
@@ -261,6 +263,14 @@ class RefinementField {
             }
         }
         return {std::sqrt(best), kind};
+    }
+
+    // Whether the point (u, v) lies in an edge event's cell or one of its eight neighbours:
+    // where a shadow's edge can cross a cell (PencilTracer::split_shadow).
+    bool beside_edge(const std::vector<Event>& events, double u, double v) const {
+        for (const Event& e : events)
+            if (e.split && std::abs(u - e.u) < 1.5 && std::abs(v - e.v) < 1.5) return true;
+        return false;
     }
 
     int max_level() const { return max_level_; }
@@ -302,6 +312,7 @@ class AdaptiveSampler {
         double pu = (double(iu) + 0.5) * scale, pv = (double(iv) + 0.5) * scale;
         double kernel = 1;
         SpotKind added = SpotKind::EdgeAdded;
+        bool split = false;
         if (!ev.empty()) {
             if (depth < field_->max_level() &&
                 scale > field_->f_min(ev, pu, pv, 0.5 * scale, 0.5 * scale).f * (1 + 1e-9)) {
@@ -313,6 +324,7 @@ class AdaptiveSampler {
             RefinementField::Width w = field_->f_min(ev, pu, pv, 0, 0);
             kernel = w.f / scale;
             added = w.kind;
+            split = field_->beside_edge(ev, pu, pv);
         }
         CellSample cell;
         cell.cu = scale / grid_.nu;
@@ -324,8 +336,9 @@ class AdaptiveSampler {
         if (depth == 0) cell.initial = CellSample::Position{i, j};
         cell.report_convergence = options_.adaptive && depth < options_.max_refine;
         // One stream per cell at every depth.
-        Rng rng(options_.seed, 0x6c69676874ULL + tracer_.source().key,
-                mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv));
+        cell.stream = mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv);
+        cell.split_shadow = split;
+        Rng rng(options_.seed, 0x6c69676874ULL + tracer_.source().key, cell.stream);
         SplatList list;
         SampleOutcome out = tracer_.trace(cell, rng, list, tally);
         list.apply(options_.kernel);
@@ -359,6 +372,7 @@ struct CellProbe {
     float confusion_texels = 0;
     bool gradual = false;
     bool specular = false;  // the centre's or a corner's path goes through mirrors or glass
+    bool split = false;     // an edge under a disc too wide to refine further for
 };
 
 // The probe at every sampled cell's centre; its rays are counted in `rows`.
@@ -456,6 +470,7 @@ void mark_edges(Grid grid, std::vector<CellProbe>& cells, const std::vector<Path
             cell.specular = specular;
             cell.gradual = specular || options.shadow_form == ShadowForm::Negative ||
                            c >= tuning.gradual_confusion * options.refine_texels;
+            cell.split = c >= tuning.sharp_confusion * options.refine_texels;
         }
     });
 }
@@ -481,7 +496,7 @@ std::vector<CellEvent> events_of(Grid grid, const std::vector<CellProbe>& cells,
                                           fold(c, ii, j - 1) || fold(c, ii, j + 1));
             if (!c.edge && !focus) continue;
             events[k] = {c.cap, c.edge ? SpotKind::EdgeAdded : SpotKind::FocusAdded,
-                         c.gradual || focus, c.specular || focus};
+                         c.gradual || focus, c.specular || focus, c.edge && c.split};
         }
     });
     return events;

@@ -70,7 +70,8 @@ struct LightPassTuning {
     //   refines on until its kernels are `shadow_refine` of refine_texels. Wider discs do not
     //   need it, and there each refined child splats the whole disc: refining them too took
     //   the thin rod from 2.07% to 1.01% L1 but the light pass of the demo and of
-    //   room-spheres from 10 and 57 s to 18 and 91 s.
+    //   room-spheres from 10 and 57 s to 18 and 91 s. Beside such an edge the cells split
+    //   their shadow lines instead (`split_edges`), which took the rod to 0.62%.
     // - O / U cancels mixed kernel widths only where O's kernels are U's: from a disc sigma of
     //   `gradual_confusion` it smooths O and not U, so the edge widens back over
     //   refine_grading. With the grading of 3 cells the exactness family's L1 was 0.72-1.71%
@@ -88,6 +89,12 @@ struct LightPassTuning {
     // Sweep); elsewhere U is never read. Off, U holds every unoccluded line (for tests that
     // weigh U's power).
     bool unoccluded_near_shadows = true;
+    // Cells beside a shadow edge under a disc wider than `sharp_confusion` put into O the
+    // share of four jittered lines across the cell that are occluded, not the centre line's
+    // all or nothing (PencilTracer::split_shadow): along a rod whose shadow lines lie on a
+    // row or a column of the grid, every column (row) hit it or missed it in step, and the
+    // shadow carried the wrong weight all along it.
+    bool split_edges = true;
     // A pass cut short by its deadline still runs the second sweep over the rows the first one
     // did, whatever the deadline, so that its partial image has its shadows. Off where such a
     // pass is thrown away (the later rounds of --time-limit), the second sweep is skipped after
@@ -106,6 +113,7 @@ struct LightPassTuning {
     X(uint64_t, diffuse_splats, "diffuse_splats", "splats of interreflection rays")            \
     X(uint64_t, samples, "light_pass_samples", "samples traced (cells and refined children)") \
     X(uint64_t, refined_cells, "refined_cells", "cells split on an event")                     \
+    X(uint64_t, split_shadows, "split_shadows", "samples whose O share four lines weighed")   \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

@@ -189,7 +189,11 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
     if (!hit.hit_surface()) return out;
     out.hit = true;
     const double kernel = tuning_.footprint_sigma * cell.kernel_scale;
-    shadow_line(pencil.axis, pencil.du * kernel, pencil.dv * kernel, hit, cell_power, sink);
+    const Vec3 du = pencil.du * kernel, dv = pencil.dv * kernel;
+    if (cell.split_shadow && tuning_.split_edges)
+        split_shadow(cell, pencil.axis, du, dv, hit, cell_power, sink);
+    else
+        shadow_line(pencil.axis, du, dv, hit, cell_power, sink);
     if (sweep_ == Sweep::Unoccluded) return out;
 
     const Material& m = scene_.material_of(hit.surface);
@@ -386,8 +390,50 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
     return out;
 }
 
+// One crossing of a shadow line, and its deposits: O's (with its confusion disc) where the
+// line is occluded, or for a split cell where part of it is (`o_share`); U's where the ratio
+// form keeps one.
+struct PencilTracer::LineDeposit {
+    int map;
+    Hit hit;
+    Vec3 n;
+    Rgb power;
+    FootprintPair pencil, fp, disc;  // U's kernel; O's, and its disc where has_disc
+    bool has_disc, occluded, to_o, to_u;
+    double o_share = 1;  // of the power that goes to O
+};
+
+// A deposit whose U alone no lookup beside O's can read is skipped (the second sweep).
+bool PencilTracer::unread(const LineDeposit& d, Tally& tally) const {
+    if (!d.to_u || sweep_ != Sweep::Unoccluded ||
+        unoccluded_->reaches(make_splat(d.map, d.hit, d.power, d.pencil, Walls{}), options_.kernel,
+                             *reach_))
+        return false;
+    ++tally.counts.unoccluded_skipped;
+    return true;
+}
+
+void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
+    // O and U share the walls (found for the wider of their kernels), so O / U stays
+    // exact up to a wall's foot.
+    Walls walls = walls_near(d.hit, d.map, d.n, kernel_reach(d.fp, d.has_disc ? &d.disc : nullptr),
+                             sink.tally);
+    if (d.to_o) {
+        Rgb p = d.power * d.o_share;
+        if (options_.shadow_form == ShadowForm::Negative) p = -p;
+        sink.list.add(*occluded_,
+                      make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr),
+                      sweep_ == Sweep::Occluded ? reach_ : nullptr);
+        ++sink.tally.counts.shadow_splats;
+    }
+    if (d.to_u) {
+        add(*unoccluded_, d.map, d.hit, d.power, d.pencil, sink.list, walls);
+        ++sink.tally.counts.shadow_splats;
+    }
+}
+
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                               Sink& sink) const {
+                               Sink& sink, std::vector<LineDeposit>* gathered) const {
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
     // The last crossing before the receiver (the exit), and where the solid it left was entered.
     Chord chord(hit.p);
@@ -403,46 +449,35 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         Side side = arrival_side(axis, h.ng);
         int map = sides_.map_index(h.surface, side);
         if (map < 0) return false;
-        bool to_o = occluded_line && sweep_ != Sweep::Unoccluded;
-        bool to_u = unoccluded_ && sweep_ != Sweep::Occluded;
-        if (!to_o && !to_u) return true;
-        Vec3 n = side == kFront ? h.ng : -h.ng;
+        LineDeposit d;
+        d.occluded = occluded_line;
+        d.to_o = occluded_line && sweep_ != Sweep::Unoccluded;
+        d.to_u = unoccluded_ && sweep_ != Sweep::Occluded;
+        // A split cell's lines keep every crossing: the centre line's unoccluded ones may
+        // still get some of O, and the jittered lines' tell what share.
+        if (!d.to_o && !d.to_u && !gathered) return true;
+        d.map = map;
+        d.hit = h;
+        d.n = side == kFront ? h.ng : -h.ng;
+        d.power = power;
         double t = length(h.p - source_.origin);
-        const FootprintPair pencil_fp{footprint_on_plane(axis, du, t, n),
-                                      footprint_on_plane(axis, dv, t, n)};
-        if (to_u && sweep_ == Sweep::Unoccluded &&
-            !unoccluded_->reaches(make_splat(map, h, power, pencil_fp, Walls{}), options_.kernel,
-                                  *reach_)) {
-            ++sink.tally.counts.unoccluded_skipped;
-            return true;
-        }
-        FootprintPair fp = pencil_fp, disc;
-        bool has_disc = false;
+        d.pencil = {footprint_on_plane(axis, du, t, d.n), footprint_on_plane(axis, dv, t, d.n)};
+        if (!gathered && unread(d, sink.tally)) return true;
+        d.fp = d.pencil;
+        d.has_disc = false;
         if (occluded_line && options_.confusion) {
-            disc = confusion_at(chord, h.p, axis, n);
+            d.disc = confusion_at(chord, h.p, axis, d.n);
             if (options_.confusion_kernel == ConfusionKernel::Disc) {
-                has_disc = true;
+                d.has_disc = true;
             } else {
                 // The Gaussian of the disc's variance: sigma is half the semi-axis.
-                fp = combine_footprints(fp, {disc.a * 0.5, disc.b * 0.5}, n);
+                d.fp = combine_footprints(d.fp, {d.disc.a * 0.5, d.disc.b * 0.5}, d.n);
             }
         }
-        // O and U share the walls (found for the wider of their kernels), so O / U stays
-        // exact up to a wall's foot.
-        Walls walls =
-            walls_near(h, map, n, kernel_reach(fp, has_disc ? &disc : nullptr), sink.tally);
-        if (to_o) {
-            bool negate = options_.shadow_form == ShadowForm::Negative;
-            sink.list.add(
-                *occluded_,
-                make_splat(map, h, negate ? -power : power, fp, walls, has_disc ? &disc : nullptr),
-                sweep_ == Sweep::Occluded ? reach_ : nullptr);
-            ++sink.tally.counts.shadow_splats;
-        }
-        if (to_u) {
-            add(*unoccluded_, map, h, power, pencil_fp, sink.list, walls);
-            ++sink.tally.counts.shadow_splats;
-        }
+        if (gathered)
+            gathered->push_back(d);
+        else
+            make_deposits(d, sink);
         return true;
     };
     deposit(hit, false);
@@ -460,6 +495,86 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         }
         if (deposit(hit, true)) sink.out.shadow = true;
         chord.cross(scene_, hit, axis);
+    }
+}
+
+// The shadow line of a cell beside a shadow edge (CellSample::split_shadow). The centre line
+// either crosses a thin occluder or misses it; where the occluder lies along a row of the
+// grid (a rod, a box's edge) every column does the same, and the shadow carried the wrong
+// weight all along it, by up to half a cell, whatever the confusion disc. So four more lines,
+// one in each quarter of the cell at a jittered point, say what share of the cell is
+// occluded: each of the centre line's crossings puts that share of its power into O, the
+// lines' own discs averaged. The share is right on average, and what is left is noise that
+// the confusion disc spreads.
+// - A jittered line counts at a crossing of the centre line where it crosses the same map
+//   (the nearest of its crossings there): occluded if it met a surface before. One that never
+//   crosses that map (it passed the receiver's edge) does not count.
+// - Every deposit stays where the centre line puts it, so U, and O where all five lines
+//   agree, are as they were: in an umbra O / U is 1, up to a wall's foot (the line landing
+//   outside the foot and the lines landing inside have both crossed the wall's solid).
+// - Both sweeps trace the same lines, so O and U look for walls with the same kernels.
+// Whether a wall stands on the receiver between a deposit at d and a point q beside it: the
+// segment between them, lifted off the surface by a tenth of their distance, is blocked.
+bool PencilTracer::apart(const LineDeposit& d, Vec3 q, Tally& tally) const {
+    Vec3 lift = d.n * std::max(scene_.offset_scale(d.hit.p), 0.1 * length(q - d.hit.p));
+    Vec3 from = d.hit.p + lift, to = q + lift;
+    double distance = length(to - from);
+    if (!(distance > 0)) return false;
+    ++tally.rays.shadow;
+    return scene_.occluded(Ray{from, (to - from) / distance, distance}, kLightQuery);
+}
+
+void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
+                                const Hit& hit, Rgb power, Sink& sink) const {
+    if (sweep_ != Sweep::Unoccluded) ++sink.tally.counts.split_shadows;
+    std::vector<LineDeposit> centre, lines[4];
+    shadow_line(axis, du, dv, hit, power, sink, &centre);
+    Rng jitter(options_.seed, 0x73706c6974ULL + source_.key, cell.stream);
+    for (auto& line : lines) {
+        int k = int(&line - lines);
+        Vec2 x = jitter.uniform2();
+        double su = ((k & 1) + x.x) * 0.5 - 0.5, sv = ((k >> 1) + x.y) * 0.5 - 0.5;
+        Vec3 dir = direction(cell.u + su * cell.cu, cell.v + sv * cell.cv);
+        Hit first = scene_.intersect(Ray{source_.origin, dir, INFINITY}, kLightQuery);
+        ++(sweep_ == Sweep::Unoccluded ? sink.tally.rays.unoccluded : sink.tally.rays.shadow);
+        if (first.hit_surface()) shadow_line(dir, du, dv, first, power, sink, &line);
+    }
+    for (LineDeposit& d : centre) {
+        int reached = 0, occluded = 0;
+        FootprintPair disc{{0, 0, 0}, {0, 0, 0}};
+        for (const auto& line : lines) {
+            const LineDeposit* near = nullptr;
+            for (const LineDeposit& g : line)
+                if (g.map == d.map && (!near || length_squared(g.hit.p - d.hit.p) <
+                                                    length_squared(near->hit.p - d.hit.p)))
+                    near = &g;
+            if (!near) continue;
+            // Across a wall's foot the lines disagree, and only the centre line's side counts.
+            if (near->occluded != d.occluded && apart(d, near->hit.p, sink.tally)) continue;
+            ++reached;
+            if (!near->occluded) continue;
+            ++occluded;
+            disc = {disc.a + near->disc.a, disc.b + near->disc.b};
+        }
+        if (reached > 0) {
+            d.o_share = double(occluded) / reached;
+            // An occluded centre line keeps its own disc, so a contact stays hard: the lines
+            // that landed beside it inside the solid have their apex far up its side.
+            if (!d.occluded && occluded > 0 && options_.confusion) {
+                d.disc = {disc.a / occluded, disc.b / occluded};
+                d.fp = d.pencil;
+                d.has_disc = options_.confusion_kernel == ConfusionKernel::Disc;
+                if (!d.has_disc)
+                    d.fp = combine_footprints(d.fp, {d.disc.a * 0.5, d.disc.b * 0.5}, d.n);
+            }
+        } else {
+            d.o_share = d.occluded ? 1 : 0;
+        }
+        d.to_o = d.o_share > 0 && sweep_ != Sweep::Unoccluded;
+        if (!d.to_o && !d.to_u) continue;
+        if (unread(d, sink.tally)) continue;
+        make_deposits(d, sink);
+        if (d.to_o) sink.out.shadow = true;
     }
 }
 

@@ -52,6 +52,11 @@ struct CellSample {
     };
     std::optional<Position> initial;
     bool report_convergence = false;  // count converging caustic wavefronts
+    // Beside a shadow edge: the shadow line's deposits come from four jittered lines across
+    // the cell (PencilTracer::split_shadow), not from its centre line. `stream` keys the
+    // cell's random numbers.
+    bool split_shadow = false;
+    uint64_t stream = 0;
 };
 
 // The surfaces an exact ray from the luminaire's centre meets (its shadow line, then the
@@ -178,8 +183,19 @@ class PencilTracer {
     class PathHasher;
     struct BranchProbe;
 
+    // A shadow line's deposits at one crossing (pencil_tracer.cpp).
+    struct LineDeposit;
+    // Deposits along the shadow line from the first hit on: made, or with `gathered` kept
+    // there unmade, every crossing (a split cell's lines, weighed by split_shadow).
     void shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                     Sink& sink) const;
+                     Sink& sink, std::vector<LineDeposit>* gathered = nullptr) const;
+    // The shadow line of a cell beside a shadow edge, its share of O from four jittered
+    // lines (pencil_tracer.cpp).
+    void split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
+                      const Hit& hit, Rgb power, Sink& sink) const;
+    bool unread(const LineDeposit& d, Tally& tally) const;
+    bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
+    void make_deposits(const LineDeposit& d, Sink& sink) const;
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
     void advance(Beam& beam, Sink& sink) const;
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
