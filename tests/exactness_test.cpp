@@ -120,6 +120,34 @@ INSTANTIATE_TEST_SUITE_P(
         return std::string(name);
     });
 
+// The confusion disc's perspective (LightPassTuning::disc_perspective, off by default): the
+// wide penumbrae, where the first-order ellipse is furthest from the luminaire's true
+// footprint, come closer to quadrature. Measured (L1 with the ellipse, with the perspective):
+// sphere h 1.0 R/d 0.3 0.0090, 0.0078; h 1.6 R/d 0.3 0.0096, 0.0074; the tilted receiver 0.0077,
+// 0.0062; h 0.5 R/d 0.3 0.0167, 0.0154.
+TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
+    LightPassTuning exact;
+    exact.disc_perspective = true;
+    MapSettings ms;
+    ms.map_density = kDensity;
+    for (double height : {1.0, 1.6}) {
+        SphereCase c{height, 0.3, 0, 0};
+        Scene s = sphere_case(c);
+        double scale = 3 / (3 - c.height);
+        double cx = 0.4 + (0 - 0.4) * scale;
+        double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
+        ShadowErrors first = floor_errors(two_pass(s), s, cx - half, cx + half, -half, half);
+        ShadowErrors with = floor_errors(TwoPass(s, direct_only(), ms, exact), s, cx - half,
+                                         cx + half, -half, half);
+        char name[64];
+        std::snprintf(name, sizeof name, "sphere h %.1f R/d 0.30, perspective", height);
+        print(name, with);
+        EXPECT_LT(with.l1, 0.0085);
+        EXPECT_LT(with.l1, first.l1 - 0.001);
+        EXPECT_LT(with.umbra, 0.005);
+    }
+}
+
 // A thin disc (no thickness: its apex is unambiguous) at height 1.
 TEST(Exactness, ThinDiscOccluder) {
     Scene s = small_floor({0.3, 3, 0}, 0.3);

@@ -46,6 +46,15 @@ struct LightPassTuning {
     // hardened at contacts (pencil_tracer.cpp); off, the last crossing (the exit), the rule
     // before issue 12, kept for measuring the two against each other.
     bool chord_midpoint = true;
+    // The confusion disc's exact shape (Splat::perspective): the luminaire seen through the
+    // apex, a cone's section weighed by the sheet's falloff, instead of the first-order
+    // ellipse about the line's hit. It takes the wide penumbrae of the exactness family from
+    // 0.90-0.96% to 0.74-0.78% L1 (tests/exactness_test.cpp), but off by default: the
+    // ellipse's bias had held O / U above 1 in umbrae, and with the exact shape O / U is 1
+    // there to within the maps' own ripple, which then shows as faint stripes along the
+    // grid's rows in deep umbrae (plate1b-r050 at +3 stops, about 0.5% of the unoccluded
+    // level) and raises the box's umbra from 0.66% to 0.82%.
+    bool disc_perspective = false;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).

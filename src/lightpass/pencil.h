@@ -56,9 +56,15 @@ inline Vec3 footprint_on_plane(Vec3 axis, Vec3 e, double t, Vec3 n) {
 // The confusion disc (ALGORITHM.md 3.6): a cone of half-angle beta from an apex at distance
 // `tau` before the receiver along `axis` cuts the receiver's tangent plane in an ellipse of
 // semi-axes rho = tau tan(beta) across the plane of incidence and rho / cos(incidence) along
-// it. Returned as the two vectors that map the unit disc onto it.
+// it, to first order. Returned as the two vectors that map the unit disc onto it, and the
+// two terms that make it exact (Splat::perspective, maps/splat.h): the disc seen from the apex
+// is a cone's section, not an ellipse about the axis's hit, and its weight falls off towards
+// the rim.
 struct FootprintPair {
     Vec3 a, b;
+    // A confusion disc's exact shape: how fast the apex distance grows along b (in units of
+    // tau per unit of b), and tan(beta). Zero for footprints and first-order discs.
+    double perspective = 0, tan_beta = 0;
     double area() const { return length(cross(a, b)); }
 };
 
@@ -69,7 +75,10 @@ inline FootprintPair confusion_disc(Vec3 axis, Vec3 n, double tau, double sin_be
     if (length_squared(w1) < 1e-20) w1 = Frame(axis).s;
     w1 = normalize(w1);
     Vec3 w2 = cross(w1, axis);
-    return {w1 * rho, footprint_on_plane(axis, w2 * rho, 1.0, n)};
+    Vec3 b = footprint_on_plane(axis, w2 * rho, 1.0, n);
+    // A point y_b b along b lies (axis . b) y_b further from the apex along the axis.
+    double g = tau > 0 ? dot(axis, b) / tau : 0.0;
+    return {w1 * rho, b, g, tan_beta};
 }
 
 // The same disc as the Gaussian of its variance (a uniform disc of radius rho has

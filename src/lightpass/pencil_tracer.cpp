@@ -171,6 +171,8 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
     if (disc) {
         s.da = disc->a;
         s.db = disc->b;
+        s.perspective = disc->perspective;
+        s.tan_beta = disc->tan_beta;
     }
     return s;
 }
@@ -305,7 +307,9 @@ FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, 
         apex = (chord.entry + chord.exit) * 0.5;
         tau = std::min(length(p - apex), kContactHardening * tau);
     }
-    return source_.disc(apex, axis, n, tau);
+    FootprintPair disc = source_.disc(apex, axis, n, tau);
+    if (!tuning_.disc_perspective) disc.perspective = disc.tan_beta = 0;
+    return disc;
 }
 
 namespace {
@@ -314,7 +318,9 @@ namespace {
 // major axis) plus the confusion disc's larger semi-axis.
 double kernel_reach(const FootprintPair& fp, const FootprintPair* disc) {
     double r = 3 * std::sqrt(length_squared(fp.a) + length_squared(fp.b));
-    if (disc) r += std::sqrt(std::max(length_squared(disc->a), length_squared(disc->b)));
+    if (disc)
+        r += std::sqrt(std::max(length_squared(disc->a), length_squared(disc->b))) *
+             perspective_reach(disc->perspective);
     return r;
 }
 
@@ -554,14 +560,16 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
             ++reached;
             if (!near->occluded) continue;
             ++occluded;
-            disc = {disc.a + near->disc.a, disc.b + near->disc.b};
+            disc = {disc.a + near->disc.a, disc.b + near->disc.b,
+                    disc.perspective + near->disc.perspective, disc.tan_beta + near->disc.tan_beta};
         }
         if (reached > 0) {
             d.o_share = double(occluded) / reached;
             // An occluded centre line keeps its own disc, so a contact stays hard: the lines
             // that landed beside it inside the solid have their apex far up its side.
             if (!d.occluded && occluded > 0 && options_.confusion) {
-                d.disc = {disc.a / occluded, disc.b / occluded};
+                d.disc = {disc.a / occluded, disc.b / occluded, disc.perspective / occluded,
+                          disc.tan_beta / occluded};
                 d.fp = d.pencil;
                 d.has_disc = options_.confusion_kernel == ConfusionKernel::Disc;
                 if (!d.has_disc)

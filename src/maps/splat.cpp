@@ -683,6 +683,7 @@ inline double centre_coverage(const DiscTable& t, double a) {
 struct DiscTexels {
     double e00 = 0, e01 = 0, e10 = 0, e11 = 0;  // columns: da and db in texels
     double minor = 0, major = 0;                // its semi-axes (singular values of E)
+    double perspective = 0, tan_beta = 0;       // Splat's, the perspective held to its bound
 };
 
 DiscTexels disc_texels(const TangentFrame& f, Vec3 da, Vec3 db) {
@@ -731,16 +732,35 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     double pxx = t00 * i00 + t01 * i01, pxy = t00 * i10 + t01 * i11, pyy = t10 * i10 + t11 * i11;
     double pm = 0.5 * (pxx + pyy);
     double smax = std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
-    double reach = 1 + kDiscCut * smax;  // the support, in normalised radius
+    // The support, in normalised radius: the first-order disc's, and as far as the section's
+    // far end with the perspective (Splat::perspective).
+    const double persp = d.perspective, tan2 = d.tan_beta * d.tan_beta;
+    const double stretch = perspective_reach(persp);
+    double reach = (1 + kDiscCut * smax) * stretch;
     const double reach2 = reach * reach;
     const DiscTable& table = disc_table();
     const EdgeTable& edge = edge_table();
     const double centre = centre_coverage(table, 1 / std::sqrt(std::max(pm, 1e-18)));
     // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
+    // With the perspective, the point sees the luminaire through the apex at the angular
+    // offset y / s, s = 1 + g yy: the disc's profile is taken there (the pencil's Gaussian
+    // scaled with it), times the sheet's falloff s^-3 cos^4(psi) (Splat::perspective).
     auto weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;
         if (r2 >= reach2) return 0.0;
         double s2 = r2 > 1e-18 ? (pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy) / r2 : pm;
+        double falloff = 1, k2 = 1;
+        if (persp != 0 || tan2 > 0) {
+            // On the section's rim s lies within [1 / (1 + |g|), 1 / (1 - |g|)].
+            double s = 1 + persp * yy;
+            if (s < 0.25) return 0.0;
+            double shrink = 1 / s;
+            k2 = shrink * shrink;
+            r2 *= k2;
+            s2 *= k2;
+            double c2 = 1 / (1 + tan2 * r2);  // cos^2(psi)
+            falloff = shrink * k2 * c2 * c2;
+        }
         double sg = std::sqrt(std::max(s2, 1e-18));
         double r = std::sqrt(r2);
         if (r > 1 + kDiscCut * sg) return 0.0;
@@ -755,10 +775,10 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         // longer a rim.
         double fade = 1 - 2 * sg;
         if (fade > 0) {
-            double st2 = std::max(0.0, 2 * pm - s2), x = (1 - r) * inv;
+            double st2 = std::max(0.0, 2 * pm * k2 - s2), x = (1 - r) * inv;
             w += fade * normal_pdf(edge, x) * (s2 - st2) * (0.5 * inv);
         }
-        return std::max(w, 0.0);
+        return std::max(w, 0.0) * falloff;
     };
     GridRect rect = m.chart_rect(c.chart);
     bool wrap = m.kind == MapKind::Band;
@@ -926,6 +946,8 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
     c.add(f, sp.b);
     if (length_squared(sp.da) + length_squared(sp.db) > 0) {
         lk.disc = disc_texels(f, sp.da, sp.db);
+        lk.disc.perspective = std::clamp(sp.perspective, -kMaxPerspective, kMaxPerspective);
+        lk.disc.tan_beta = sp.tan_beta;
         double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
         KernelShape raw{c.xx * j1 * j1, c.xy * j1 * j2, c.yy * j2 * j2, false};
         bool grid = m.kind == MapKind::Planar || m.kind == MapKind::Band;
@@ -956,8 +978,10 @@ void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame
             const LevelKernel& lk, SplatKernel kernel, Scratch& s, bool fallback = true) {
     size_t before = s.weight.size();
     KernelShape k = deblurred(lk.gauss);
-    Clip clip =
-        wall_clip(m, c, f, sp, 3 * major_sigma(k) + (lk.has_disc ? lk.disc.major : 0.0) + 1);
+    Clip clip = wall_clip(
+        m, c, f, sp,
+        3 * major_sigma(k) +
+            (lk.has_disc ? lk.disc.major * perspective_reach(lk.disc.perspective) : 0.0) + 1);
     if (lk.has_disc) {
         grid_disc(m, c, k, lk.disc, clip, s);
     } else if (!k.bilinear) {

@@ -25,6 +25,7 @@
 // a uniform field reads back uniform up to the border; see find_mirrors in splat.cpp.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -64,6 +65,15 @@ struct Splat {
     // The confusion disc (ALGORITHM.md 3.6): the ellipse {x da + y db : x^2 + y^2 <= 1} on the
     // tangent plane, a uniform top hat convolved with the Gaussian of a, b. Zero: a Gaussian.
     Vec3 da{0.0}, db{0.0};
+    // The disc made exact: the luminaire seen through the apex from a receiver point q = x da
+    // + y db. The apex lies s = 1 + perspective y apex distances from q along the line (to
+    // first order in the disc, s = 1), so q sees through it the direction of angular offset
+    // (x, y) / s, in units of the luminaire's half-angle beta: q is inside the luminaire's
+    // cone where |(x, y)| <= s. A thin sheet at the apex blocks at q in proportion to its
+    // solid angle times the receiver's cosine, cos(theta_q) cos(psi) / |q - apex|^2, which is
+    // s^-3 cos^4(psi) up to a constant, with tan(psi) = tan(beta) |(x, y)| / s. Zero: the
+    // uniform ellipse.
+    double perspective = 0, tan_beta = 0;
     // Walls within the kernel's reach (planar maps of quads and polygons; other maps ignore
     // them).
     Walls walls;
@@ -71,6 +81,15 @@ struct Splat {
     // half as many texels, and with a smaller texel budget (kSmoothLevelScale, splat.cpp).
     bool smooth = false;
 };
+
+// How much further than the first-order ellipse a confusion disc with this perspective reaches
+// along its b axis (Splat::perspective): its section's far end lies at y = 1 / (1 - |g|). The
+// perspective is held to kMaxPerspective (a cone that nearly grazes the receiver has a section
+// reaching far out; it keeps the shape of one at that bound).
+inline constexpr double kMaxPerspective = 0.5;
+inline double perspective_reach(double g) {
+    return 1 / (1 - std::min(std::abs(g), kMaxPerspective));
+}
 
 // A uniform disc of radius `a` convolved with a unit Gaussian, at distance `r` from its
 // centre, over the disc's area: P(|X + r e| < a) for X a standard 2D normal (1 - Marcum's

@@ -4,6 +4,7 @@
 
 #include "core/parallel.h"
 #include "core/rng.h"
+#include "lightpass/pencil.h"
 #include "maps/illumination_map.h"
 #include "tests/maps_test_util.h"
 
@@ -359,9 +360,6 @@ TEST(Splat, MinorAxisIsFlooredAtHalfATexel) {
     EXPECT_TRUE(tiny.bilinear);
 }
 
-}  // namespace
-}  // namespace penumbra
-
 namespace penumbra {
 namespace {
 
@@ -583,5 +581,91 @@ TEST(Splat, WallsStopKernelsAndFoldThemBack) {
             }
     }
 }
+}  // namespace
+}  // namespace penumbra
+
+// The confusion disc with its perspective (Splat::perspective): a line meeting the receiver at
+// 50 degrees from its normal, under a luminaire of tan(beta) = 0.25 seen from the apex. The
+// deposit must have the first and second moments of the exact kernel, the luminaire seen
+// through a thin sheet at the apex: the receiver points whose view of the luminaire passes
+// through the apex, weighed by cos(theta) cos(psi) / distance^2. The first-order ellipse about
+// the line's hit has its centre an eighth of the disc's radius short of it, towards the
+// luminaire, and 4% too little spread along the plane of incidence.
+TEST(SplatDisc, PerspectiveDiscIsTheLuminaireSeenThroughTheApex) {
+    auto surfaces = std::vector<Surface>{make_quad()};
+    IlluminationMaps maps = build_maps(surfaces, 8);
+    const SurfaceMap& m = *maps.map(0);
+    Vec3 p = surfaces[0].polygon[0] * 0.5 + surfaces[0].polygon[2] * 0.5;
+    MapCoord c = to_map(m, p, 0);
+    TangentFrame f = tangent_frame(m, p, c);
+    Vec3 n = normalize(cross(f.e1, f.e2));
+    double h = 1 / f.texels_per_unit1;
+    const double theta = 50 * kPi / 180, tan_beta = 0.25;
+    const double sin_beta = tan_beta / std::sqrt(1 + tan_beta * tan_beta);
+    Vec3 axis = normalize(f.e1 * std::sin(theta) - n * std::cos(theta));  // towards the plane
+    const double rho = 20 * h, tau = rho / tan_beta;
+    const Vec3 apex = p - axis * tau;
+    FootprintPair disc = confusion_disc(axis, n, tau, sin_beta);
+    EXPECT_GT(disc.perspective, 0);
+    struct Moments {
+        double mean = 0, mean_across = 0, sd = 0;
+    };
+    // Moments along e1 (in the plane of incidence) and the mean along e2, of weights w(x).
+    auto moments = [&](auto&& weight) {
+        GridRect r = m.chart_rect(c.chart);
+        double sw = 0, sx = 0, sy = 0, sxx = 0;
+        for (int j = 0; j < r.h; ++j)
+            for (int i = 0; i < r.w; ++i) {
+                Vec3 x = from_map(m, {c.chart, i + 0.5, j + 0.5});
+                double w = weight(i, j, x), u = dot(x - p, f.e1), v = dot(x - p, f.e2);
+                sw += w;
+                sx += w * u;
+                sy += w * v;
+                sxx += w * u * u;
+            }
+        Moments out;
+        out.mean = sx / sw;
+        out.mean_across = sy / sw;
+        out.sd = std::sqrt(sxx / sw - out.mean * out.mean);
+        return out;
+    };
+    Moments exact = moments([&](int, int, Vec3 x) {
+        Vec3 to_apex = apex - x;
+        double d = length(to_apex), cos_psi = dot(to_apex / d, -axis);
+        if (cos_psi < 1 / std::sqrt(1 + tan_beta * tan_beta)) return 0.0;
+        return dot(to_apex, n) / d * cos_psi / (d * d);
+    });
+    for (bool perspective : {false, true}) {
+        Splat sp;
+        sp.surface = 0;
+        sp.p = p;
+        sp.power = Vec3(1.0);
+        sp.a = f.e1 * h;  // a pencil of one texel
+        sp.b = f.e2 * h;
+        sp.da = disc.a;
+        sp.db = disc.b;
+        if (perspective) {
+            sp.perspective = disc.perspective;
+            sp.tan_beta = disc.tan_beta;
+        }
+        std::vector<TexelPower> texels(m.texel_count());
+        const double scale = 0x1p40;
+        splat_into(m, texels.data(), scale, sp, SplatKernel::Elliptical);
+        Moments got = moments([&](int i, int j, Vec3) {
+            return double(texels[m.texel_index(c.chart, i, j)].rgb[0]) / scale;
+        });
+        std::printf("%s: centre %.5f (exact %.5f), spread %.5f (exact %.5f), disc radius %.5f\n",
+                    perspective ? "with the perspective" : "first order", got.mean, exact.mean,
+                    got.sd, exact.sd, rho);
+        EXPECT_NEAR(got.mean_across, 0, 0.01 * rho);
+        if (perspective) {
+            EXPECT_NEAR(got.mean, exact.mean, 0.01 * rho);
+            EXPECT_NEAR(got.sd, exact.sd, 0.01 * exact.sd);
+        } else {
+            EXPECT_GT(std::abs(got.mean - exact.mean), 0.1 * rho);
+        }
+    }
+}
+
 }  // namespace
 }  // namespace penumbra
