@@ -33,6 +33,20 @@ Splat make_splat(const IlluminationMaps& maps, int surface, const AreaSample& at
     return s;
 }
 
+// The map of make_quad() at 2^log2 texels a side, and its centre: point, coordinates, frame.
+struct QuadCentre {
+    std::vector<Surface> surfaces{make_quad()};
+    IlluminationMaps maps;
+    Vec3 p;
+    MapCoord c;
+    TangentFrame f;
+    explicit QuadCentre(int log2) : maps(build_maps(surfaces, log2)) {
+        p = surfaces[0].polygon[0] * 0.5 + surfaces[0].polygon[2] * 0.5;
+        c = to_map(*maps.map(0), p, 0);
+        f = tangent_frame(*maps.map(0), p, c);
+    }
+};
+
 Vec3 random_power(Rng& rng) {
     double sign = rng.uniform() < 0.3 ? -1 : 1;
     return Vec3(rng.uniform() + 0.01, 2 * rng.uniform(), 0.001 + rng.uniform()) * sign;
@@ -385,12 +399,9 @@ TEST(SplatDisc, CoverageMatchesQuadrature) {
 // with the Gaussian it was given (less the read-back's tent, which the splat deblurs): the
 // texels' shares differ by under 1% of the peak's, and the splat keeps its power.
 TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
-    auto surfaces = std::vector<Surface>{make_quad()};
-    IlluminationMaps maps = build_maps(surfaces, 7);
+    QuadCentre q(7);
+    const auto& [surfaces, maps, p, c, f] = q;
     const SurfaceMap& m = *maps.map(0);
-    Vec3 p = surfaces[0].polygon[0] * 0.5 + surfaces[0].polygon[2] * 0.5;
-    MapCoord c = to_map(m, p, 0);
-    TangentFrame f = tangent_frame(m, p, c);
     double h = 1 / f.texels_per_unit1;
     // `bound`: the largest texel error measured, as a fraction of the peak, with a little room.
     // Round discs under round Gaussians are exact up to the table (0.04%); elongated ones drop
@@ -592,12 +603,9 @@ TEST(Splat, WallsStopKernelsAndFoldThemBack) {
 // the line's hit has its centre an eighth of the disc's radius short of it, towards the
 // luminaire, and 4% too little spread along the plane of incidence.
 TEST(SplatDisc, PerspectiveDiscIsTheLuminaireSeenThroughTheApex) {
-    auto surfaces = std::vector<Surface>{make_quad()};
-    IlluminationMaps maps = build_maps(surfaces, 8);
+    QuadCentre q(8);
+    const auto& [surfaces, maps, p, c, f] = q;
     const SurfaceMap& m = *maps.map(0);
-    Vec3 p = surfaces[0].polygon[0] * 0.5 + surfaces[0].polygon[2] * 0.5;
-    MapCoord c = to_map(m, p, 0);
-    TangentFrame f = tangent_frame(m, p, c);
     Vec3 n = normalize(cross(f.e1, f.e2));
     double h = 1 / f.texels_per_unit1;
     const double theta = 50 * kPi / 180, tan_beta = 0.25;
