@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <string>
 
+#include "io/scene_parser.h"
 #include "tests/test_scenes.h"
 
 namespace penumbra {
@@ -145,6 +146,38 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
         EXPECT_LT(with.l1, 0.0085);
         EXPECT_LT(with.l1, first.l1 - 0.001);
         EXPECT_LT(with.umbra, 0.005);
+    }
+}
+
+// The pencils' beat with the texels (kShadowMinorSigma, splat.cpp). plate1b-r050 as the suite
+// renders it, its maps sized by its camera (pencils 1.16 texels apart on the floor, kernels of
+// 0.7 texel), direct light only. In the umbra O / U must stay even, and at or above 1: with
+// the half-texel floor U beat by +-1.5% against the texels, and along the lines below O / U
+// read 0.9988 to 1.0267 across the grid's rows (0.9957 to 1.0372 along them), which showed as
+// stripes in the umbra and a stair-step along its edge.
+TEST(Exactness, UmbraIsEvenWherePencilsAreATexelApart) {
+    Scene s = load_scene(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/plate1b-r050.json");
+    RenderSettings options;
+    options.bounces = 0;
+    options.caustics = false;
+    TwoPass tp(s, options);
+    // The point shadow's centre: the line from the luminaire's centre through the ball's.
+    const Vec3 centre{0.32, 0, 0.24};
+    for (Vec3 along : {Vec3{0, 0, 1}, Vec3{1, 0, 0}}) {
+        double lo = INFINITY, hi = -INFINITY;
+        for (int k = 0; k <= 200; ++k) {
+            Vec3 x = centre + along * (-0.2 + 0.4 * k / 200.0);
+            double o = tp.occluded().irradiance(0, x).x, u = tp.unoccluded()->irradiance(0, x).x;
+            ASSERT_GT(u, 0);
+            lo = std::min(lo, o / u);
+            hi = std::max(hi, o / u);
+        }
+        std::printf("umbra along (%g, %g, %g): O / U from %.5f to %.5f\n", along.x, along.y,
+                    along.z, lo, hi);
+        EXPECT_GT(lo, 1.0);
+        // Across the rows the beat is gone (0.36% left); along them the lattice's own ripple
+        // is 1.4% from end to end (its kernels' cut at 3 sigma, splat.cpp).
+        EXPECT_LT(hi - lo, along.z > 0 ? 0.006 : 0.02);
     }
 }
 

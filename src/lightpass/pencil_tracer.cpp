@@ -93,6 +93,9 @@ struct PencilTracer::Sink {
     Tally& tally;
     SampleOutcome& out;
     bool converged = false;  // a caustic wavefront converged onto a diffuse surface
+    // Shadow deposits take the lattice's kernel floor (Splat::lattice_floor): cells of the
+    // initial grid, whose kernels refinement has not narrowed on purpose.
+    bool lattice_floor = false;
 };
 
 // Sums up the steps of a probe's path (surfaces met and specular events) as PathSummary.
@@ -181,6 +184,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
                                   Tally& tally) const {
     SampleOutcome out;
     Sink sink{rng, list, tally, out};
+    sink.lattice_floor = cell.depth == 0;
     Pencil pencil = make_pencil(grid_, cell.u, cell.v, cell.cu, cell.cv);
     Rgb cell_power = source_.cell_power(pencil.axis, cell.cu, cell.cv);
     if (max_component(cell_power) <= 0) return out;  // behind a one-sided luminaire
@@ -410,12 +414,12 @@ struct PencilTracer::LineDeposit {
 };
 
 // A deposit whose U alone no lookup beside O's can read is skipped (the second sweep).
-bool PencilTracer::unread(const LineDeposit& d, Tally& tally) const {
-    if (!d.to_u || sweep_ != Sweep::Unoccluded ||
-        unoccluded_->reaches(make_splat(d.map, d.hit, d.power, d.pencil, Walls{}), options_.kernel,
-                             *reach_))
-        return false;
-    ++tally.counts.unoccluded_skipped;
+bool PencilTracer::unread(const LineDeposit& d, Sink& sink) const {
+    if (!d.to_u || sweep_ != Sweep::Unoccluded) return false;
+    Splat s = make_splat(d.map, d.hit, d.power, d.pencil, Walls{});
+    s.lattice_floor = sink.lattice_floor;
+    if (unoccluded_->reaches(s, options_.kernel, *reach_)) return false;
+    ++sink.tally.counts.unoccluded_skipped;
     return true;
 }
 
@@ -427,13 +431,15 @@ void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
     if (d.to_o) {
         Rgb p = d.power * d.o_share;
         if (options_.shadow_form == ShadowForm::Negative) p = -p;
-        sink.list.add(*occluded_,
-                      make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr),
-                      sweep_ == Sweep::Occluded ? reach_ : nullptr);
+        Splat s = make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr);
+        s.lattice_floor = sink.lattice_floor;
+        sink.list.add(*occluded_, s, sweep_ == Sweep::Occluded ? reach_ : nullptr);
         ++sink.tally.counts.shadow_splats;
     }
     if (d.to_u) {
-        add(*unoccluded_, d.map, d.hit, d.power, d.pencil, sink.list, walls);
+        Splat s = make_splat(d.map, d.hit, d.power, d.pencil, walls);
+        s.lattice_floor = sink.lattice_floor;
+        sink.list.add(*unoccluded_, s);
         ++sink.tally.counts.shadow_splats;
     }
 }
@@ -468,7 +474,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         d.power = power;
         double t = length(h.p - source_.origin);
         d.pencil = {footprint_on_plane(axis, du, t, d.n), footprint_on_plane(axis, dv, t, d.n)};
-        if (!gathered && unread(d, sink.tally)) return true;
+        if (!gathered && unread(d, sink)) return true;
         d.fp = d.pencil;
         d.has_disc = false;
         if (occluded_line && options_.confusion) {
@@ -580,7 +586,7 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
         }
         d.to_o = d.o_share > 0 && sweep_ != Sweep::Unoccluded;
         if (!d.to_o && !d.to_u) continue;
-        if (unread(d, sink.tally)) continue;
+        if (unread(d, sink)) continue;
         make_deposits(d, sink);
         if (d.to_o) sink.out.shadow = true;
     }

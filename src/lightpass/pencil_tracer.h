@@ -193,7 +193,7 @@ class PencilTracer {
     // lines (pencil_tracer.cpp).
     void split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
                       const Hit& hit, Rgb power, Sink& sink) const;
-    bool unread(const LineDeposit& d, Tally& tally) const;
+    bool unread(const LineDeposit& d, Sink& sink) const;
     bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
     void make_deposits(const LineDeposit& d, Sink& sink) const;
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;

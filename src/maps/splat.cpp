@@ -17,7 +17,18 @@ constexpr double kTruncation2 = 9.0;  // Mahalanobis distance^2 at 3 sigma
 // normalisation by ~0.2%, which shows as a faint moire in smooth fields.
 const double kCutValue = std::exp(-0.5 * kTruncation2);
 constexpr double kMinVariance = 0.25;  // (0.5 texel)^2: the minor-axis floor
-constexpr int kBoundarySamples = 32;   // points on a curved map's kernel outline
+// The floor of a shadow line's Gaussian deposit from a cell of the initial grid
+// (Splat::lattice_floor), O's and U's alike. The ratio form divides O by U, and where the
+// confusion discs are wide O is smooth while U is the lattice of pencil kernels. Pencils about
+// a texel apart with kernels under a texel (plate1b-r050 at 512 x 512: 1.16 texels apart,
+// sigma 0.7 texel) sampled so unevenly that U beat by +-1.5% against the texels, over about 7
+// texels, and O / U dipped below 1 in the umbra: faint stripes along the grid's rows there,
+// and a stair-step along the umbra's edge (tests/exactness_test.cpp, UmbraIsEven...). At 0.8
+// texel both are gone; at 0.7 the beat was still +-0.5%. Refined cells keep the half-texel
+// floor (refinement narrows their kernels on purpose, down to half a texel under sharp
+// discs), and so do disc kernels, caustics and interreflection, whose sharpness needs it.
+constexpr double kShadowMinorSigma = 0.8;
+constexpr int kBoundarySamples = 32;  // points on a curved map's kernel outline
 
 // The texels one splat touches and their unnormalised weights (Gaussian times area), built
 // per thread so concurrent splats never share it.
@@ -855,7 +866,8 @@ struct Cov2 {
     }
 };
 
-KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel);
+KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel,
+                            double floor = kMinVariance);
 
 }  // namespace
 
@@ -868,9 +880,11 @@ KernelShape kernel_shape(const TangentFrame& f, Vec3 a, Vec3 b, SplatKernel kern
 
 namespace {
 
-KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel) {
+KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel kernel,
+                            double floor) {
     double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
     KernelShape k;
+    k.floor = floor;
     if (kernel == SplatKernel::Circular) {
         double sxx = c.xx, sxy = c.xy, syy = c.yy;
         double m = 0.5 * (sxx + syy), d = 0.5 * (sxx - syy);
@@ -878,8 +892,8 @@ KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel ke
         k.sxx = s2 * j1 * j1;
         k.syy = s2 * j2 * j2;
         k.bilinear = std::max(k.sxx, k.syy) < kMinVariance;
-        k.sxx = std::max(k.sxx, kMinVariance);
-        k.syy = std::max(k.syy, kMinVariance);
+        k.sxx = std::max(k.sxx, floor);
+        k.syy = std::max(k.syy, floor);
         return k;
     }
     k.sxx = c.xx * j1 * j1;
@@ -889,7 +903,7 @@ KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel ke
     double rad = std::sqrt(d * d + k.sxy * k.sxy);
     double big = m + rad, small = m - rad;
     k.bilinear = big < kMinVariance;
-    if (!k.bilinear && small < kMinVariance) {
+    if (!k.bilinear && small < floor) {
         // Raise the minor axis to the floor: add (floor - small) v v^T, v its unit eigenvector.
         double vx, vy;
         if (rad == 0) {
@@ -905,7 +919,7 @@ KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel ke
         double len = std::sqrt(vx * vx + vy * vy);
         vx /= len;
         vy /= len;
-        double add = kMinVariance - small;
+        double add = floor - small;
         k.sxx += add * vx * vx;
         k.sxy += add * vx * vy;
         k.syy += add * vy * vy;
@@ -920,7 +934,7 @@ KernelShape kernel_shape_of(const TangentFrame& f, const Cov2& c, SplatKernel ke
 // 1 to 4 texels (a sigma = 1.5 texel kernel would read ~10% low at its peak).
 KernelShape deblurred(KernelShape k) {
     if (k.bilinear) return k;
-    double take = std::min(1.0 / 6.0, minor_sigma(k) * minor_sigma(k) - kMinVariance);
+    double take = std::min(1.0 / 6.0, minor_sigma(k) * minor_sigma(k) - k.floor);
     if (take > 0) {
         k.sxx -= take;
         k.syy -= take;
@@ -959,13 +973,16 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
             lk.has_disc = true;
         }
     }
-    lk.gauss = kernel_shape_of(f, c, kernel);
+    // A disc kernel is smooth at its own scale whatever its Gaussian's floor.
+    const double floor =
+        sp.lattice_floor && !lk.has_disc ? kShadowMinorSigma * kShadowMinorSigma : kMinVariance;
+    lk.gauss = kernel_shape_of(f, c, kernel, floor);
     if (lk.has_disc && lk.gauss.bilinear) {
         if (lk.disc.major < 0.5) {
             lk.has_disc = false;  // everything under half a texel: the bilinear taps
         } else {
-            lk.gauss.sxx = std::max(lk.gauss.sxx, kMinVariance);
-            lk.gauss.syy = std::max(lk.gauss.syy, kMinVariance);
+            lk.gauss.sxx = std::max(lk.gauss.sxx, floor);
+            lk.gauss.syy = std::max(lk.gauss.syy, floor);
             lk.gauss.bilinear = false;
         }
     }

@@ -80,6 +80,9 @@ struct Splat {
     // A smooth field's deposit (diffuse interreflection): laid on a level where its sigma is
     // half as many texels, and with a smaller texel budget (kSmoothLevelScale, splat.cpp).
     bool smooth = false;
+    // A shadow line's deposit (O or U) from a cell of the initial grid: its minor axis is
+    // floored at kShadowMinorSigma texels, not half a texel (splat.cpp).
+    bool lattice_floor = false;
 };
 
 // How much further than the first-order ellipse a confusion disc with this perspective reaches
@@ -114,6 +117,7 @@ struct TexelPower {
 struct KernelShape {
     double sxx = 0, sxy = 0, syy = 0;
     bool bilinear = true;
+    double floor = 0.25;  // the minor axis's floor it was given (texel^2; splat.cpp)
 };
 KernelShape kernel_shape(const TangentFrame& frame, Vec3 a, Vec3 b, SplatKernel kernel);
 
