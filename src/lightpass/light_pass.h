@@ -48,13 +48,13 @@ struct LightPassTuning {
     bool chord_midpoint = true;
     // The confusion disc's exact shape (Splat::perspective): the luminaire seen through the
     // apex, a cone's section weighed by the sheet's falloff, instead of the first-order
-    // ellipse about the line's hit. It takes the wide penumbrae of the exactness family from
-    // 0.90-0.96% to 0.74-0.78% L1 (tests/exactness_test.cpp), but off by default: the
-    // ellipse's bias had held O / U above 1 in umbrae, and with the exact shape O / U is 1
-    // there to within the maps' own ripple, which then shows as faint stripes along the
-    // grid's rows in deep umbrae (plate1b-r050 at +3 stops, about 0.5% of the unoccluded
-    // level) and raises the box's umbra from 0.66% to 0.82%.
-    bool disc_perspective = false;
+    // ellipse about the line's hit. Against path-traced references at 512 x 512 the shadow
+    // windows' relMSE fell from 9.6e-4, 1.76e-3 and 7.9e-3 to 8.4e-4, 9.5e-4 and 2.2e-3 on
+    // plate1b-r025, r050 and r100, and the exactness family's wide penumbrae from 0.90-0.96%
+    // to 0.74-0.78% L1 (tests/exactness_test.cpp). Its umbrae read O / U closer to 1, with
+    // the ellipse's bias gone: the box's umbra light rose from 0.66% to 0.82% and the thin
+    // disc's from 0.29% to 0.47%. Off: the ellipse, for measuring the two.
+    bool disc_perspective = true;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
