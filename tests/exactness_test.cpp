@@ -96,13 +96,11 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
 }
 
 // Measured (L1 / umbra, heights 0.5, 1.0, 1.6 across, R/d 0.02, 0.1, 0.3 along):
-//   h 0.5: 0.0077 / 0.0030, 0.0064 / 0.0045, 0.0154 / 0
-//   h 1.0: 0.0048 / 0.0038, 0.0046 / 0.0029, 0.0078 / 0
-//   h 1.6: 0.0054 / 0.0030, 0.0039 / 0.0017, 0.0074 / 0
-// With the first-order ellipse instead of the disc's perspective (Splat::perspective):
-// 0.0077 0.0065 0.0167 / 0.0048 0.0050 0.0090 / 0.0054 0.0044 0.0096. Before the split shadow
-// lines beside wide-disc edges (PencilTracer::split_shadow): 0.0077 0.0059 0.0163 / 0.0048
-// 0.0064 0.0096 / 0.0052 0.0046 0.0098.
+//   h 0.5: 0.0077 / 0.0030, 0.0065 / 0.0040, 0.0167 / 0
+//   h 1.0: 0.0048 / 0.0037, 0.0050 / 0.0025, 0.0090 / 0
+//   h 1.6: 0.0054 / 0.0029, 0.0044 / 0.0009, 0.0096 / 0
+// Before the split shadow lines beside wide-disc edges (PencilTracer::split_shadow):
+// 0.0077 0.0059 0.0163 / 0.0048 0.0064 0.0096 / 0.0052 0.0046 0.0098.
 // Before the wide-confusion edges refined further and widened back gradually (light_pass.h):
 // L1 0.0145 0.0103 0.0171 / 0.0094 0.0098 0.0131 / 0.0072 0.0091 0.0121. Before issue 12 (the
 // exit apex, Gaussian kernels): 0.0119 0.0278 0.0653 / 0.0075 0.0305 0.0561 / 0.0085 0.0341
@@ -111,7 +109,7 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
 INSTANTIATE_TEST_SUITE_P(
     HeightsAndLuminaires, ExactnessSphere,
     ::testing::Values(SphereCase{0.5, 0.02, 0.01, 0.005}, SphereCase{0.5, 0.1, 0.01, 0.005},
-                      SphereCase{0.5, 0.3, 0.017, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.005},
+                      SphereCase{0.5, 0.3, 0.0185, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.005},
                       SphereCase{1.0, 0.1, 0.01, 0.005}, SphereCase{1.0, 0.3, 0.01, 0.005},
                       SphereCase{1.6, 0.02, 0.01, 0.005}, SphereCase{1.6, 0.1, 0.01, 0.005},
                       SphereCase{1.6, 0.3, 0.01, 0.005}),
@@ -129,8 +127,8 @@ INSTANTIATE_TEST_SUITE_P(
 // sphere h 1.0 R/d 0.3 0.0090, 0.0078; h 1.6 R/d 0.3 0.0096, 0.0074; the tilted receiver 0.0077,
 // 0.0062; h 0.5 R/d 0.3 0.0167, 0.0154.
 TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
-    LightPassTuning ellipse;
-    ellipse.disc_perspective = false;
+    LightPassTuning exact;
+    exact.disc_perspective = true;
     MapSettings ms;
     ms.map_density = kDensity;
     for (double height : {1.0, 1.6}) {
@@ -139,9 +137,9 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
         double scale = 3 / (3 - c.height);
         double cx = 0.4 + (0 - 0.4) * scale;
         double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
-        ShadowErrors first = floor_errors(TwoPass(s, direct_only(), ms, ellipse), s, cx - half,
-                                          cx + half, -half, half);
-        ShadowErrors with = floor_errors(two_pass(s), s, cx - half, cx + half, -half, half);
+        ShadowErrors first = floor_errors(two_pass(s), s, cx - half, cx + half, -half, half);
+        ShadowErrors with = floor_errors(TwoPass(s, direct_only(), ms, exact), s, cx - half,
+                                         cx + half, -half, half);
         char name[64];
         std::snprintf(name, sizeof name, "sphere h %.1f R/d 0.30, perspective", height);
         print(name, with);
@@ -153,11 +151,10 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
 
 // The pencils' beat with the texels (kShadowMinorSigma, splat.cpp). plate1b-r050 as the suite
 // renders it, its maps sized by its camera (pencils 1.16 texels apart on the floor, kernels of
-// 0.7 texel), direct light only. In the umbra O / U must stay even and at 1 or above, to within
-// a tenth of a percent of light: with the half-texel floor U beat by +-1.5% against the texels,
-// and along the lines below O / U read 0.9922 to 1.0192 across the grid's rows and 0.9888 to
-// 1.0297 along them (0.9988 to 1.0267 and 0.9957 to 1.0372 with the first-order disc, whose
-// bias held it higher), which showed as stripes in the umbra and a stair-step along its edge.
+// 0.7 texel), direct light only. In the umbra O / U must stay even, and at or above 1: with
+// the half-texel floor U beat by +-1.5% against the texels, and along the lines below O / U
+// read 0.9988 to 1.0267 across the grid's rows (0.9957 to 1.0372 along them), which showed as
+// stripes in the umbra and a stair-step along its edge.
 TEST(Exactness, UmbraIsEvenWherePencilsAreATexelApart) {
     Scene s = load_scene(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/plate1b-r050.json");
     RenderSettings options;
@@ -177,9 +174,9 @@ TEST(Exactness, UmbraIsEvenWherePencilsAreATexelApart) {
         }
         std::printf("umbra along (%g, %g, %g): O / U from %.5f to %.5f\n", along.x, along.y,
                     along.z, lo, hi);
-        // Now 1.0063 to 1.0090 across the rows. Along them the lattice's own ripple is left,
-        // 0.9999 to 1.0127 (its kernels' cut at 3 sigma, splat.cpp).
-        EXPECT_GT(lo, 0.999);
+        EXPECT_GT(lo, 1.0);
+        // Across the rows the beat is gone (0.36% left); along them the lattice's own ripple
+        // is 1.4% from end to end (its kernels' cut at 3 sigma, splat.cpp).
         EXPECT_LT(hi - lo, along.z > 0 ? 0.006 : 0.02);
     }
 }
@@ -191,10 +188,7 @@ TEST(Exactness, ThinDiscOccluder) {
     TwoPass tp = two_pass(s);
     ShadowErrors e = floor_errors(tp, s, -1.1, 0.9, -1.0, 1.0);
     print("thin disc", e);
-    // 0.45%, umbra 0.47% (0.42% and 0.29% with the first-order ellipse, whose O / U of over 1
-    // in the umbra hid the maps' own unevenness there; 0.85% before the wide-confusion edges;
-    // 2.09% before issue 12).
-    EXPECT_LT(e.l1, 0.01);
+    EXPECT_LT(e.l1, 0.01);  // 0.39% (0.85% before the wide-confusion edges; 2.09% before issue 12)
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -217,14 +211,9 @@ TEST(Exactness, BoxOnTheFloor) {
                                       unoccluded_irradiance(l, x, {0, 1, 0}).x);
         }
     std::printf("box on the floor: contact leak %.4f\n", leak);
-    // Missed: 1.24% (1.32% with the first-order ellipse, 1.62% before the wide-confusion
-    // edges; 2.33% before issue 12). Umbra missed: 0.82%, up from 0.66% with the first-order
-    // ellipse, whose bias held O / U above 1 in umbrae (before issue 12: 0.24%). The umbra's
-    // light lies in two bands across the shadow where the contact hardening, min(tau_mid,
-    // 2 tau_exit), switches branch (the first at x = 0.81): the disc's size has a kink there,
-    // and the deposits' varying width leaves O / U below 1 by half the jump in d(sigma^2)/dx.
-    EXPECT_LT(e.l1, 0.0135);
-    EXPECT_LT(e.umbra, 0.009);
+    // Missed: 1.33% (1.62% before the wide-confusion edges; 2.33% before issue 12).
+    EXPECT_LT(e.l1, 0.015);
+    EXPECT_LT(e.umbra, 0.0075);  // missed: 0.67% (before issue 12: 0.24%)
     EXPECT_LT(leak, 0.01);
 }
 
@@ -300,9 +289,7 @@ TEST(Exactness, TiltedReceiver) {
     ShadowErrors e =
         testing::shadow_errors(tp, l, {1.5, 0.2, -0.9}, {0, 1.6, 0}, {0, 0, 1.6}, {-1, 0, 0}, 28);
     print("tilted receiver (wall)", e);
-    // 0.62% (0.77% with the first-order ellipse; 1.15% before the wide-confusion edges; 4.75%
-    // before issue 12)
-    EXPECT_LT(e.l1, 0.01);
+    EXPECT_LT(e.l1, 0.01);  // 0.77% (1.15% before the wide-confusion edges; 4.75% before issue 12)
     EXPECT_LT(e.umbra, 0.005);
 }
 

@@ -48,13 +48,18 @@ struct LightPassTuning {
     bool chord_midpoint = true;
     // The confusion disc's exact shape (Splat::perspective): the luminaire seen through the
     // apex, a cone's section weighed by the sheet's falloff, instead of the first-order
-    // ellipse about the line's hit. Against path-traced references at 512 x 512 the shadow
-    // windows' relMSE fell from 9.6e-4, 1.76e-3 and 7.9e-3 to 8.4e-4, 9.5e-4 and 2.2e-3 on
-    // plate1b-r025, r050 and r100, and the exactness family's wide penumbrae from 0.90-0.96%
-    // to 0.74-0.78% L1 (tests/exactness_test.cpp). Its umbrae read O / U closer to 1, with
-    // the ellipse's bias gone: the box's umbra light rose from 0.66% to 0.82% and the thin
-    // disc's from 0.29% to 0.47%. Off: the ellipse, for measuring the two.
-    bool disc_perspective = true;
+    // ellipse about the line's hit. It takes the wide penumbrae of the exactness family from
+    // 0.90-0.96% to 0.74-0.78% L1 (tests/exactness_test.cpp), and with the shadow kernels'
+    // floor (splat.cpp, kShadowMinorSigma) the shadow windows of plate1b-r025, r050 and r100
+    // against path-traced references at 512 x 512 from relMSE 9.6e-4, 1.76e-3 and 7.9e-3 to
+    // 8.4e-4, 9.5e-4 and 2.2e-3. But off by default: the ellipse's bias had held O / U above
+    // 1 in umbrae, and without it what is left of the maps' unevenness shows there.
+    // plate4-band's umbra inside its ring, direct light only at 256 x 256, read MAE 3.1e-3
+    // against a path-traced 7.4e-4, in faint stripes. Part of it (to 2.4e-3) is the fold at
+    // the wall's foot, whose mirror images complete a uniform field only for a kernel
+    // symmetric about the fold; the box's umbra rises from 0.66% to 0.82% and the thin
+    // disc's from 0.29% to 0.47%.
+    bool disc_perspective = false;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
