@@ -413,6 +413,15 @@ struct PencilTracer::LineDeposit {
     double o_share = 1;  // of the power that goes to O
 };
 
+// Gives d the confusion disc `disc` behind its occluder: its own kernel (the option's disc), or
+// the Gaussian of its variance folded into the pencil's (sigma is half the semi-axis).
+void PencilTracer::set_disc(LineDeposit& d, const FootprintPair& disc) const {
+    d.disc = disc;
+    d.fp = d.pencil;
+    d.has_disc = options_.confusion_kernel == ConfusionKernel::Disc;
+    if (!d.has_disc) d.fp = combine_footprints(d.fp, {disc.a * 0.5, disc.b * 0.5}, d.n);
+}
+
 // A deposit whose U alone no lookup beside O's can read is skipped (the second sweep).
 bool PencilTracer::unread(const LineDeposit& d, Sink& sink) const {
     if (!d.to_u || sweep_ != Sweep::Unoccluded) return false;
@@ -477,15 +486,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         if (!gathered && unread(d, sink)) return true;
         d.fp = d.pencil;
         d.has_disc = false;
-        if (occluded_line && options_.confusion) {
-            d.disc = confusion_at(chord, h.p, axis, d.n);
-            if (options_.confusion_kernel == ConfusionKernel::Disc) {
-                d.has_disc = true;
-            } else {
-                // The Gaussian of the disc's variance: sigma is half the semi-axis.
-                d.fp = combine_footprints(d.fp, {d.disc.a * 0.5, d.disc.b * 0.5}, d.n);
-            }
-        }
+        if (occluded_line && options_.confusion) set_disc(d, confusion_at(chord, h.p, axis, d.n));
         if (gathered)
             gathered->push_back(d);
         else
@@ -510,6 +511,17 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
     }
 }
 
+// Whether a wall stands on the receiver between a deposit at d and a point q beside it: the
+// segment between them, lifted off the surface by a tenth of their distance, is blocked.
+bool PencilTracer::apart(const LineDeposit& d, Vec3 q, Tally& tally) const {
+    Vec3 lift = d.n * std::max(scene_.offset_scale(d.hit.p), 0.1 * length(q - d.hit.p));
+    Vec3 from = d.hit.p + lift, to = q + lift;
+    double distance = length(to - from);
+    if (!(distance > 0)) return false;
+    ++tally.rays.shadow;
+    return scene_.occluded(Ray{from, (to - from) / distance, distance}, kLightQuery);
+}
+
 // The shadow line of a cell beside a shadow edge (CellSample::split_shadow). The centre line
 // either crosses a thin occluder or misses it; where the occluder lies along a row of the
 // grid (a rod, a box's edge) every column does the same, and the shadow carried the wrong
@@ -525,17 +537,6 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
 //   agree, are as they were: in an umbra O / U is 1, up to a wall's foot (the line landing
 //   outside the foot and the lines landing inside have both crossed the wall's solid).
 // - Both sweeps trace the same lines, so O and U look for walls with the same kernels.
-// Whether a wall stands on the receiver between a deposit at d and a point q beside it: the
-// segment between them, lifted off the surface by a tenth of their distance, is blocked.
-bool PencilTracer::apart(const LineDeposit& d, Vec3 q, Tally& tally) const {
-    Vec3 lift = d.n * std::max(scene_.offset_scale(d.hit.p), 0.1 * length(q - d.hit.p));
-    Vec3 from = d.hit.p + lift, to = q + lift;
-    double distance = length(to - from);
-    if (!(distance > 0)) return false;
-    ++tally.rays.shadow;
-    return scene_.occluded(Ray{from, (to - from) / distance, distance}, kLightQuery);
-}
-
 void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
                                 const Hit& hit, Rgb power, Sink& sink) const {
     if (sweep_ != Sweep::Unoccluded) ++sink.tally.counts.split_shadows;
@@ -573,14 +574,9 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
             d.o_share = double(occluded) / reached;
             // An occluded centre line keeps its own disc, so a contact stays hard: the lines
             // that landed beside it inside the solid have their apex far up its side.
-            if (!d.occluded && occluded > 0 && options_.confusion) {
-                d.disc = {disc.a / occluded, disc.b / occluded, disc.perspective / occluded,
-                          disc.tan_beta / occluded};
-                d.fp = d.pencil;
-                d.has_disc = options_.confusion_kernel == ConfusionKernel::Disc;
-                if (!d.has_disc)
-                    d.fp = combine_footprints(d.fp, {d.disc.a * 0.5, d.disc.b * 0.5}, d.n);
-            }
+            if (!d.occluded && occluded > 0 && options_.confusion)
+                set_disc(d, {disc.a / occluded, disc.b / occluded, disc.perspective / occluded,
+                             disc.tan_beta / occluded});
         } else {
             d.o_share = d.occluded ? 1 : 0;
         }

@@ -193,6 +193,7 @@ class PencilTracer {
     // lines (pencil_tracer.cpp).
     void split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
                       const Hit& hit, Rgb power, Sink& sink) const;
+    void set_disc(LineDeposit& d, const struct FootprintPair& disc) const;
     bool unread(const LineDeposit& d, Sink& sink) const;
     bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
     void make_deposits(const LineDeposit& d, Sink& sink) const;

@@ -989,16 +989,21 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
     return lk;
 }
 
+// How far from its centre a kernel laid on one level can put weight, in that level's texels:
+// 3 sigma of its Gaussian g (lk's, or that deblurred), the disc's larger semi-axis as far as
+// its perspective stretches it, and a texel.
+double kernel_support(const KernelShape& g, const LevelKernel& lk) {
+    return 3 * major_sigma(g) +
+           (lk.has_disc ? lk.disc.major * perspective_reach(lk.disc.perspective) : 0.0) + 1;
+}
+
 // The weights of a splat on one level, at the point's coordinates c and tangent frame f there,
 // added to s. With `fallback`, a kernel that found no texel takes the bilinear taps at c.
 void gather(const SurfaceMap& m, const Splat& sp, MapCoord c, const TangentFrame& f,
             const LevelKernel& lk, SplatKernel kernel, Scratch& s, bool fallback = true) {
     size_t before = s.weight.size();
     KernelShape k = deblurred(lk.gauss);
-    Clip clip = wall_clip(
-        m, c, f, sp,
-        3 * major_sigma(k) +
-            (lk.has_disc ? lk.disc.major * perspective_reach(lk.disc.perspective) : 0.0) + 1);
+    Clip clip = wall_clip(m, c, f, sp, kernel_support(k, lk));
     if (lk.has_disc) {
         grid_disc(m, c, k, lk.disc, clip, s);
     } else if (!k.bilinear) {
@@ -1040,7 +1045,7 @@ void gather_across_seams(const SurfaceMap& m, const Splat& sp, MapCoord c, const
     std::array<double, kMaxSeamCharts> reach{};
     seen[0] = c.chart;
     at[0] = c;
-    reach[0] = 3 * major_sigma(lk.gauss) + (lk.has_disc ? lk.disc.major : 0.0) + 1;
+    reach[0] = kernel_support(lk.gauss, lk);
     int count = 1;
     for (int k = 0; k < count; ++k) {
         const PlanarChart& chart = m.charts[size_t(seen[size_t(k)])];
@@ -1063,8 +1068,7 @@ void gather_across_seams(const SurfaceMap& m, const Splat& sp, MapCoord c, const
             LevelKernel lkb = level_kernel(m, fb, sp, kernel);
             seen[size_t(count)] = b.across;
             at[size_t(count)] = cb;
-            reach[size_t(count)] =
-                3 * major_sigma(lkb.gauss) + (lkb.has_disc ? lkb.disc.major : 0.0) + 1;
+            reach[size_t(count)] = kernel_support(lkb.gauss, lkb);
             ++count;
             if (lkb.gauss.bilinear) continue;
             // Weights are texel areas (times the Gaussian) in units of each chart's own texel
