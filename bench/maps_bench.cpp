@@ -2,7 +2,9 @@
 // the elliptical kernel and the paper's circular shortcut at 1, 4, 16, 64 and 256 texels of
 // sigma (the wide ones are the light pass's interreflection and divergent caustic kernels), and
 // the texel updates per second and per splat behind them, on a planar map (the common case) and on
-// the curved maps (disc, cube map) whose kernels are evaluated in world space.
+// the curved maps (disc, cube map) whose kernels are evaluated in world space. The planar
+// confusion benchmark adds a luminaire's confusion disc of 16, 64 or 256 texels (semi-axes N
+// and 0.6 N) to a one-texel pencil kernel: the penumbrae's and area-source caustics' splats.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -46,11 +48,17 @@ struct Fixture {
 };
 
 // A map with R = 1024 and 4096 splats of the given sigma (texels) at random points, random
-// orientation, aspect 2:1 (so the two kernels differ).
-Fixture& fixture(SurfaceKind kind, double sigma_texels) {
-    static std::vector<std::pair<std::pair<int, double>, Fixture*>> cache;
+// orientation, aspect 2:1 (so the two kernels differ), and a confusion disc of semi-axes
+// disc_texels and 0.6 disc_texels when that is not 0.
+Fixture& fixture(SurfaceKind kind, double sigma_texels, double disc_texels = 0) {
+    struct Key {
+        int kind;
+        double sigma, disc;
+    };
+    static std::vector<std::pair<Key, Fixture*>> cache;
     for (auto& [key, f] : cache)
-        if (key.first == int(kind) && key.second == sigma_texels) return *f;
+        if (key.kind == int(kind) && key.sigma == sigma_texels && key.disc == disc_texels)
+            return *f;
     auto* f = new Fixture;
     f->surfaces = {bench_surface(kind)};
     MapSettings settings;
@@ -81,14 +89,17 @@ Fixture& fixture(SurfaceKind kind, double sigma_texels) {
         sp.power = Vec3(1e-3, 2e-3, -1e-3);
         sp.a = d1 * (sigma_texels * h);
         sp.b = d2 * (0.5 * sigma_texels * h);
+        sp.da = d2 * (disc_texels * h);
+        sp.db = d1 * (0.6 * disc_texels * h);
         f->splats.push_back(sp);
     }
-    cache.push_back({{int(kind), sigma_texels}, f});
+    cache.push_back({{int(kind), sigma_texels, disc_texels}, f});
     return *f;
 }
 
-void run(benchmark::State& state, SurfaceKind kind, SplatKernel kernel) {
-    Fixture& f = fixture(kind, double(state.range(0)));
+void run(benchmark::State& state, SurfaceKind kind, SplatKernel kernel, double sigma = 0,
+         double disc = 0) {
+    Fixture& f = sigma > 0 ? fixture(kind, sigma, disc) : fixture(kind, double(state.range(0)));
     size_t k = size_t(state.thread_index()) * 977;
     uint64_t before = f.maps.texel_updates();
     for (auto _ : state) {
@@ -109,6 +120,9 @@ void BM_SplatPlanarElliptical(benchmark::State& s) {
 void BM_SplatPlanarCircular(benchmark::State& s) {
     run(s, SurfaceKind::Polygon, SplatKernel::Circular);
 }
+void BM_SplatPlanarConfusion(benchmark::State& s) {
+    run(s, SurfaceKind::Polygon, SplatKernel::Elliptical, 1, double(s.range(0)));
+}
 void BM_SplatDiscElliptical(benchmark::State& s) {
     run(s, SurfaceKind::Disc, SplatKernel::Elliptical);
 }
@@ -122,6 +136,7 @@ void BM_SplatSphereCircular(benchmark::State& s) {
 BENCHMARK(BM_SplatPlanarElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatPlanarCircular)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatPlanarElliptical)->Arg(4)->Threads(2)->UseRealTime();
+BENCHMARK(BM_SplatPlanarConfusion)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatDiscElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatSphereElliptical)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Arg(256);
 BENCHMARK(BM_SplatSphereCircular)->Arg(4)->Arg(64);

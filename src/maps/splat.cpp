@@ -7,6 +7,10 @@
 #include <optional>
 #include <vector>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 namespace penumbra {
 
 namespace {
@@ -43,6 +47,24 @@ struct Scratch {
         index.push_back(i);
         weight.push_back(w);
     }
+    // push(first + k, w[k] * area[k]) for k = 0 .. n - 1 where w[k] > 0 and area[k] > 0
+    // (area null: 1), without a branch per texel.
+    void push_run(size_t first, const double* w, const float* area, int n) {
+        size_t at = index.size();
+        index.resize(at + size_t(n));
+        weight.resize(at + size_t(n));
+        size_t* to_index = index.data() + at;
+        double* to_weight = weight.data() + at;
+        size_t kept = 0;
+        for (int k = 0; k < n; ++k) {
+            double a = area ? double(area[k]) : 1.0;
+            to_index[kept] = first + size_t(k);
+            to_weight[kept] = w[k] * a;
+            kept += w[k] > 0 && a > 0;
+        }
+        index.resize(at + kept);
+        weight.resize(at + kept);
+    }
 };
 
 Scratch& scratch(int which) {
@@ -78,12 +100,15 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add
     double f[3];
     int64_t acc[3] = {0, 0, 0};
     for (int c = 0; c < 3; ++c) f[c] = double(total[c]) / sum;
-    for (size_t k = 0; k < s.weight.size(); ++k) {
-        int64_t* t = texels[s.index[k]].rgb;
-        double w = s.weight[k];
+    const size_t n = s.weight.size();
+    const size_t* index = s.index.data();
+    const double* weight = s.weight.data();
+    for (size_t k = 0; k < n; ++k) {
+        int64_t* t = texels[index[k]].rgb;
+        double w = weight[k];
         for (int c = 0; c < 3; ++c) {
             int64_t v = round_to_int(f[c] * w);
-            if (v != 0) add(t[c], v);
+            add(t[c], v);
             acc[c] += v;
         }
     }
@@ -96,13 +121,18 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add
 // increasing order and marked written, and the adds are plain; without, they are atomic.
 int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
     if (!marks)
-        return add_shares(texels, s, total, [](int64_t& t, int64_t v) { atomic_add(t, v); });
+        return add_shares(texels, s, total, [](int64_t& t, int64_t v) {
+            if (v != 0) atomic_add(t, v);
+        });
     assert(marks->locks && marks->flags);
-    thread_local std::vector<size_t> pages;
+    thread_local std::vector<size_t> page_list;
+    std::vector<size_t>& pages = page_list;
     pages.clear();
+    size_t last = SIZE_MAX;
     for (size_t index : s.index) {
         size_t page = marks->page_of(&texels[index]);
-        if (pages.empty() || pages.back() != page) pages.push_back(page);
+        if (page != last) pages.push_back(page);
+        last = page;
     }
     // Rows come in order, but mirror images and seams add texels out of it.
     if (!std::is_sorted(pages.begin(), pages.end())) std::sort(pages.begin(), pages.end());
@@ -624,6 +654,11 @@ constexpr int kEdgeSteps = 64;
 constexpr double kEdgeReach = 8;
 struct EdgeTable {
     std::vector<double> cdf, pdf;
+    // Node i's values and their steps to node i + 1, side by side: one tap reads one line.
+    struct Node {
+        double cdf, dcdf, pdf, dpdf;
+    };
+    std::vector<Node> nodes;
 };
 const EdgeTable& edge_table() {
     static const EdgeTable table = [] {
@@ -634,6 +669,9 @@ const EdgeTable& edge_table() {
             t.cdf.push_back(0.5 * std::erfc(-x / std::sqrt(2.0)));
             t.pdf.push_back(std::exp(-0.5 * x * x) / std::sqrt(2 * kPi));
         }
+        for (size_t i = 0; i + 1 < t.cdf.size(); ++i)
+            t.nodes.push_back(
+                {t.cdf[i], t.cdf[i + 1] - t.cdf[i], t.pdf[i], t.pdf[i + 1] - t.pdf[i]});
         return t;
     }();
     return table;
@@ -731,6 +769,160 @@ double disc_spread(const DiscTexels& d, const KernelShape& k) {
     return std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
 }
 
+// The weight of a disc kernel without perspective (Splat::perspective and tan_beta 0) at y,
+// the offset from its centre in the disc's own coordinates, from r2 = |y|^2 and
+// q = y^T S' y: grid_disc's profile, by fewer divisions and table taps. Along the radius
+// through y the Gaussian's spread is sg = sqrt(q / r2), and the rim's variable is
+// x = (1 - r) / sg.
+struct FlatDisc {
+    double pxx = 0, pxy = 0, pyy = 0;  // S'
+    double pm = 0;                     // the mean of its eigenvalues
+    double centre = 0;                 // the common centre value
+    double reach2 = 0;                 // the support, in normalised radius squared
+    double plateau2 = -1;              // nearer than this every texel takes `centre`
+    double sg0 = 0, inv0 = 0;  // the spread at the centre itself, where no radius is defined
+    const DiscTable* table = nullptr;
+    const EdgeTable* edge = nullptr;
+
+    double weight(double r2, double q) const {
+        if (r2 >= reach2) return 0.0;
+        double r = std::sqrt(r2), sg = sg0, inv = inv0;
+        if (r2 > 1e-18) {
+            double ip = 1 / std::sqrt(q * r2);
+            sg = q * ip;  // sqrt(q / r2)
+            inv = r2 * ip;
+        }
+        double x = (1 - r) * inv;
+        if (x < -kDiscCut) return 0.0;  // r > 1 + kDiscCut sg
+        // The rim's curvature term phi(x) (s2 - st2) / (2 sg) of the general weight, with the
+        // spread along the rim st2 = 2 pm - s2, is phi(x) (sg - pm / sg).
+        const double curvature = sg - pm * inv, fade = 1 - 2 * sg;
+        double w;
+        if (inv >= kDiscTableRadius) {
+            // The edge profile Phi(x) - phi(x) / (2 a) with a = 1 / sg, whose centre value is 1
+            // here, so that the common centre value scales it alone; fade > 0 here.
+            if (x >= kEdgeReach) return centre;
+            double f = (x + kEdgeReach) * kEdgeSteps;
+            int i = int(f);
+            const EdgeTable::Node& n = edge->nodes[size_t(i)];
+            double t = f - i;
+            double cdf = n.cdf + t * n.dcdf, pdf = n.pdf + t * n.dpdf;
+            w = centre * (cdf - pdf * (0.5 * sg)) + fade * pdf * curvature;
+        } else {
+            w = coverage(*table, *edge, r * inv, inv) * (centre / centre_coverage(*table, inv));
+            if (fade > 0) w += fade * normal_pdf(*edge, x) * curvature;
+        }
+        return std::max(w, 0.0);
+    }
+};
+
+// The weights of a row's texels k0, k0 + 1, ..., k0 + n - 1 (y = (yx, yy) + k (sx, sy)) of a
+// flat disc kernel whose every radius has 1 / sg >= kDiscTableRadius, into out: FlatDisc's
+// weight on the edge table, without branches. edge_row_avx2 does the same arithmetic four
+// texels at a time, in the same order and with nothing fused, so both give the same bits.
+void edge_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
+                     double* out) {
+    const EdgeTable::Node* nodes = d.edge->nodes.data();
+    for (int m = 0; m < n; ++m) {
+        double k = k0 + m;
+        double ux = yx + k * sx, uy = yy + k * sy;
+        double r2 = ux * ux + uy * uy;
+        double q = d.pxx * ux * ux + 2 * d.pxy * ux * uy + d.pyy * uy * uy;
+        bool off = r2 > 1e-18;
+        double ip = 1 / std::sqrt(off ? q * r2 : 1.0);
+        double sg = off ? q * ip : d.sg0, inv = off ? r2 * ip : d.inv0;
+        double x = (1 - std::sqrt(r2)) * inv;
+        bool rim = x >= -kDiscCut && x < kEdgeReach;
+        double f = ((rim ? x : 0.0) + kEdgeReach) * kEdgeSteps;
+        int i = int(f);
+        double t = f - i;
+        const EdgeTable::Node& e = nodes[i];
+        double cdf = e.cdf + t * e.dcdf, pdf = e.pdf + t * e.dpdf;
+        double w = d.centre * (cdf - pdf * (0.5 * sg)) + (1 - 2 * sg) * pdf * (sg - d.pm * inv);
+        w = std::max(w, 0.0);
+        w = x >= kEdgeReach ? d.centre : w;
+        w = x < -kDiscCut || r2 >= d.reach2 ? 0.0 : w;
+        out[m] = r2 <= d.plateau2 ? d.centre : w;
+    }
+}
+
+#if defined(__x86_64__)
+[[gnu::target("avx2")]] void edge_row_avx2(const FlatDisc& d, double yx, double yy, double sx,
+                                           double sy, int k0, int n, double* out) {
+    static_assert(sizeof(EdgeTable::Node) == 4 * sizeof(double));
+    const double* nodes = &d.edge->nodes.data()->cdf;
+    const __m256d vyx = _mm256_set1_pd(yx), vyy = _mm256_set1_pd(yy), vsx = _mm256_set1_pd(sx),
+                  vsy = _mm256_set1_pd(sy);
+    const __m256d pxx = _mm256_set1_pd(d.pxx), pxy2 = _mm256_set1_pd(2 * d.pxy),
+                  pyy = _mm256_set1_pd(d.pyy), pm = _mm256_set1_pd(d.pm);
+    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5),
+                  two = _mm256_set1_pd(2.0);
+    const __m256d tiny = _mm256_set1_pd(1e-18), sg0 = _mm256_set1_pd(d.sg0),
+                  inv0 = _mm256_set1_pd(d.inv0), centre = _mm256_set1_pd(d.centre);
+    const __m256d cut = _mm256_set1_pd(-kDiscCut), reach = _mm256_set1_pd(kEdgeReach),
+                  steps = _mm256_set1_pd(kEdgeSteps);
+    const __m256d reach2 = _mm256_set1_pd(d.reach2), plateau2 = _mm256_set1_pd(d.plateau2);
+    __m256d k = _mm256_setr_pd(k0, k0 + 1.0, k0 + 2.0, k0 + 3.0);
+    int m = 0;
+    for (; m + 4 <= n; m += 4, k = _mm256_add_pd(k, _mm256_set1_pd(4.0))) {
+        __m256d ux = _mm256_add_pd(vyx, _mm256_mul_pd(k, vsx));
+        __m256d uy = _mm256_add_pd(vyy, _mm256_mul_pd(k, vsy));
+        __m256d r2 = _mm256_add_pd(_mm256_mul_pd(ux, ux), _mm256_mul_pd(uy, uy));
+        __m256d q = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_mul_pd(pxx, ux), ux),
+                                                _mm256_mul_pd(_mm256_mul_pd(pxy2, ux), uy)),
+                                  _mm256_mul_pd(_mm256_mul_pd(pyy, uy), uy));
+        __m256d off = _mm256_cmp_pd(r2, tiny, _CMP_GT_OQ);
+        __m256d ip =
+            _mm256_div_pd(one, _mm256_sqrt_pd(_mm256_blendv_pd(one, _mm256_mul_pd(q, r2), off)));
+        __m256d sg = _mm256_blendv_pd(sg0, _mm256_mul_pd(q, ip), off);
+        __m256d inv = _mm256_blendv_pd(inv0, _mm256_mul_pd(r2, ip), off);
+        __m256d x = _mm256_mul_pd(_mm256_sub_pd(one, _mm256_sqrt_pd(r2)), inv);
+        __m256d rim =
+            _mm256_and_pd(_mm256_cmp_pd(x, cut, _CMP_GE_OQ), _mm256_cmp_pd(x, reach, _CMP_LT_OQ));
+        __m256d f = _mm256_mul_pd(_mm256_add_pd(_mm256_and_pd(rim, x), reach), steps);
+        __m128i i = _mm256_cvttpd_epi32(f);
+        __m256d t = _mm256_sub_pd(f, _mm256_cvtepi32_pd(i));
+        alignas(16) int idx[4];
+        _mm_store_si128(reinterpret_cast<__m128i*>(idx), i);
+        // The four nodes' rows (cdf, dcdf, pdf, dpdf), transposed into one vector each.
+        __m256d n0 = _mm256_loadu_pd(nodes + 4 * idx[0]), n1 = _mm256_loadu_pd(nodes + 4 * idx[1]);
+        __m256d n2 = _mm256_loadu_pd(nodes + 4 * idx[2]), n3 = _mm256_loadu_pd(nodes + 4 * idx[3]);
+        __m256d lo01 = _mm256_unpacklo_pd(n0, n1), hi01 = _mm256_unpackhi_pd(n0, n1);
+        __m256d lo23 = _mm256_unpacklo_pd(n2, n3), hi23 = _mm256_unpackhi_pd(n2, n3);
+        __m256d cdf0 = _mm256_permute2f128_pd(lo01, lo23, 0x20);
+        __m256d dcdf = _mm256_permute2f128_pd(hi01, hi23, 0x20);
+        __m256d pdf0 = _mm256_permute2f128_pd(lo01, lo23, 0x31);
+        __m256d dpdf = _mm256_permute2f128_pd(hi01, hi23, 0x31);
+        __m256d cdf = _mm256_add_pd(cdf0, _mm256_mul_pd(t, dcdf));
+        __m256d pdf = _mm256_add_pd(pdf0, _mm256_mul_pd(t, dpdf));
+        __m256d a =
+            _mm256_mul_pd(centre, _mm256_sub_pd(cdf, _mm256_mul_pd(pdf, _mm256_mul_pd(half, sg))));
+        __m256d b = _mm256_mul_pd(_mm256_mul_pd(_mm256_sub_pd(one, _mm256_mul_pd(two, sg)), pdf),
+                                  _mm256_sub_pd(sg, _mm256_mul_pd(pm, inv)));
+        __m256d w = _mm256_max_pd(zero, _mm256_add_pd(a, b));  // std::max(w, 0.0)
+        w = _mm256_blendv_pd(w, centre, _mm256_cmp_pd(x, reach, _CMP_GE_OQ));
+        __m256d out_side =
+            _mm256_or_pd(_mm256_cmp_pd(x, cut, _CMP_LT_OQ), _mm256_cmp_pd(r2, reach2, _CMP_GE_OQ));
+        w = _mm256_andnot_pd(out_side, w);
+        w = _mm256_blendv_pd(w, centre, _mm256_cmp_pd(r2, plateau2, _CMP_LE_OQ));
+        _mm256_storeu_pd(out + m, w);
+    }
+    edge_row_scalar(d, yx, yy, sx, sy, k0 + m, n - m, out + m);
+}
+#endif
+
+std::atomic<bool> vector_rows{true};
+
+void edge_row(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
+              double* out) {
+#if defined(__x86_64__)
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    if (avx2 && vector_rows.load(std::memory_order_relaxed))
+        return edge_row_avx2(d, yx, yy, sx, sy, k0, n, out);
+#endif
+    edge_row_scalar(d, yx, yy, sx, sy, k0, n, out);
+}
+
 // Planar charts and bands: the disc kernel's weights, and its mirror images across borders.
 void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const DiscTexels& d,
                const Clip& clip, Scratch& s) {
@@ -752,6 +944,30 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     const DiscTable& table = disc_table();
     const EdgeTable& edge = edge_table();
     const double centre = centre_coverage(table, 1 / std::sqrt(std::max(pm, 1e-18)));
+    // Without perspective, the weight by FlatDisc, and the texels nearer the centre than every
+    // radius's rim profile reaches (x >= kEdgeReach on the edge table, whose centre value is
+    // 1) take the centre value alone.
+    const bool flat = persp == 0 && tan2 == 0;
+    FlatDisc flat_disc;
+    double& plateau2 = flat_disc.plateau2;
+    bool edge_only = false;
+    if (flat) {
+        flat_disc.pxx = pxx;
+        flat_disc.pxy = pxy;
+        flat_disc.pyy = pyy;
+        flat_disc.pm = pm;
+        flat_disc.centre = centre;
+        flat_disc.reach2 = reach2;
+        flat_disc.sg0 = std::sqrt(std::max(pm, 1e-18));
+        flat_disc.inv0 = 1 / flat_disc.sg0;
+        flat_disc.table = &table;
+        flat_disc.edge = &edge;
+        const double margin = 1 + 1e-9;
+        double rp = 1 - kEdgeReach * smax * margin;
+        edge_only = smax * kDiscTableRadius * margin <= 1;
+        if (edge_only && rp > 0) plateau2 = rp * rp;
+    }
+    thread_local std::vector<double> row_weights;
     // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
     // With the perspective, the point sees the luminaire through the apex at the angular
     // offset y / s, s = 1 + g yy: the disc's profile is taken there (the pencil's Gaussian
@@ -830,6 +1046,47 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
             double dx = q0.x - c.x, dy = q0.y - c.y;
             double yx = i00 * dx + i01 * dy, yy = i10 * dx + i11 * dy;
             const double sx = i00 * mir.l00 + i01 * mir.l10, sy = i10 * mir.l00 + i11 * mir.l10;
+            if (flat) {
+                // The row's texels k = 0, 1, ... from a0 within the support, |y + k s|^2 <
+                // reach2, a texel wider each way than the roots say; the weight tests each.
+                double ss = sx * sx + sy * sy, b = yx * sx + yy * sy;
+                double d = b * b - ss * (yx * yx + yy * yy - reach2);
+                if (!(d >= 0) || !(ss > 0)) continue;
+                double root = std::sqrt(d), last = double(a1 - a0);
+                int k0 = int(std::clamp(std::ceil((-b - root) / ss) - 1, 0.0, last + 1));
+                int k1 = int(std::clamp(std::floor((-b + root) / ss) + 1, -1.0, last));
+                if (k1 < k0) continue;
+                row_weights.resize(size_t(k1 - k0 + 1));
+                if (edge_only) {
+                    edge_row(flat_disc, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
+                } else {
+                    for (int k = k0; k <= k1; ++k) {
+                        double ux = yx + k * sx, uy = yy + k * sy;
+                        double r2 = ux * ux + uy * uy;
+                        row_weights[size_t(k - k0)] =
+                            r2 <= plateau2
+                                ? flat_disc.centre
+                                : flat_disc.weight(
+                                      r2, pxx * ux * ux + 2 * pxy * ux * uy + pyy * uy * uy);
+                    }
+                }
+                if (!wrap) {
+                    size_t first = row + size_t(rect.x0 + a0 + k0);
+                    s.push_run(first, row_weights.data(), area ? area + first : nullptr,
+                               k1 - k0 + 1);
+                    continue;
+                }
+                for (int k = k0; k <= k1; ++k) {
+                    double w = row_weights[size_t(k - k0)];
+                    if (!(w > 0)) continue;
+                    int i = a0 + k;
+                    int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
+                    size_t idx = row + size_t(rect.x0 + col);
+                    double a = area ? double(area[idx]) : 1.0;
+                    if (a > 0) s.push(idx, w * a);
+                }
+                continue;
+            }
             for (int i = a0; i <= a1; ++i, yx += sx, yy += sy) {
                 double w = weight(yx, yy);
                 if (!(w > 0)) continue;
@@ -1111,6 +1368,8 @@ double disc_coverage_exact(double r, double a) {
 }
 
 double disc_coverage_centre(double a) { return centre_coverage(disc_table(), a); }
+
+void set_vector_rows(bool on) { vector_rows.store(on, std::memory_order_relaxed); }
 
 double disc_coverage(double r, double a) { return coverage(disc_table(), edge_table(), r, a); }
 

@@ -479,6 +479,44 @@ TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
 // budget's few thousand writes. Taking the Gaussian's spread along each radius alone instead,
 // such a splat spread over two wide lobes: 640,000 texel writes, and a moment across the
 // pencil of about 40^2 instead of 0.8^2 + 23^2 / 4.
+// The rows of disc kernels weighed four texels at a time (AVX2, where the processor has it)
+// and one at a time give the same bits: a quad and a band under discs from 3 to 60 texels,
+// round and elongated, at every angle, sharp (1 / sg past the edge table's reach) and soft,
+// near the borders and away from them.
+TEST(SplatDisc, VectorAndScalarRowsGiveTheSameBits) {
+    std::vector<Surface> surfaces{make_quad(), make_band()};
+    IlluminationMaps vector_maps = build_maps(surfaces, 8);
+    IlluminationMaps scalar_maps = vector_maps.empty_copy();
+    std::vector<Splat> splats;
+    Rng rng(11);
+    for (int si = 0; si < 2; ++si)
+        for (const auto& at : random_points(surfaces[size_t(si)], 300, uint64_t(si + 7))) {
+            double sigma = 0.3 + 3 * rng.uniform(), angle = 6 * rng.uniform();
+            Splat sp = make_splat(vector_maps, si, at, sigma, sigma * (0.3 + rng.uniform()), angle,
+                                  random_power(rng));
+            const SurfaceMap& m = *vector_maps.map(si);
+            TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
+            double h = 1 / f.texels_per_unit1, rx = 3 + 57 * rng.uniform();
+            sp.da = f.e1 * (rx * h);
+            sp.db = f.e2 * (rx * (0.2 + 0.8 * rng.uniform()) * h);
+            splats.push_back(sp);
+        }
+    set_vector_rows(true);
+    for (const Splat& s : splats) vector_maps.splat(s, SplatKernel::Elliptical);
+    set_vector_rows(false);
+    for (const Splat& s : splats) scalar_maps.splat(s, SplatKernel::Elliptical);
+    set_vector_rows(true);
+    size_t written = 0;
+    for (int si = 0; si < 2; ++si)
+        for (int l = 0; l < vector_maps.levels(si); ++l)
+            for (size_t t = 0; t < vector_maps.map(si, l)->texel_count(); ++t) {
+                Vec3 v = vector_maps.texel_power(si, l, t);
+                ASSERT_EQ(v, scalar_maps.texel_power(si, l, t)) << si << " " << l << " " << t;
+                written += v != Vec3(0.0);
+            }
+    EXPECT_GT(written, 10000u);
+}
+
 TEST(SplatDisc, ElongatedPencilsWithADiscKeepTheirShapeAndCost) {
     auto surfaces = std::vector<Surface>{make_quad()};
     IlluminationMaps maps = build_maps(surfaces, 9);
