@@ -103,7 +103,11 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add
     const size_t n = s.weight.size();
     const size_t* index = s.index.data();
     const double* weight = s.weight.data();
+    // A splat's texels lie in rows a level's width apart, too short for the hardware to
+    // prefetch: each texel is fetched kAhead texels before its turn.
+    constexpr size_t kAhead = 16;
     for (size_t k = 0; k < n; ++k) {
+        if (k + kAhead < n) __builtin_prefetch(&texels[index[k + kAhead]], 1);
         int64_t* t = texels[index[k]].rgb;
         double w = weight[k];
         for (int c = 0; c < 3; ++c) {
@@ -817,50 +821,46 @@ struct FlatDisc {
 };
 
 // The weights of a row's texels k0, k0 + 1, ..., k0 + n - 1 (y = (yx, yy) + k (sx, sy)) of a
-// flat disc kernel whose every radius has 1 / sg >= kDiscTableRadius, into out: FlatDisc's
-// weight on the edge table, without branches. edge_row_avx2 does the same arithmetic four
-// texels at a time, in the same order and with nothing fused, so both give the same bits.
-void edge_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
+// flat disc kernel, into out.
+void flat_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
                      double* out) {
-    const EdgeTable::Node* nodes = d.edge->nodes.data();
     for (int m = 0; m < n; ++m) {
         double k = k0 + m;
         double ux = yx + k * sx, uy = yy + k * sy;
         double r2 = ux * ux + uy * uy;
-        double q = d.pxx * ux * ux + 2 * d.pxy * ux * uy + d.pyy * uy * uy;
-        bool off = r2 > 1e-18;
-        double ip = 1 / std::sqrt(off ? q * r2 : 1.0);
-        double sg = off ? q * ip : d.sg0, inv = off ? r2 * ip : d.inv0;
-        double x = (1 - std::sqrt(r2)) * inv;
-        bool rim = x >= -kDiscCut && x < kEdgeReach;
-        double f = ((rim ? x : 0.0) + kEdgeReach) * kEdgeSteps;
-        int i = int(f);
-        double t = f - i;
-        const EdgeTable::Node& e = nodes[i];
-        double cdf = e.cdf + t * e.dcdf, pdf = e.pdf + t * e.dpdf;
-        double w = d.centre * (cdf - pdf * (0.5 * sg)) + (1 - 2 * sg) * pdf * (sg - d.pm * inv);
-        w = std::max(w, 0.0);
-        w = x >= kEdgeReach ? d.centre : w;
-        w = x < -kDiscCut || r2 >= d.reach2 ? 0.0 : w;
-        out[m] = r2 <= d.plateau2 ? d.centre : w;
+        out[m] = r2 <= d.plateau2
+                     ? d.centre
+                     : d.weight(r2, d.pxx * ux * ux + 2 * d.pxy * ux * uy + d.pyy * uy * uy);
     }
 }
 
 #if defined(__x86_64__)
-[[gnu::target("avx2")]] void edge_row_avx2(const FlatDisc& d, double yx, double yy, double sx,
+// Four doubles at base[at[q]] (the masked form, whose unmasked twin reads an undefined source
+// that GCC 12 warns of).
+[[gnu::target("avx2")]] inline __m256d gather4(const double* base, __m128i at) {
+    return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, at,
+                                    _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+}
+
+// flat_row_scalar four texels at a time: FlatDisc::weight without branches, each lane doing the
+// scalar arithmetic in the same order with nothing fused, so both give the same bits. With
+// kEdgeOnly, every radius of the kernel has 1 / sg >= kDiscTableRadius (the edge table alone).
+template <bool kEdgeOnly>
+[[gnu::target("avx2")]] void flat_row_avx2(const FlatDisc& d, double yx, double yy, double sx,
                                            double sy, int k0, int n, double* out) {
     static_assert(sizeof(EdgeTable::Node) == 4 * sizeof(double));
     const double* nodes = &d.edge->nodes.data()->cdf;
-    const __m256d vyx = _mm256_set1_pd(yx), vyy = _mm256_set1_pd(yy), vsx = _mm256_set1_pd(sx),
-                  vsy = _mm256_set1_pd(sy);
-    const __m256d pxx = _mm256_set1_pd(d.pxx), pxy2 = _mm256_set1_pd(2 * d.pxy),
-                  pyy = _mm256_set1_pd(d.pyy), pm = _mm256_set1_pd(d.pm);
-    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd(), half = _mm256_set1_pd(0.5),
-                  two = _mm256_set1_pd(2.0);
-    const __m256d tiny = _mm256_set1_pd(1e-18), sg0 = _mm256_set1_pd(d.sg0),
-                  inv0 = _mm256_set1_pd(d.inv0), centre = _mm256_set1_pd(d.centre);
-    const __m256d cut = _mm256_set1_pd(-kDiscCut), reach = _mm256_set1_pd(kEdgeReach),
-                  steps = _mm256_set1_pd(kEdgeSteps);
+    const DiscTable& table = *d.table;
+    const __m256d vyx = _mm256_set1_pd(yx), vyy = _mm256_set1_pd(yy);
+    const __m256d vsx = _mm256_set1_pd(sx), vsy = _mm256_set1_pd(sy);
+    const __m256d pxx = _mm256_set1_pd(d.pxx), pxy2 = _mm256_set1_pd(2 * d.pxy);
+    const __m256d pyy = _mm256_set1_pd(d.pyy), pm = _mm256_set1_pd(d.pm);
+    const __m256d one = _mm256_set1_pd(1.0), zero = _mm256_setzero_pd();
+    const __m256d half = _mm256_set1_pd(0.5), two = _mm256_set1_pd(2.0);
+    const __m256d tiny = _mm256_set1_pd(1e-18), sg0 = _mm256_set1_pd(d.sg0);
+    const __m256d inv0 = _mm256_set1_pd(d.inv0), centre = _mm256_set1_pd(d.centre);
+    const __m256d cut = _mm256_set1_pd(-kDiscCut), reach = _mm256_set1_pd(kEdgeReach);
+    const __m256d steps = _mm256_set1_pd(kEdgeSteps);
     const __m256d reach2 = _mm256_set1_pd(d.reach2), plateau2 = _mm256_set1_pd(d.plateau2);
     __m256d k = _mm256_setr_pd(k0, k0 + 1.0, k0 + 2.0, k0 + 3.0);
     int m = 0;
@@ -876,7 +876,12 @@ void edge_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double 
             _mm256_div_pd(one, _mm256_sqrt_pd(_mm256_blendv_pd(one, _mm256_mul_pd(q, r2), off)));
         __m256d sg = _mm256_blendv_pd(sg0, _mm256_mul_pd(q, ip), off);
         __m256d inv = _mm256_blendv_pd(inv0, _mm256_mul_pd(r2, ip), off);
-        __m256d x = _mm256_mul_pd(_mm256_sub_pd(one, _mm256_sqrt_pd(r2)), inv);
+        __m256d r = _mm256_sqrt_pd(r2);
+        __m256d x = _mm256_mul_pd(_mm256_sub_pd(one, r), inv);
+        __m256d curvature = _mm256_sub_pd(sg, _mm256_mul_pd(pm, inv));
+        __m256d fade = _mm256_sub_pd(one, _mm256_mul_pd(two, sg));
+        // The edge table's node at x (x itself where it lies in [-kDiscCut, kEdgeReach), where
+        // FlatDisc::weight reads it; any node elsewhere), its four values transposed.
         __m256d rim =
             _mm256_and_pd(_mm256_cmp_pd(x, cut, _CMP_GE_OQ), _mm256_cmp_pd(x, reach, _CMP_LT_OQ));
         __m256d f = _mm256_mul_pd(_mm256_add_pd(_mm256_and_pd(rim, x), reach), steps);
@@ -884,43 +889,81 @@ void edge_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double 
         __m256d t = _mm256_sub_pd(f, _mm256_cvtepi32_pd(i));
         alignas(16) int idx[4];
         _mm_store_si128(reinterpret_cast<__m128i*>(idx), i);
-        // The four nodes' rows (cdf, dcdf, pdf, dpdf), transposed into one vector each.
         __m256d n0 = _mm256_loadu_pd(nodes + 4 * idx[0]), n1 = _mm256_loadu_pd(nodes + 4 * idx[1]);
         __m256d n2 = _mm256_loadu_pd(nodes + 4 * idx[2]), n3 = _mm256_loadu_pd(nodes + 4 * idx[3]);
         __m256d lo01 = _mm256_unpacklo_pd(n0, n1), hi01 = _mm256_unpackhi_pd(n0, n1);
         __m256d lo23 = _mm256_unpacklo_pd(n2, n3), hi23 = _mm256_unpackhi_pd(n2, n3);
-        __m256d cdf0 = _mm256_permute2f128_pd(lo01, lo23, 0x20);
-        __m256d dcdf = _mm256_permute2f128_pd(hi01, hi23, 0x20);
-        __m256d pdf0 = _mm256_permute2f128_pd(lo01, lo23, 0x31);
-        __m256d dpdf = _mm256_permute2f128_pd(hi01, hi23, 0x31);
-        __m256d cdf = _mm256_add_pd(cdf0, _mm256_mul_pd(t, dcdf));
-        __m256d pdf = _mm256_add_pd(pdf0, _mm256_mul_pd(t, dpdf));
-        __m256d a =
-            _mm256_mul_pd(centre, _mm256_sub_pd(cdf, _mm256_mul_pd(pdf, _mm256_mul_pd(half, sg))));
-        __m256d b = _mm256_mul_pd(_mm256_mul_pd(_mm256_sub_pd(one, _mm256_mul_pd(two, sg)), pdf),
-                                  _mm256_sub_pd(sg, _mm256_mul_pd(pm, inv)));
-        __m256d w = _mm256_max_pd(zero, _mm256_add_pd(a, b));  // std::max(w, 0.0)
+        __m256d cdf = _mm256_add_pd(_mm256_permute2f128_pd(lo01, lo23, 0x20),
+                                    _mm256_mul_pd(t, _mm256_permute2f128_pd(hi01, hi23, 0x20)));
+        __m256d pdf = _mm256_add_pd(_mm256_permute2f128_pd(lo01, lo23, 0x31),
+                                    _mm256_mul_pd(t, _mm256_permute2f128_pd(hi01, hi23, 0x31)));
+        // The edge table's profile.
+        __m256d w = _mm256_add_pd(
+            _mm256_mul_pd(centre, _mm256_sub_pd(cdf, _mm256_mul_pd(pdf, _mm256_mul_pd(half, sg)))),
+            _mm256_mul_pd(_mm256_mul_pd(fade, pdf), curvature));
+        w = _mm256_max_pd(zero, w);  // std::max(w, 0.0), NaN included
         w = _mm256_blendv_pd(w, centre, _mm256_cmp_pd(x, reach, _CMP_GE_OQ));
-        __m256d out_side =
+        if constexpr (!kEdgeOnly) {
+            // coverage() on the disc table and centre_coverage(), the indices held in the
+            // table where a lane is on the edge table instead (its result is not taken).
+            const int cols = table.cols;
+            __m256d fa = _mm256_min_pd(_mm256_mul_pd(inv, _mm256_set1_pd(1 / kDiscStep)),
+                                       _mm256_set1_pd(table.rows - 2));
+            __m256d fr =
+                _mm256_min_pd(_mm256_mul_pd(_mm256_mul_pd(r, inv), _mm256_set1_pd(1 / kDiscStep)),
+                              _mm256_set1_pd(cols - 2));
+            __m128i ia = _mm256_cvttpd_epi32(fa), ir = _mm256_cvttpd_epi32(fr);
+            __m256d wa = _mm256_sub_pd(fa, _mm256_cvtepi32_pd(ia));
+            __m256d wr = _mm256_sub_pd(fr, _mm256_cvtepi32_pd(ir));
+            __m256d past =
+                _mm256_cmp_pd(_mm256_mul_pd(_mm256_mul_pd(r, inv), _mm256_set1_pd(1 / kDiscStep)),
+                              _mm256_set1_pd(cols - 1), _CMP_GE_OQ);
+            __m128i row0 = _mm_mullo_epi32(ia, _mm_set1_epi32(cols));
+            __m128i at = _mm_add_epi32(row0, ir);
+            const double* f0 = table.f.data();
+            __m256d r00 = gather4(f0, at), r01 = gather4(f0 + 1, at);
+            __m256d r10 = gather4(f0 + cols, at);
+            __m256d r11 = gather4(f0 + cols + 1, at);
+            __m256d c0 = gather4(f0, row0), c1 = gather4(f0 + cols, row0);
+            __m256d ua = _mm256_sub_pd(one, wa), ur = _mm256_sub_pd(one, wr);
+            __m256d cov = _mm256_add_pd(
+                _mm256_mul_pd(ua, _mm256_add_pd(_mm256_mul_pd(ur, r00), _mm256_mul_pd(wr, r01))),
+                _mm256_mul_pd(wa, _mm256_add_pd(_mm256_mul_pd(ur, r10), _mm256_mul_pd(wr, r11))));
+            cov = _mm256_andnot_pd(past, cov);
+            __m256d cc = _mm256_add_pd(_mm256_mul_pd(ua, c0), _mm256_mul_pd(wa, c1));
+            __m256d wt = _mm256_mul_pd(cov, _mm256_div_pd(centre, cc));
+            __m256d pdf_t = _mm256_andnot_pd(_mm256_cmp_pd(x, reach, _CMP_GE_OQ), pdf);
+            __m256d with_rim =
+                _mm256_add_pd(wt, _mm256_mul_pd(_mm256_mul_pd(fade, pdf_t), curvature));
+            wt = _mm256_blendv_pd(wt, with_rim, _mm256_cmp_pd(fade, zero, _CMP_GT_OQ));
+            wt = _mm256_max_pd(zero, wt);
+            w = _mm256_blendv_pd(wt, w,
+                                 _mm256_cmp_pd(inv, _mm256_set1_pd(kDiscTableRadius), _CMP_GE_OQ));
+        }
+        __m256d outside =
             _mm256_or_pd(_mm256_cmp_pd(x, cut, _CMP_LT_OQ), _mm256_cmp_pd(r2, reach2, _CMP_GE_OQ));
-        w = _mm256_andnot_pd(out_side, w);
+        w = _mm256_andnot_pd(outside, w);
         w = _mm256_blendv_pd(w, centre, _mm256_cmp_pd(r2, plateau2, _CMP_LE_OQ));
         _mm256_storeu_pd(out + m, w);
     }
-    edge_row_scalar(d, yx, yy, sx, sy, k0 + m, n - m, out + m);
+    flat_row_scalar(d, yx, yy, sx, sy, k0 + m, n - m, out + m);
 }
 #endif
 
 std::atomic<bool> vector_rows{true};
 
-void edge_row(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
-              double* out) {
+// flat_row_scalar, by flat_row_avx2 where the processor has AVX2 and vector_rows allows it.
+void flat_row(const FlatDisc& d, bool edge_only, double yx, double yy, double sx, double sy, int k0,
+              int n, double* out) {
 #if defined(__x86_64__)
     static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (avx2 && vector_rows.load(std::memory_order_relaxed))
-        return edge_row_avx2(d, yx, yy, sx, sy, k0, n, out);
+    if (avx2 && vector_rows.load(std::memory_order_relaxed)) {
+        if (edge_only) return flat_row_avx2<true>(d, yx, yy, sx, sy, k0, n, out);
+        return flat_row_avx2<false>(d, yx, yy, sx, sy, k0, n, out);
+    }
 #endif
-    edge_row_scalar(d, yx, yy, sx, sy, k0, n, out);
+    (void)edge_only;
+    flat_row_scalar(d, yx, yy, sx, sy, k0, n, out);
 }
 
 // Planar charts and bands: the disc kernel's weights, and its mirror images across borders.
@@ -1057,19 +1100,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                 int k1 = int(std::clamp(std::floor((-b + root) / ss) + 1, -1.0, last));
                 if (k1 < k0) continue;
                 row_weights.resize(size_t(k1 - k0 + 1));
-                if (edge_only) {
-                    edge_row(flat_disc, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
-                } else {
-                    for (int k = k0; k <= k1; ++k) {
-                        double ux = yx + k * sx, uy = yy + k * sy;
-                        double r2 = ux * ux + uy * uy;
-                        row_weights[size_t(k - k0)] =
-                            r2 <= plateau2
-                                ? flat_disc.centre
-                                : flat_disc.weight(
-                                      r2, pxx * ux * ux + 2 * pxy * ux * uy + pyy * uy * uy);
-                    }
-                }
+                flat_row(flat_disc, edge_only, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
                 if (!wrap) {
                     size_t first = row + size_t(rect.x0 + a0 + k0);
                     s.push_run(first, row_weights.data(), area ? area + first : nullptr,
