@@ -84,12 +84,55 @@ double weight_sum(const Scratch& s) {
     return sum;
 }
 
+// Whether splats may use AVX2 where the processor has it (set_vector_splats).
+std::atomic<bool> vector_splats{true};
+
+#if defined(__x86_64__)
+// The plain adds of add_shares four texels at a time, for k = 0 .. n - 1 with n a multiple of
+// 4: each share rounded half away from zero as round_to_int does (x + copysign(1/2, x),
+// truncated), and turned into an integer exactly, which holds for shares under 2^51 quanta.
+// acc gets the quanta added.
+[[gnu::target("avx2")]] void add_plain_avx2(TexelPower* texels, const size_t* index,
+                                            const double* weight, size_t n, const double f[3],
+                                            int64_t acc[3]) {
+    const __m256d magic = _mm256_set1_pd(0x1.8p52);
+    const __m256i magic_bits = _mm256_castpd_si256(magic);
+    const __m256d sign = _mm256_set1_pd(-0.0), half = _mm256_set1_pd(0.5);
+    const __m256d fc[3] = {_mm256_set1_pd(f[0]), _mm256_set1_pd(f[1]), _mm256_set1_pd(f[2])};
+    __m256i sum[3] = {_mm256_setzero_si256(), _mm256_setzero_si256(), _mm256_setzero_si256()};
+    alignas(32) int64_t v[3][4];
+    for (size_t k = 0; k < n; k += 4) {
+        for (size_t q = 0; q < 4 && k + 16 + q < n; ++q)
+            __builtin_prefetch(&texels[index[k + 16 + q]], 1);
+        __m256d w = _mm256_loadu_pd(weight + k);
+        for (int c = 0; c < 3; ++c) {
+            __m256d x = _mm256_mul_pd(w, fc[c]);
+            __m256d y = _mm256_add_pd(x, _mm256_or_pd(_mm256_and_pd(x, sign), half));
+            __m256d t = _mm256_round_pd(y, _MM_FROUND_TO_ZERO | _MM_FROUND_NO_EXC);
+            __m256i i = _mm256_sub_epi64(_mm256_castpd_si256(_mm256_add_pd(t, magic)), magic_bits);
+            sum[c] = _mm256_add_epi64(sum[c], i);
+            _mm256_store_si256(reinterpret_cast<__m256i*>(v[c]), i);
+        }
+        for (size_t q = 0; q < 4; ++q) {
+            int64_t* t = texels[index[k + q]].rgb;
+            t[0] += v[0][q];
+            t[1] += v[1][q];
+            t[2] += v[2][q];
+        }
+    }
+    for (int c = 0; c < 3; ++c) {
+        _mm256_store_si256(reinterpret_cast<__m256i*>(v[c]), sum[c]);
+        acc[c] += v[c][0] + v[c][1] + v[c][2] + v[c][3];
+    }
+}
+#endif
+
 // Adds total * weight / sum(weights) quanta to each texel. Rounding every share would lose or
 // gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
-// weight: the texels receive exactly `total`, whatever the kernel. `add(t, v)` does each
-// addition.
-template <class Add>
-int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add add) {
+// weight: the texels receive exactly `total`, whatever the kernel. With kAtomic the additions
+// are atomic, else plain (the caller holds the texels' pages).
+template <bool kAtomic>
+int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
     double sum = 0;
     size_t best = 0;
     for (size_t k = 0; k < s.weight.size(); ++k) {
@@ -103,31 +146,50 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], Add
     const size_t n = s.weight.size();
     const size_t* index = s.index.data();
     const double* weight = s.weight.data();
+    size_t k = 0;
+#if defined(__x86_64__)
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    if (!kAtomic && avx2 && vector_splats.load(std::memory_order_relaxed)) {
+        // Weights are non-negative, so the largest share is the largest weight's.
+        double largest = weight[best] * std::max({std::abs(f[0]), std::abs(f[1]), std::abs(f[2])});
+        if (largest < 0x1p50) {
+            k = n & ~size_t(3);
+            add_plain_avx2(texels, index, weight, k, f, acc);
+        }
+    }
+#endif
     // A splat's texels lie in rows a level's width apart, too short for the hardware to
     // prefetch: each texel is fetched kAhead texels before its turn.
     constexpr size_t kAhead = 16;
-    for (size_t k = 0; k < n; ++k) {
+    for (; k < n; ++k) {
         if (k + kAhead < n) __builtin_prefetch(&texels[index[k + kAhead]], 1);
         int64_t* t = texels[index[k]].rgb;
         double w = weight[k];
         for (int c = 0; c < 3; ++c) {
             int64_t v = round_to_int(f[c] * w);
-            add(t[c], v);
+            if constexpr (kAtomic) {
+                if (v != 0) atomic_add(t[c], v);
+            } else {
+                t[c] += v;
+            }
             acc[c] += v;
         }
     }
-    for (int c = 0; c < 3; ++c)
-        if (total[c] != acc[c]) add(texels[s.index[best]].rgb[c], total[c] - acc[c]);
-    return int(s.weight.size());
+    for (int c = 0; c < 3; ++c) {
+        int64_t rest = total[c] - acc[c];
+        if (rest == 0) continue;
+        if constexpr (kAtomic)
+            atomic_add(texels[index[best]].rgb[c], rest);
+        else
+            texels[index[best]].rgb[c] += rest;
+    }
+    return int(n);
 }
 
 // Deposits `total` over the texels of s (add_shares). With PageMarks, the pages are locked in
 // increasing order and marked written, and the adds are plain; without, they are atomic.
 int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
-    if (!marks)
-        return add_shares(texels, s, total, [](int64_t& t, int64_t v) {
-            if (v != 0) atomic_add(t, v);
-        });
+    if (!marks) return add_shares<true>(texels, s, total);
     assert(marks->locks && marks->flags);
     thread_local std::vector<size_t> page_list;
     std::vector<size_t>& pages = page_list;
@@ -145,7 +207,7 @@ int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const P
         lock_page(marks->locks, page);
         marks->flags[page] = 1;  // under the page's lock
     }
-    int n = add_shares(texels, s, total, [](int64_t& t, int64_t v) { t += v; });
+    int n = add_shares<false>(texels, s, total);
     for (size_t page : pages) unlock_page(marks->locks, page);
     return n;
 }
@@ -950,14 +1012,12 @@ template <bool kEdgeOnly>
 }
 #endif
 
-std::atomic<bool> vector_rows{true};
-
-// flat_row_scalar, by flat_row_avx2 where the processor has AVX2 and vector_rows allows it.
+// flat_row_scalar, by flat_row_avx2 where the processor has AVX2 and vector_splats allows it.
 void flat_row(const FlatDisc& d, bool edge_only, double yx, double yy, double sx, double sy, int k0,
               int n, double* out) {
 #if defined(__x86_64__)
     static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (avx2 && vector_rows.load(std::memory_order_relaxed)) {
+    if (avx2 && vector_splats.load(std::memory_order_relaxed)) {
         if (edge_only) return flat_row_avx2<true>(d, yx, yy, sx, sy, k0, n, out);
         return flat_row_avx2<false>(d, yx, yy, sx, sy, k0, n, out);
     }
@@ -1400,7 +1460,7 @@ double disc_coverage_exact(double r, double a) {
 
 double disc_coverage_centre(double a) { return centre_coverage(disc_table(), a); }
 
-void set_vector_rows(bool on) { vector_rows.store(on, std::memory_order_relaxed); }
+void set_vector_splats(bool on) { vector_splats.store(on, std::memory_order_relaxed); }
 
 double disc_coverage(double r, double a) { return coverage(disc_table(), edge_table(), r, a); }
 

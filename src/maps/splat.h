@@ -105,10 +105,11 @@ constexpr double kDiscTableRadius = 12;
 // The same by direct quadrature (slow; for the tests and the table).
 double disc_coverage_exact(double r, double a);
 
-// Whether the rows of disc kernels may be weighed four texels at a time with AVX2, where the
-// processor has it (on by default). Both ways give the same bits; the switch is for the test
-// that checks it, and for benchmarks.
-void set_vector_rows(bool on);
+// Whether splats may use AVX2 where the processor has it (on by default): the rows of disc
+// kernels weighed four texels at a time, and the shares of a deposit rounded four at a time.
+// Both ways give the same bits; the switch is for the test that checks it, and for
+// benchmarks.
+void set_vector_splats(bool on);
 
 // Accumulated power of a texel in fixed point: order-independent under concurrent adds (atomic,
 // or plain under a page lock, PageMarks), so maps are identical at any thread count (STYLE.md

@@ -479,11 +479,11 @@ TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
 // budget's few thousand writes. Taking the Gaussian's spread along each radius alone instead,
 // such a splat spread over two wide lobes: 640,000 texel writes, and a moment across the
 // pencil of about 40^2 instead of 0.8^2 + 23^2 / 4.
-// The rows of disc kernels weighed four texels at a time (AVX2, where the processor has it)
-// and one at a time give the same bits: a quad and a band under discs from 3 to 60 texels,
-// round and elongated, at every angle, sharp (1 / sg past the edge table's reach) and soft,
-// near the borders and away from them.
-TEST(SplatDisc, VectorAndScalarRowsGiveTheSameBits) {
+// Splats laid with AVX2 (where the processor has it: disc kernels' rows weighed and shares
+// rounded four texels at a time) and without give the same bits: a quad and a band under
+// discs from 3 to 60 texels, round and elongated, at every angle, sharp (1 / sg past the edge
+// table's reach) and soft, near the borders and away from them, and Gaussians without a disc.
+TEST(SplatDisc, VectorAndScalarSplatsGiveTheSameBits) {
     std::vector<Surface> surfaces{make_quad(), make_band()};
     IlluminationMaps vector_maps = build_maps(surfaces, 8);
     IlluminationMaps scalar_maps = vector_maps.empty_copy();
@@ -497,15 +497,17 @@ TEST(SplatDisc, VectorAndScalarRowsGiveTheSameBits) {
             const SurfaceMap& m = *vector_maps.map(si);
             TangentFrame f = tangent_frame(m, at.p, to_map(m, at.p, at.prim));
             double h = 1 / f.texels_per_unit1, rx = 3 + 57 * rng.uniform();
-            sp.da = f.e1 * (rx * h);
-            sp.db = f.e2 * (rx * (0.2 + 0.8 * rng.uniform()) * h);
+            if (splats.size() % 4 != 0) {  // every fourth a Gaussian alone
+                sp.da = f.e1 * (rx * h);
+                sp.db = f.e2 * (rx * (0.2 + 0.8 * rng.uniform()) * h);
+            }
             splats.push_back(sp);
         }
-    set_vector_rows(true);
+    set_vector_splats(true);
     for (const Splat& s : splats) vector_maps.splat(s, SplatKernel::Elliptical);
-    set_vector_rows(false);
+    set_vector_splats(false);
     for (const Splat& s : splats) scalar_maps.splat(s, SplatKernel::Elliptical);
-    set_vector_rows(true);
+    set_vector_splats(true);
     size_t written = 0;
     for (int si = 0; si < 2; ++si)
         for (int l = 0; l < vector_maps.levels(si); ++l)
