@@ -1052,7 +1052,6 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     // 1) take the centre value alone.
     const bool flat = persp == 0 && tan2 == 0;
     FlatDisc flat_disc;
-    double& plateau2 = flat_disc.plateau2;
     bool edge_only = false;
     if (flat) {
         flat_disc.pxx = pxx;
@@ -1068,7 +1067,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         const double margin = 1 + 1e-9;
         double rp = 1 - kEdgeReach * smax * margin;
         edge_only = smax * kDiscTableRadius * margin <= 1;
-        if (edge_only && rp > 0) plateau2 = rp * rp;
+        if (edge_only && rp > 0) flat_disc.plateau2 = rp * rp;
     }
     thread_local std::vector<double> row_weights;
     // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
@@ -1167,11 +1166,11 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                                k1 - k0 + 1);
                     continue;
                 }
-                for (int k = k0; k <= k1; ++k) {
+                for (int k = k0; k <= k1; ++k) {  // round the band
                     double w = row_weights[size_t(k - k0)];
                     if (!(w > 0)) continue;
                     int i = a0 + k;
-                    int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
+                    int col = ((i % rect.w) + rect.w) % rect.w;
                     size_t idx = row + size_t(rect.x0 + col);
                     double a = area ? double(area[idx]) : 1.0;
                     if (a > 0) s.push(idx, w * a);
