@@ -87,6 +87,16 @@ double weight_sum(const Scratch& s) {
 // Whether splats may use AVX2 where the processor has it (set_vector_splats).
 std::atomic<bool> vector_splats{true};
 
+// Whether this splat takes the AVX2 paths: the processor has AVX2 and set_vector_splats allows.
+bool use_avx2() {
+#if defined(__x86_64__)
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    return avx2 && vector_splats.load(std::memory_order_relaxed);
+#else
+    return false;
+#endif
+}
+
 #if defined(__x86_64__)
 // The plain adds of add_shares four texels at a time, for k = 0 .. n - 1 with n a multiple of
 // 4: each share rounded half away from zero as round_to_int does (x + copysign(1/2, x),
@@ -148,8 +158,7 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
     const double* weight = s.weight.data();
     size_t k = 0;
 #if defined(__x86_64__)
-    static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (!kAtomic && avx2 && vector_splats.load(std::memory_order_relaxed)) {
+    if (!kAtomic && use_avx2()) {
         // Weights are non-negative, so the largest share is the largest weight's.
         double largest = weight[best] * std::max({std::abs(f[0]), std::abs(f[1]), std::abs(f[2])});
         if (largest < 0x1p50) {
@@ -1016,8 +1025,7 @@ template <bool kEdgeOnly>
 void flat_row(const FlatDisc& d, bool edge_only, double yx, double yy, double sx, double sy, int k0,
               int n, double* out) {
 #if defined(__x86_64__)
-    static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (avx2 && vector_splats.load(std::memory_order_relaxed)) {
+    if (use_avx2()) {
         if (edge_only) return flat_row_avx2<true>(d, yx, yy, sx, sy, k0, n, out);
         return flat_row_avx2<false>(d, yx, yy, sx, sy, k0, n, out);
     }
