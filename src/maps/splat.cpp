@@ -141,14 +141,11 @@ bool use_avx2() {
 // gain up to half a quantum per texel, so the rounding residual goes to the texel of largest
 // weight: the texels receive exactly `total`, whatever the kernel. With kAtomic the additions
 // are atomic, else plain (the caller holds the texels' pages).
+// `sum` is the weights' sum, taken in their order (the quanta depend on its last bits), and
+// `best` the index of the first largest.
 template <bool kAtomic>
-int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
-    double sum = 0;
-    size_t best = 0;
-    for (size_t k = 0; k < s.weight.size(); ++k) {
-        sum += s.weight[k];
-        if (s.weight[k] > s.weight[best]) best = k;
-    }
+int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3], double sum,
+               size_t best) {
     if (!(sum > 0)) return 0;
     double f[3];
     int64_t acc[3] = {0, 0, 0};
@@ -198,16 +195,30 @@ int add_shares(TexelPower* texels, const Scratch& s, const int64_t total[3]) {
 // Deposits `total` over the texels of s (add_shares). With PageMarks, the pages are locked in
 // increasing order and marked written, and the adds are plain; without, they are atomic.
 int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const PageMarks* marks) {
-    if (!marks) return add_shares<true>(texels, s, total);
+    const size_t n = s.weight.size();
+    const size_t* index = s.index.data();
+    const double* weight = s.weight.data();
+    double sum = 0;
+    size_t best = 0;
+    if (!marks) {
+        for (size_t k = 0; k < n; ++k) {
+            sum += weight[k];
+            if (weight[k] > weight[best]) best = k;
+        }
+        return add_shares<true>(texels, s, total, sum, best);
+    }
     assert(marks->locks && marks->flags);
+    // The pages the texels lie on, with the weights' sum in the same pass.
     thread_local std::vector<size_t> page_list;
     std::vector<size_t>& pages = page_list;
     pages.clear();
     size_t last = SIZE_MAX;
-    for (size_t index : s.index) {
-        size_t page = marks->page_of(&texels[index]);
+    for (size_t k = 0; k < n; ++k) {
+        size_t page = marks->page_of(&texels[index[k]]);
         if (page != last) pages.push_back(page);
         last = page;
+        sum += weight[k];
+        if (weight[k] > weight[best]) best = k;
     }
     // Rows come in order, but mirror images and seams add texels out of it.
     if (!std::is_sorted(pages.begin(), pages.end())) std::sort(pages.begin(), pages.end());
@@ -216,9 +227,9 @@ int commit(TexelPower* texels, const Scratch& s, const int64_t total[3], const P
         lock_page(marks->locks, page);
         marks->flags[page] = 1;  // under the page's lock
     }
-    int n = add_shares<false>(texels, s, total);
+    int written = add_shares<false>(texels, s, total, sum, best);
     for (size_t page : pages) unlock_page(marks->locks, page);
-    return n;
+    return written;
 }
 
 struct Inverse2 {
