@@ -855,34 +855,43 @@ double disc_spread(const DiscTexels& d, const KernelShape& k) {
     return std::sqrt(pm + std::sqrt(0.25 * (pxx - pyy) * (pxx - pyy) + pxy * pxy));
 }
 
-// The weight of a disc kernel without perspective (Splat::perspective and tan_beta 0) at y,
-// the offset from its centre in the disc's own coordinates, from r2 = |y|^2 and
-// q = y^T S' y: grid_disc's profile, by fewer divisions and table taps. Along the radius
+// A disc kernel's profile at y, the offset from its centre in the disc's own coordinates,
+// from r2 = |y|^2 and q = y^T S' y (S' the Gaussian's covariance there). Along the radius
 // through y the Gaussian's spread is sg = sqrt(q / r2), and the rim's variable is
-// x = (1 - r) / sg.
-struct FlatDisc {
+// x = (1 - r) / sg. Each direction's profile is scaled to one common centre value, so that a
+// Gaussian wider along one axis than another does not give the kernel a ridge at its centre.
+struct DiscProfile {
     double pxx = 0, pxy = 0, pyy = 0;  // S'
     double pm = 0;                     // the mean of its eigenvalues
     double centre = 0;                 // the common centre value
     double reach2 = 0;                 // the support, in normalised radius squared
     double plateau2 = -1;              // nearer than this every texel takes `centre`
-    double sg0 = 0, inv0 = 0;  // the spread at the centre itself, where no radius is defined
+    double sg0 = 0, inv0 = 0;          // sg and 1 / sg at the centre (flat_row_avx2's)
     const DiscTable* table = nullptr;
     const EdgeTable* edge = nullptr;
 
-    double weight(double r2, double q) const {
-        if (r2 >= reach2) return 0.0;
-        double r = std::sqrt(r2), sg = sg0, inv = inv0;
+    // The weight of a kernel without perspective (Splat::perspective and tan_beta 0).
+    double weight(double r2, double q) const { return r2 >= reach2 ? 0.0 : profile(r2, q, pm); }
+    // The profile alone, for S' whose eigenvalues' mean is `mean` (the perspective scales
+    // S'); at the centre, where no radius is defined, sg is sqrt(mean).
+    double profile(double r2, double q, double mean) const {
+        double r = std::sqrt(r2), sg, inv;
         if (r2 > 1e-18) {
             double ip = 1 / std::sqrt(q * r2);
             sg = q * ip;  // sqrt(q / r2)
             inv = r2 * ip;
+        } else {
+            sg = std::sqrt(std::max(mean, 1e-18));
+            inv = 1 / sg;
         }
         double x = (1 - r) * inv;
         if (x < -kDiscCut) return 0.0;  // r > 1 + kDiscCut sg
-        // The rim's curvature term phi(x) (s2 - st2) / (2 sg) of the general weight, with the
-        // spread along the rim st2 = 2 pm - s2, is phi(x) (sg - pm / sg).
-        const double curvature = sg - pm * inv, fade = 1 - 2 * sg;
+        // The rim's curvature term: the isotropic profile holds phi(x) sg / 2 of it, the true
+        // one phi(x) st2 / (2 sg), st2 = 2 mean - sg^2 the spread along the rim (kernels near
+        // the ends of a long ellipse, whose rim is sharply curved there, would be 5% off
+        // without it): phi(x) (sg - mean / sg). It is first order in sg and fades out by
+        // sg = 1/2, where the profile is no longer a rim.
+        const double curvature = sg - mean * inv, fade = 1 - 2 * sg;
         double w;
         if (inv >= kDiscTableRadius) {
             // The edge profile Phi(x) - phi(x) / (2 a) with a = 1 / sg, whose centre value is 1
@@ -904,8 +913,8 @@ struct FlatDisc {
 
 // The weights of a row's texels k0, k0 + 1, ..., k0 + n - 1 (y = (yx, yy) + k (sx, sy)) of a
 // flat disc kernel, into out.
-void flat_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double sy, int k0, int n,
-                     double* out) {
+void flat_row_scalar(const DiscProfile& d, double yx, double yy, double sx, double sy, int k0,
+                     int n, double* out) {
     for (int m = 0; m < n; ++m) {
         double k = k0 + m;
         double ux = yx + k * sx, uy = yy + k * sy;
@@ -924,11 +933,11 @@ void flat_row_scalar(const FlatDisc& d, double yx, double yy, double sx, double 
                                     _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
 }
 
-// flat_row_scalar four texels at a time: FlatDisc::weight without branches, each lane doing the
+// flat_row_scalar four texels at a time: DiscProfile::weight without branches, each lane doing the
 // scalar arithmetic in the same order with nothing fused, so both give the same bits. With
 // kEdgeOnly, every radius of the kernel has 1 / sg >= kDiscTableRadius (the edge table alone).
 template <bool kEdgeOnly>
-[[gnu::target("avx2")]] void flat_row_avx2(const FlatDisc& d, double yx, double yy, double sx,
+[[gnu::target("avx2")]] void flat_row_avx2(const DiscProfile& d, double yx, double yy, double sx,
                                            double sy, int k0, int n, double* out) {
     static_assert(sizeof(EdgeTable::Node) == 4 * sizeof(double));
     const double* nodes = &d.edge->nodes.data()->cdf;
@@ -963,7 +972,7 @@ template <bool kEdgeOnly>
         __m256d curvature = _mm256_sub_pd(sg, _mm256_mul_pd(pm, inv));
         __m256d fade = _mm256_sub_pd(one, _mm256_mul_pd(two, sg));
         // The edge table's node at x (x itself where it lies in [-kDiscCut, kEdgeReach), where
-        // FlatDisc::weight reads it; any node elsewhere), its four values transposed.
+        // DiscProfile::weight reads it; any node elsewhere), its four values transposed.
         __m256d rim =
             _mm256_and_pd(_mm256_cmp_pd(x, cut, _CMP_GE_OQ), _mm256_cmp_pd(x, reach, _CMP_LT_OQ));
         __m256d f = _mm256_mul_pd(_mm256_add_pd(_mm256_and_pd(rim, x), reach), steps);
@@ -1033,8 +1042,8 @@ template <bool kEdgeOnly>
 #endif
 
 // flat_row_scalar, by flat_row_avx2 where the processor has AVX2 and vector_splats allows it.
-void flat_row(const FlatDisc& d, bool edge_only, double yx, double yy, double sx, double sy, int k0,
-              int n, double* out) {
+void flat_row(const DiscProfile& d, bool edge_only, double yx, double yy, double sx, double sy,
+              int k0, int n, double* out) {
 #if defined(__x86_64__)
     if (use_avx2()) {
         if (edge_only) return flat_row_avx2<true>(d, yx, yy, sx, sy, k0, n, out);
@@ -1065,68 +1074,38 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     const double reach2 = reach * reach;
     const DiscTable& table = disc_table();
     const EdgeTable& edge = edge_table();
-    const double centre = centre_coverage(table, 1 / std::sqrt(std::max(pm, 1e-18)));
-    // Without perspective, the weight by FlatDisc, and the texels nearer the centre than every
-    // radius's rim profile reaches (x >= kEdgeReach on the edge table, whose centre value is
-    // 1) take the centre value alone.
+    // The texels nearer the centre than every radius's rim profile reaches (x >= kEdgeReach
+    // on the edge table, whose centre value is 1) take the centre value alone.
+    DiscProfile disc;
+    disc.pxx = pxx;
+    disc.pxy = pxy;
+    disc.pyy = pyy;
+    disc.pm = pm;
+    disc.sg0 = std::sqrt(std::max(pm, 1e-18));
+    disc.inv0 = 1 / disc.sg0;
+    disc.centre = centre_coverage(table, disc.inv0);
+    disc.reach2 = reach2;
+    disc.table = &table;
+    disc.edge = &edge;
     const bool flat = persp == 0 && tan2 == 0;
-    FlatDisc flat_disc;
-    bool edge_only = false;
-    if (flat) {
-        flat_disc.pxx = pxx;
-        flat_disc.pxy = pxy;
-        flat_disc.pyy = pyy;
-        flat_disc.pm = pm;
-        flat_disc.centre = centre;
-        flat_disc.reach2 = reach2;
-        flat_disc.sg0 = std::sqrt(std::max(pm, 1e-18));
-        flat_disc.inv0 = 1 / flat_disc.sg0;
-        flat_disc.table = &table;
-        flat_disc.edge = &edge;
-        const double margin = 1 + 1e-9;
-        double rp = 1 - kEdgeReach * smax * margin;
-        edge_only = smax * kDiscTableRadius * margin <= 1;
-        if (edge_only && rp > 0) flat_disc.plateau2 = rp * rp;
-    }
+    const double margin = 1 + 1e-9;
+    const bool edge_only = flat && smax * kDiscTableRadius * margin <= 1;
+    const double rp = 1 - kEdgeReach * smax * margin;
+    if (edge_only && rp > 0) disc.plateau2 = rp * rp;
     thread_local std::vector<double> row_weights;
-    // The weight at (yx, yy), the offset from the centre in the disc's own coordinates.
     // With the perspective, the point sees the luminaire through the apex at the angular
     // offset y / s, s = 1 + g yy: the disc's profile is taken there (the pencil's Gaussian
     // scaled with it), times the sheet's falloff s^-3 cos^4(psi) (Splat::perspective).
-    auto weight = [&](double yx, double yy) {
+    auto perspective_weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;
         if (r2 >= reach2) return 0.0;
-        double s2 = r2 > 1e-18 ? (pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy) / r2 : pm;
-        double falloff = 1, k2 = 1;
-        if (persp != 0 || tan2 > 0) {
-            // On the section's rim s lies within [1 / (1 + |g|), 1 / (1 - |g|)].
-            double s = 1 + persp * yy;
-            if (s < 0.25) return 0.0;
-            double shrink = 1 / s;
-            k2 = shrink * shrink;
-            r2 *= k2;
-            s2 *= k2;
-            double c2 = 1 / (1 + tan2 * r2);  // cos^2(psi)
-            falloff = shrink * k2 * c2 * c2;
-        }
-        double sg = std::sqrt(std::max(s2, 1e-18));
-        double r = std::sqrt(r2);
-        if (r > 1 + kDiscCut * sg) return 0.0;
-        double inv = 1 / sg;
-        // Each direction's profile scaled to one common centre value, so that a Gaussian
-        // wider along one axis than another does not give the kernel a ridge at its centre.
-        double w = coverage(table, edge, r * inv, inv) * (centre / centre_coverage(table, inv));
-        // The rim's curvature term: the isotropic profile holds phi(x) s / 2 of it, the true
-        // one phi(x) s_t^2 / (2 s), s_t the spread along the rim (kernels near the ends of a
-        // long ellipse, whose rim is sharply curved there, would be 5% off without it).
-        // The term is first order in s: it fades out by s = 1/2, where the profile is no
-        // longer a rim.
-        double fade = 1 - 2 * sg;
-        if (fade > 0) {
-            double st2 = std::max(0.0, 2 * pm * k2 - s2), x = (1 - r) * inv;
-            w += fade * normal_pdf(edge, x) * (s2 - st2) * (0.5 * inv);
-        }
-        return std::max(w, 0.0) * falloff;
+        // On the section's rim s lies within [1 / (1 + |g|), 1 / (1 - |g|)].
+        double s = 1 + persp * yy;
+        if (s < 0.25) return 0.0;
+        double shrink = 1 / s, k2 = shrink * shrink;
+        double c2 = 1 / (1 + tan2 * r2 * k2);  // cos^2(psi)
+        double q = pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy;
+        return disc.profile(r2 * k2, q * k2 * k2, pm * k2) * (shrink * k2 * c2 * c2);
     };
     GridRect rect = m.chart_rect(c.chart);
     bool wrap = m.kind == MapKind::Band;
@@ -1178,7 +1157,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                 int k1 = int(std::clamp(std::floor((-b + root) / ss) + 1, -1.0, last));
                 if (k1 < k0) continue;
                 row_weights.resize(size_t(k1 - k0 + 1));
-                flat_row(flat_disc, edge_only, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
+                flat_row(disc, edge_only, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
                 if (!wrap) {
                     size_t first = row + size_t(rect.x0 + a0 + k0);
                     s.push_run(first, row_weights.data(), area ? area + first : nullptr,
@@ -1197,7 +1176,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                 continue;
             }
             for (int i = a0; i <= a1; ++i, yx += sx, yy += sy) {
-                double w = weight(yx, yy);
+                double w = perspective_weight(yx, yy);
                 if (!(w > 0)) continue;
                 int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
                 size_t idx = row + size_t(rect.x0 + col);
