@@ -28,17 +28,19 @@ constexpr int kBins = 66;        // out to r = 0.66, inside the ball's shadow (r
 constexpr double kLensR = 0.5;   // ball radius
 constexpr double kToBall = 3.0;  // luminaire to ball centre
 constexpr double kToWall = 1.0;  // ball centre to receiver
+constexpr double kPointLight = 0.01;
 
 // The lens along `axis` (unit, from the receiver towards the luminaire), the receiver's
-// centre at `foot`.
+// centre at `foot`, under a luminaire of radius `light_radius` (near a point by default).
 struct Lens {
     Vec3 foot, axis;
+    double light_radius = 0.002;
     Vec3 ball() const { return foot + axis * kToWall; }
     Vec3 light() const { return foot + axis * (kToWall + kToBall); }
 };
 
 Scene lens_scene(const Lens& lens, Shape receiver) {
-    Scene s = testing::lit_floor(0.5, lens.light(), 0.002, Rgb(400.0), 64);
+    Scene s = testing::lit_floor(0.5, lens.light(), lens.light_radius, Rgb(400.0), 64);
     s.shapes[0] = std::move(receiver);
     s.camera.position = lens.foot + lens.axis * 3;
     s.camera.look_at = lens.foot;
@@ -55,9 +57,17 @@ Scene lens_scene(const Lens& lens, Shape receiver) {
 // Exact caustic irradiance in annuli about the axis: stratified directions over the cone the
 // ball subtends, every branch of every dielectric crossing followed with its Fresnel weight,
 // counted where it lands on the receiver after at least one crossing.
+//
+// Luminaires up to kPointLight in radius are taken as points, the lines leaving the centre.
+// A luminaire of radius R sends radiance L = power / (4 pi^2 R^2) along every line through it,
+// and the lines of direction d crossing it fill a disc of area pi R^2 across d. So each
+// direction of the cone the ball subtends as seen from anywhere on the luminaire is traced
+// from a uniform point of that disc, and carries power / (4 pi) times its solid angle, as the
+// line from the centre of a point luminaire does.
 std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rgb power, int n,
                                   uint64_t seed) {
-    const double cos_max = std::sqrt(1 - std::pow(kLensR / kToBall, 2));
+    const double cos_max =
+        std::sqrt(1 - std::pow(std::min(1.0, (kLensR + lens.light_radius) / kToBall), 2));
     const double omega = 2 * kPi * (1 - cos_max);
     const double per_ray = power.x / (4 * kPi) * omega / (double(n) * n);
     Frame f(-lens.axis);
@@ -91,7 +101,14 @@ std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rg
                 double c = 1 - (1 - cos_max) * (i + x.x) / n, s = std::sqrt(1 - c * c);
                 double phi = 2 * kPi * (j + x.y) / n;
                 Vec3 d = f.to_world({s * std::cos(phi), s * std::sin(phi), c});
-                follow(Ray{lens.light(), d, INFINITY}, 1.0, 0);
+                Vec3 from = lens.light();
+                if (lens.light_radius > kPointLight) {
+                    Vec2 o = rng.uniform2();
+                    double ro = lens.light_radius * std::sqrt(o.x), po = 2 * kPi * o.y;
+                    Frame across(d);
+                    from = from + (across.s * std::cos(po) + across.t * std::sin(po)) * ro;
+                }
+                follow(Ray{from, d, INFINITY}, 1.0, 0);
             }
     });
     std::vector<double> e(kBins, 0);
@@ -146,17 +163,19 @@ ProfileErrors two_pass_profile(const TwoPass& tp, const Lens& lens, const std::v
     return out;
 }
 
-ProfileErrors measure(const Lens& lens, Shape receiver, const char* name) {
+ProfileErrors measure(const Lens& lens, Shape receiver, const char* name, bool pieces = true,
+                      int exact_rays = 1200) {
     Scene s = lens_scene(lens, std::move(receiver));
     RenderSettings options;
+    options.caustic_pieces = pieces;
     options.light_rays = 1 << 18;
     options.bounces = 0;
     MapSettings ms;
     ms.map_density = 256;
     TwoPass tp(s, options, ms);
     // Two sets of exact rays: their average is the reference, their difference its noise.
-    std::vector<double> a = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 11);
-    std::vector<double> b = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 12);
+    std::vector<double> a = exact_profile(*tp.scene, lens, Rgb(400.0), exact_rays, 11);
+    std::vector<double> b = exact_profile(*tp.scene, lens, Rgb(400.0), exact_rays, 12);
     std::vector<double> ex(kBins);
     double noise = 0, level = 0;
     for (int k = 0; k < kBins; ++k) {
@@ -204,6 +223,27 @@ TEST(CausticProfile, BallLensAlongZIsNotOnTheGridsPole) {
     EXPECT_LT(e.l1, 0.0115);  // missed by a hair (1%)
     EXPECT_NEAR(e.peak, 1, 0.03);
     EXPECT_LT(e.ring, 0.0215);  // missed
+}
+
+// Under a wide luminaire (R / d = 0.2, as lens-r050's 0.5 at 2.6) the luminaire's image through
+// the ball is bent well past what its differentials carry. Laid as one first-order ellipse per
+// pencil, the caustic's core comes out too bright (+10% at r = 0.15) and its skirt too dim
+// (-12% to -19% from r = 0.5 out). Laid as four pieces, each carried about its own centroid
+// (pencil_tracer.cpp, scatter_pieces), the core and the skirt follow the exact rays to 1-2%;
+// what is left is at the core's edge (r = 0.2 to 0.35, +-4-8%), as sharp there as the pencils'
+// own kernels allow.
+// Measured: pieces L1 0.0249 (exact rays' noise 0.0037), ring RMS 0.0195 (0.1-0.5% inside
+// r = 0.16, 1-3.6% beyond, as the whole disc's 0.6-4.5%), innermost annulus 0.991; the whole
+// disc L1 0.0670, ring RMS 0.0177, innermost annulus 1.004.
+TEST(CausticProfile, BallLensUnderAWideLuminaire) {
+    Lens lens{{0.13, 0, -0.07}, {0, 1, 0}, 0.6};
+    Shape floor{testing::floor_quad(2.0), 0, "floor"};
+    ProfileErrors pieces = measure(lens, floor, "wide, pieces", true, 3200);
+    ProfileErrors one = measure(lens, floor, "wide, whole disc", false, 1600);
+    EXPECT_LT(pieces.l1, 0.0275);
+    EXPECT_GT(one.l1, 2 * pieces.l1);
+    EXPECT_NEAR(pieces.peak, 1, 0.02);
+    EXPECT_LT(pieces.ring, 0.022);  // the goal of 0.003 is missed, as on the equator above
 }
 
 }  // namespace

@@ -60,6 +60,11 @@ struct LightPassTuning {
     // symmetric about the fold; the box's umbra rises from 0.66% to 0.82% and the thin
     // disc's from 0.29% to 0.47%.
     bool disc_perspective = false;
+    // Caustics of area luminaires (the option caustic_pieces): the luminaire's disc goes
+    // through the specular chain as four pieces where some piece's centroid lands further
+    // than this many of the disc's smaller radius from where the first-order map puts it
+    // (pencil_tracer.cpp, scatter_pieces and bent).
+    double piece_bend = 0.02;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
@@ -128,6 +133,8 @@ struct LightPassTuning {
     X(uint64_t, samples, "light_pass_samples", "samples traced (cells and refined children)") \
     X(uint64_t, refined_cells, "refined_cells", "cells split on an event")                     \
     X(uint64_t, split_shadows, "split_shadows", "samples whose O share four lines weighed")   \
+    X(uint64_t, caustic_pieces, "caustic_pieces", "pencils whose luminaire disc went through " \
+      "the glass or mirrors in four pieces")                                                   \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

@@ -65,6 +65,9 @@ struct FootprintPair {
     // A confusion disc's exact shape: how fast the apex distance grows along b (in units of
     // tau per unit of b), and tan(beta). Zero for footprints and first-order discs.
     double perspective = 0, tan_beta = 0;
+    // A piece of the disc (Splat::window_x): the unit vector, in the coordinates of a and b,
+    // along which the piece's window opens. Zero: the whole disc.
+    double window_x = 0, window_y = 0;
     double area() const { return length(cross(a, b)); }
 };
 

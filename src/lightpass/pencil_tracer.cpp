@@ -1,6 +1,7 @@
 #include "lightpass/pencil_tracer.h"
 
 #include <algorithm>
+#include <bit>
 
 #include "lightpass/differentials.h"
 #include "lightpass/pencil.h"
@@ -81,7 +82,18 @@ struct PencilTracer::Beam {
     Rgb power{0.0};
     Rgb cell_power{0.0};  // what the sample started with (for the weight cut-off)
     double kernel = 0.6;  // kernel sigma in units of the pencil's extent
-    int depth = 0;        // refinements of the sample it came from
+    // A piece of the luminaire's disc (caustic_pieces, below): its window (Splat::window_x)
+    // and its share of the pencil, by which its interreflection shoots less often.
+    double window_x = 0, window_y = 0;
+    double share = 1;
+    // The strongest branch of the disc's chain (bit k set: refracted at its k-th specular
+    // event; chain_events of them before the diffuse surface). The pieces follow it alone
+    // (chain_only); the whole beam follows every branch but leaves the deposit at the chain's
+    // end to them (on_chain while it is still on the chain).
+    uint32_t chain = 0;
+    int chain_events = -1;
+    bool chain_only = false, on_chain = false;
+    int depth = 0;  // refinements of the sample it came from
     int specular = 0;
     int bounce = 0;
 };
@@ -176,6 +188,8 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
         s.db = disc->b;
         s.perspective = disc->perspective;
         s.tan_beta = disc->tan_beta;
+        s.window_x = disc->window_x;
+        s.window_y = disc->window_y;
     }
     return s;
 }
@@ -230,7 +244,11 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
             beam.confusion = confusion_cone(source_, hit.p, ray.direction);
             beam.has_confusion = true;
         }
-        scatter_specular(beam, hit, sink);
+        if (beam.has_confusion && options_.confusion_kernel == ConfusionKernel::Disc &&
+            options_.caustic_pieces)
+            scatter_pieces(beam, hit, sink);
+        else
+            scatter_specular(beam, hit, sink);
     }
 
     if (cell.report_convergence && sink.converged) ++tally.counts.convergence_events;
@@ -322,9 +340,11 @@ namespace {
 // major axis) plus the confusion disc's larger semi-axis.
 double kernel_reach(const FootprintPair& fp, const FootprintPair* disc) {
     double r = 3 * std::sqrt(length_squared(fp.a) + length_squared(fp.b));
-    if (disc)
-        r += std::sqrt(std::max(length_squared(disc->a), length_squared(disc->b))) *
-             perspective_reach(disc->perspective);
+    if (disc) {
+        double major = std::sqrt(std::max(length_squared(disc->a), length_squared(disc->b)));
+        r += major * perspective_reach(disc->perspective);
+        if (disc->window_x != 0 || disc->window_y != 0) r += kPieceCentroid * major;
+    }
     return r;
 }
 
@@ -718,6 +738,174 @@ PencilTracer::BranchProbe PencilTracer::follow_strongest_branch(const Hit& first
     return found;
 }
 
+// The luminaire's image through curved glass or mirrors is the disc of directions at the first
+// specular hit p carried through the chain. Its differentials carry it to first order, an
+// ellipse about the axis's landing point, but a ball lens bends it by much more than that. In a
+// noise-free model of lens-r050 (the luminaire's radius a fifth of its distance; the refracted
+// light alone, binned at 0.04), the ellipse misses the exact caustic by relMSE 0.0055, its
+// core too bright and its skirt too dim.
+//
+// So the disc is cut into four pieces by windows max(0, u . w)^2 / |u|^2, w turned by an angle
+// of the pencil's own (piece_windows) and then along +-a and +-b; they sum to one. Each piece
+// goes through the chain on its own: its axis towards its centroid (kPieceCentroid of the
+// radius out), the differentials there, and its share of the power, by its cosine at p. Each
+// piece is then mapped to first order about its own centroid. In the same model that leaves
+// relMSE 0.0005. Hard quadrants did as well (0.0004) but need straight edges the kernels do not
+// have; two pieces with linear windows, (1 +- u . w) / 2, left 0.0034.
+//
+// Only the strongest branch goes in pieces (the refracted light of a ball lens): the pieces
+// follow its chain of choices alone, and the whole disc follows every branch as before but
+// leaves that chain's deposit to them. The weak branches (a ball's reflection and its inner
+// reflections) stay whole, which keeps the cost down: on room-spheres at 256 x 256 the light
+// pass takes 15% longer, against 66% when every branch went in pieces.
+//
+// Where the chain maps the disc nearly linearly (a luminaire small for its distance) the pieces
+// cost rays and deposits for nothing. So the strongest branch is followed
+// first, for the axis and for each piece's centroid, to the diffuse surface where they land
+// (land), and the pieces are laid only where some centroid lands further from where the
+// differentials put it than tuning.piece_bend of the disc's smaller radius there (bent).
+constexpr double kPieceMinAngle = 0.005;
+
+// The four pieces' windows, turned by an angle drawn from the pencil's direction: pieces of
+// every disc facing the same ways would leave what is left of their error in a pattern of four
+// lobes around a caustic (ring RMS up to 1.8% about a ball lens's axis), the same in every
+// disc. Turned at random, it averages out over the discs that overlap. The angle comes from
+// the direction's bits, not the sample's stream, so it is the same at any thread count.
+using PieceWindows = std::array<std::array<double, 2>, 4>;
+PieceWindows piece_windows(Vec3 d) {
+    uint64_t h = 0x2545f4914f6cdd1dULL;
+    for (double c : {d.x, d.y, d.z}) h = mix64(h ^ std::bit_cast<uint64_t>(c));
+    double turn = 0.5 * kPi * double(h >> 11) * 0x1.0p-53;
+    double c = std::cos(turn), s = std::sin(turn);
+    return {{{c, s}, {-s, c}, {-c, -s}, {s, -c}}};
+}
+
+struct PencilTracer::Landing {
+    int surface = -1;
+    Vec3 p, n;
+    RayDifferentials conf;
+    uint32_t chain = 0;  // Beam::chain
+    int events = 0;
+};
+
+PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDifferentials* conf,
+                                         Tally& tally) const {
+    Landing out;
+    Hit hit = first;
+    Vec3 d = dir;
+    RayDifferentials c = conf ? *conf : RayDifferentials{};
+    for (int k = 0; k < kMaxSpecularEvents && hit.hit_surface(); ++k) {
+        const Material& m = scene_.material_of(hit.surface);
+        if (m.type == MaterialType::Diffuse) {
+            out.surface = hit.surface;
+            out.p = hit.p;
+            out.n = hit.ng;
+            out.conf = c;
+            out.events = k;
+            return out;
+        }
+        const Surface& surf = scene_.surface(hit.surface);
+        double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
+        Vec3 n = hit.ng * sign, in = d;
+        bool refracts = false;
+        if (m.type == MaterialType::Mirror) {
+            d = reflect(d, n);
+        } else {
+            DielectricSplit split = split_dielectric(m, d, hit.ng);
+            refracts = split.transmitted &&
+                       max_component(split.transmitted->weight) >= split.reflected.weight.x;
+            d = refracts ? split.transmitted->direction : split.reflected.direction;
+        }
+        if (refracts) out.chain |= 1u << k;
+        if (conf)
+            c = refracts
+                    ? refract_differentials(c, in, n, sign > 0 ? 1.0 / m.ior : m.ior, d, surf, sign)
+                    : reflect_differentials(c, in, n, surf, sign);
+        // As advance() casts them: a luminaire met on the way absorbs the line.
+        hit = scene_.intersect(scene_.spawn_ray(hit, d));
+        ++tally.rays.caustic;
+        if (conf && hit.hit_surface()) c = transfer(c, d, hit.t, hit.ng);
+    }
+    return out;
+}
+
+void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const {
+    const Vec3 d = beam.ray.direction;
+    const std::array<Vec3, 2> e = beam.confusion.dd;  // one sigma: half the disc's radius
+    const PieceWindows windows = piece_windows(d);
+    std::array<Vec3, 4> dirs;
+    std::array<double, 4> weight{};
+    double total = 0;
+    double side = dot(d, hit.ng);
+    for (size_t k = 0; k < 4; ++k) {
+        Vec3 v = d + (e[0] * windows[k][0] + e[1] * windows[k][1]) * (2 * kPieceCentroid);
+        dirs[k] = normalize(v);
+        // The light through p from the piece's part of the luminaire goes as its cosine there.
+        double c = dot(dirs[k], hit.ng) / side;
+        weight[k] = c > 0 ? c : 0.0;
+        total += weight[k];
+    }
+    Landing centre;
+    if (!(total > 0) || !bent(beam, hit, windows, dirs, centre, sink.tally)) {
+        scatter_specular(beam, hit, sink);
+        return;
+    }
+    ++sink.tally.counts.caustic_pieces;
+    // The whole disc's other branches (a ball's reflection, its inner reflections): weak,
+    // and laid whole.
+    Beam rest = beam;
+    rest.chain = centre.chain;
+    rest.chain_events = centre.events;
+    rest.on_chain = true;
+    scatter_specular(rest, hit, sink);
+    for (size_t k = 0; k < 4; ++k) {
+        if (!(weight[k] > 0)) continue;
+        Beam piece = beam;
+        piece.chain = centre.chain;
+        piece.chain_events = centre.events;
+        piece.chain_only = true;
+        double share = weight[k] / total;
+        piece.share = beam.share * share;
+        piece.power = beam.power * share;
+        piece.cell_power = beam.cell_power * share;
+        piece.window_x = windows[k][0];
+        piece.window_y = windows[k][1];
+        piece.ray.direction = dirs[k];
+        // The disc's direction differentials at the piece's axis: those of
+        // normalize(d + 2 (u0 e0 + u1 e1)), taken across it.
+        double len =
+            length(d + (e[0] * windows[k][0] + e[1] * windows[k][1]) * (2 * kPieceCentroid));
+        for (size_t i = 0; i < 2; ++i)
+            piece.confusion.dd[i] = (e[i] - dirs[k] * dot(dirs[k], e[i])) / len;
+        scatter_specular(piece, hit, sink);
+    }
+}
+
+bool PencilTracer::bent(const Beam& beam, const Hit& hit, const PieceWindows& windows,
+                        const std::array<Vec3, 4>& dirs, Landing& centre, Tally& tally) const {
+    // A luminaire under kPieceMinAngle (radians) across, seen from the hit, is mapped by any
+    // chain nearly linearly, and the pieces are not looked for.
+    const std::array<Vec3, 2>& e = beam.confusion.dd;
+    if (2 * std::sqrt(std::max(length_squared(e[0]), length_squared(e[1]))) < kPieceMinAngle)
+        return false;
+    RayDifferentials cone;
+    cone.dd = beam.confusion.dd;
+    centre = land(hit, beam.ray.direction, &cone, tally);
+    if (centre.surface < 0) return false;
+    const Vec3 n = normalize(centre.n);
+    auto across = [&](Vec3 v) { return v - n * dot(v, n); };
+    Vec3 a = across(centre.conf.dp[0]), b = across(centre.conf.dp[1]);
+    double radius = 2 * minor_sigma(FootprintPair{a, b});
+    if (!(radius > 0)) return false;
+    for (size_t k = 0; k < 4; ++k) {
+        Landing piece = land(hit, dirs[k], nullptr, tally);
+        if (piece.surface != centre.surface) return true;
+        Vec3 linear = centre.p + (a * windows[k][0] + b * windows[k][1]) * (2 * kPieceCentroid);
+        if (length(across(piece.p - linear)) > tuning_.piece_bend * radius) return true;
+    }
+    return false;
+}
+
 void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const {
     if (beam.specular >= kMaxSpecularEvents) return;
     const Surface& surf = scene_.surface(hit.surface);
@@ -725,8 +913,13 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
     Vec3 d = beam.ray.direction;
     double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
     Vec3 n = hit.ng * sign;
+    const bool chain_refracts = (beam.chain >> std::min(beam.specular, 31)) & 1u;
+    if (beam.chain_only && beam.specular >= beam.chain_events) return;  // off its chain
     auto branch = [&](Vec3 dir, Rgb weight, bool refracted, double eta) {
+        bool on_chain = refracted == chain_refracts;
+        if (beam.chain_only && !on_chain) return;
         Beam child = beam;
+        child.on_chain = beam.on_chain && on_chain;
         child.power = beam.power * weight;
         if (max_component(child.power) < tuning_.min_weight * max_component(beam.cell_power))
             return;
@@ -769,6 +962,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         return;
     }
     if (!beam.from_diffuse && after < tuning_.convergence_ratio * before) sink.converged = true;
+    if (beam.on_chain && beam.specular == beam.chain_events) return;  // the pieces' deposit
     Side side = arrival_side(d, hit.ng);
     int map = sides_.map_index(hit.surface, side);
     Vec3 nn = side == kFront ? hit.ng : -hit.ng;
@@ -787,6 +981,8 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
             if (options_.confusion_kernel == ConfusionKernel::Disc) {
                 disc = {conf.a * 2.0, conf.b * 2.0};
+                disc.window_x = beam.window_x;
+                disc.window_y = beam.window_y;
                 has_disc = true;
                 spread = combine_footprints(fp, conf, nn);
             } else {
@@ -820,7 +1016,9 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             // quarter of the cell's power go on diffusely only by Russian roulette, so a
             // crystal does not multiply the interreflection rays.
             // A refined sample's share is 4^-depth of its initial cell's, as in trace().
+            // A piece of the luminaire's disc shoots with its share of the probability.
             double q =
+                beam.share *
                 std::ldexp(std::min(1.0, 4 * max_component(beam.power) /
                                              std::max(1e-300, max_component(beam.cell_power))),
                            -2 * beam.depth);

@@ -198,6 +198,12 @@ class PencilTracer {
     bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
     void make_deposits(const LineDeposit& d, Sink& sink) const;
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
+    void scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const;
+    struct Landing;
+    Landing land(const Hit& first, Vec3 dir, const struct RayDifferentials* conf,
+                 Tally& tally) const;
+    bool bent(const Beam& beam, const Hit& hit, const std::array<std::array<double, 2>, 4>& windows,
+              const std::array<Vec3, 4>& dirs, Landing& centre, Tally& tally) const;
     void advance(Beam& beam, Sink& sink) const;
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,

@@ -696,7 +696,37 @@ struct DiscTexels {
     double e00 = 0, e01 = 0, e10 = 0, e11 = 0;  // columns: da and db in texels
     double minor = 0, major = 0;                // its semi-axes (singular values of E)
     double perspective = 0, tan_beta = 0;       // Splat's, the perspective held to its bound
+    double window_x = 0, window_y = 0;          // Splat's: a piece of the disc
+    bool piece() const { return window_x != 0 || window_y != 0; }
 };
+
+// A piece's window (Splat::window_x) at u = (x, y) in the disc's coordinates, max(0, u . w)^2 /
+// |u|^2. At the centre, where every direction meets, each of the four pieces takes a quarter.
+// Written without branches, so that a row's loop (piece_row) vectorises.
+inline double piece_window(double wx, double wy, double x, double y) {
+    double t = wx * x + wy * y, r2 = x * x + y * y;
+    double w = t * t / (r2 > 0 ? r2 : 1.0);
+    return r2 > 0 ? (t > 0 ? w : 0.0) : 0.25;
+}
+
+// Multiplies a row's weights w[q], q = 0 .. n - 1, by the window at (x + q sx, y + q sy).
+void piece_row(double wx, double wy, double x, double y, double sx, double sy, int n, double* w) {
+    for (int q = 0; q < n; ++q) w[q] *= piece_window(wx, wy, x + q * sx, y + q * sy);
+}
+
+// Narrows a row's texels k in [k0, k1] to those with n . (y + k s) > 0, a texel wider each way;
+// false if none is left.
+inline bool cut_row(double nx, double ny, double yx, double yy, double sx, double sy, double last,
+                    int& k0, int& k1) {
+    double t0 = nx * yx + ny * yy, st = nx * sx + ny * sy;
+    if (st > 0)
+        k0 = std::max(k0, int(std::clamp(std::floor(-t0 / st) - 1, 0.0, last + 1)));
+    else if (st < 0)
+        k1 = std::min(k1, int(std::clamp(std::ceil(-t0 / st) + 1, -1.0, last)));
+    else if (!(t0 > 0))
+        return false;
+    return k0 <= k1;
+}
 
 DiscTexels disc_texels(const TangentFrame& f, Vec3 da, Vec3 db) {
     DiscTexels d;
@@ -737,6 +767,13 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                const Clip& clip, Scratch& s) {
     double det = d.e00 * d.e11 - d.e01 * d.e10;
     if (!(std::abs(det) > 0)) return;
+    // A piece is laid about the disc's centre, kPieceCentroid E w behind its own point.
+    const bool piece = d.piece();
+    const double wx = d.window_x, wy = d.window_y;
+    if (piece) {
+        c.x -= kPieceCentroid * (d.e00 * wx + d.e01 * wy);
+        c.y -= kPieceCentroid * (d.e10 * wx + d.e11 * wy);
+    }
     // E^-1, and S' = E^-1 S E^-T.
     double i00 = d.e11 / det, i01 = -d.e01 / det, i10 = -d.e10 / det, i11 = d.e00 / det;
     double t00 = i00 * k.sxx + i01 * k.sxy, t01 = i00 * k.sxy + i01 * k.syy;
@@ -815,9 +852,14 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
                 double root = std::sqrt(d), last = double(a1 - a0);
                 int k0 = int(std::clamp(std::ceil((-b - root) / ss) - 1, 0.0, last + 1));
                 int k1 = int(std::clamp(std::floor((-b + root) / ss) + 1, -1.0, last));
+                // A piece's window is zero outside its half-plane.
+                if (piece && !cut_row(wx, wy, yx, yy, sx, sy, last, k0, k1)) continue;
                 if (k1 < k0) continue;
                 row_weights.resize(size_t(k1 - k0 + 1));
                 flat_row(disc, yx, yy, sx, sy, k0, k1 - k0 + 1, row_weights.data());
+                if (piece)
+                    piece_row(wx, wy, yx + k0 * sx, yy + k0 * sy, sx, sy, k1 - k0 + 1,
+                              row_weights.data());
                 if (!wrap) {
                     size_t first = row + size_t(rect.x0 + a0 + k0);
                     s.push_run(first, row_weights.data(), area ? area + first : nullptr,
@@ -837,6 +879,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
             }
             for (int i = a0; i <= a1; ++i, yx += sx, yy += sy) {
                 double w = perspective_weight(yx, yy);
+                if (piece) w *= piece_window(wx, wy, yx, yy);
                 if (!(w > 0)) continue;
                 int col = wrap ? ((i % rect.w) + rect.w) % rect.w : i;
                 size_t idx = row + size_t(rect.x0 + col);
@@ -967,13 +1010,23 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
         lk.disc = disc_texels(f, sp.da, sp.db);
         lk.disc.perspective = std::clamp(sp.perspective, -kMaxPerspective, kMaxPerspective);
         lk.disc.tan_beta = sp.tan_beta;
+        lk.disc.window_x = sp.window_x;
+        lk.disc.window_y = sp.window_y;
         double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
         KernelShape raw{c.xx * j1 * j1, c.xy * j1 * j2, c.yy * j2 * j2, false};
         bool grid = m.kind == MapKind::Planar || m.kind == MapKind::Band;
         if (kernel == SplatKernel::Circular || !grid ||
             lk.disc.major < kDiscFold * minor_sigma(raw) || disc_spread(lk.disc, raw) > 1) {
-            c.add(f, sp.da * 0.5);  // a uniform disc of radius rho has sigma rho / 2
-            c.add(f, sp.db * 0.5);
+            if (lk.disc.piece()) {
+                // The piece's own variance, about its centroid p.
+                Vec3 along = sp.da * sp.window_x + sp.db * sp.window_y;
+                Vec3 across = sp.db * sp.window_x - sp.da * sp.window_y;
+                c.add(f, along * std::sqrt(kPieceVarianceAlong));
+                c.add(f, across * std::sqrt(kPieceVarianceAcross));
+            } else {
+                c.add(f, sp.da * 0.5);  // a uniform disc of radius rho has sigma rho / 2
+                c.add(f, sp.db * 0.5);
+            }
         } else {
             lk.has_disc = true;
         }
@@ -996,10 +1049,13 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
 
 // How far from its centre a kernel laid on one level can put weight, in that level's texels:
 // 3 sigma of its Gaussian g (lk's, or that deblurred), the disc's larger semi-axis as far as
-// its perspective stretches it, and a texel.
+// its perspective stretches it (and, for a piece, as far again as its centre lies behind p),
+// and a texel.
 double kernel_support(const KernelShape& g, const LevelKernel& lk) {
-    return 3 * major_sigma(g) +
-           (lk.has_disc ? lk.disc.major * perspective_reach(lk.disc.perspective) : 0.0) + 1;
+    if (!lk.has_disc) return 3 * major_sigma(g) + 1;
+    double disc = lk.disc.major * perspective_reach(lk.disc.perspective);
+    if (lk.disc.piece()) disc += kPieceCentroid * lk.disc.major;  // its centre is behind p
+    return 3 * major_sigma(g) + disc + 1;
 }
 
 // The weights of a splat on one level, at the point's coordinates c and tangent frame f there,

@@ -74,6 +74,13 @@ struct Splat {
     // s^-3 cos^4(psi) up to a constant, with tan(psi) = tan(beta) |(x, y)| / s. Zero: the
     // uniform ellipse.
     double perspective = 0, tan_beta = 0;
+    // A piece of the disc (caustics: pencil_tracer.cpp, where a wavefront through curved
+    // glass bends the luminaire's image): the disc's weight at u = (x, y) times the window
+    // max(0, w . u)^2 / |u|^2, w = (window_x, window_y) a unit vector. The four pieces along
+    // +-da and +-db sum to the disc. A piece is laid where its centroid is: p, with the disc's
+    // centre kPieceCentroid (w.x da + w.y db) behind it. Where the disc becomes a Gaussian it
+    // takes the piece's own covariance about p. Zero: the whole disc.
+    double window_x = 0, window_y = 0;
     // Walls within the kernel's reach (planar maps of quads and polygons; other maps ignore
     // them).
     Walls walls;
@@ -90,6 +97,17 @@ struct Splat {
 // perspective is held to kMaxPerspective (a cone that nearly grazes the receiver has a section
 // reaching far out; it keeps the shape of one at that bound).
 inline constexpr double kMaxPerspective = 0.5;
+
+// A disc piece (Splat::window_x): its window max(0, u . w)^2 / |u|^2 is cos^2 of the angle
+// from w over the half-plane u . w > 0, and the four windows sum to cos^2 + sin^2 = 1. (A
+// smoothstep in cos(2 angle) over 60 degrees either side of w, which puts a texel under 4/3
+// pieces instead of two, raised the wide-luminaire lens's profile error by a tenth and its
+// ring RMS by a third, tests/caustic_profile_test.cpp, and saved no time.) Over
+// the unit disc the window's centroid lies 16 / (9 pi) along w, and the piece's variance about
+// it is 3/8 - that^2 along w and 1/8 across (splat_test checks them by quadrature).
+inline constexpr double kPieceCentroid = 16 / (9 * kPi);
+inline constexpr double kPieceVarianceAlong = 0.375 - kPieceCentroid * kPieceCentroid;
+inline constexpr double kPieceVarianceAcross = 0.125;
 inline double perspective_reach(double g) {
     return 1 / (1 - std::min(std::abs(g), kMaxPerspective));
 }

@@ -501,6 +501,11 @@ TEST(SplatDisc, VectorAndScalarSplatsGiveTheSameBits) {
                 sp.da = f.e1 * (rx * h);
                 sp.db = f.e2 * (rx * (0.2 + 0.8 * rng.uniform()) * h);
             }
+            if (splats.size() % 4 == 1) {  // and one a piece of a disc
+                double turn = 6 * rng.uniform();
+                sp.window_x = std::cos(turn);
+                sp.window_y = std::sin(turn);
+            }
             splats.push_back(sp);
         }
     set_vector_splats(true);
@@ -517,6 +522,76 @@ TEST(SplatDisc, VectorAndScalarSplatsGiveTheSameBits) {
                 written += v != Vec3(0.0);
             }
     EXPECT_GT(written, 10000u);
+}
+
+// The pieces' constants (splat.h, kPieceCentroid): the window max(0, u . w)^2 / |u|^2 over the
+// unit disc, by a midpoint rule on a fine grid.
+TEST(SplatDisc, PieceConstantsAreTheWindowsMoments) {
+    const int n = 2000;
+    double m0 = 0, m1 = 0, along = 0, across = 0, disc = 0;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double x = -1 + (i + 0.5) * 2.0 / n, y = -1 + (j + 0.5) * 2.0 / n;
+            double r2 = x * x + y * y;
+            if (r2 > 1) continue;
+            disc += 1;
+            double w = x > 0 ? x * x / r2 : 0.0;  // the window along w = (1, 0)
+            m0 += w;
+            m1 += w * x;
+            along += w * x * x;
+            across += w * y * y;
+        }
+    EXPECT_NEAR(m0 / disc, 0.25, 1e-4);
+    double centroid = m1 / m0;
+    EXPECT_NEAR(centroid, kPieceCentroid, 1e-4);
+    EXPECT_NEAR(along / m0 - centroid * centroid, kPieceVarianceAlong, 1e-4);
+    EXPECT_NEAR(across / m0, kPieceVarianceAcross, 1e-4);
+}
+
+// Four pieces of a disc, each laid at its centroid with a quarter of the power, put on the map
+// what the whole disc puts there: their windows sum to one, and each centre lies
+// kPieceCentroid of the radius behind its centroid. Turned windows, an elliptical disc at an
+// angle, sharp and blurred rims.
+TEST(SplatDisc, FourPiecesMakeTheWholeDisc) {
+    QuadCentre q(8);
+    const auto& [surfaces, maps, p, c, f] = q;
+    const SurfaceMap& m = *maps.map(0);
+    double h = 1 / f.texels_per_unit1;
+    struct Case {
+        double sigma, rx, ry, angle, turn;
+    };
+    for (Case k : {Case{0.8, 12, 12, 0, 0}, Case{1.5, 20, 9, 0.5, 0.3}, Case{3, 30, 14, 2, 1.1}}) {
+        Vec3 d1 = f.e1 * std::cos(k.angle) + f.e2 * std::sin(k.angle);
+        Vec3 d2 = f.e2 * std::cos(k.angle) - f.e1 * std::sin(k.angle);
+        Splat whole;
+        whole.surface = 0;
+        whole.p = p;
+        whole.power = Vec3(1.0);
+        whole.a = f.e1 * (k.sigma * h);
+        whole.b = f.e2 * (k.sigma * h);
+        whole.da = d1 * (k.rx * h);
+        whole.db = d2 * (k.ry * h);
+        const double scale = 0x1p40;
+        std::vector<TexelPower> one(m.texel_count()), four(m.texel_count());
+        splat_into(m, one.data(), scale, whole, SplatKernel::Elliptical);
+        for (int piece = 0; piece < 4; ++piece) {
+            double a = k.turn + piece * kPi / 2;
+            Splat sp = whole;
+            sp.power = Vec3(0.25);
+            sp.window_x = std::cos(a);
+            sp.window_y = std::sin(a);
+            sp.p = p + (whole.da * sp.window_x + whole.db * sp.window_y) * kPieceCentroid;
+            splat_into(m, four.data(), scale, sp, SplatKernel::Elliptical);
+        }
+        double diff = 0, sum = 0;
+        for (size_t t = 0; t < one.size(); ++t) {
+            diff += std::abs(double(one[t].rgb[0] - four[t].rgb[0]));
+            sum += double(one[t].rgb[0]);
+        }
+        EXPECT_NEAR(sum, scale, 1e-6 * scale);
+        EXPECT_LT(diff / sum, 0.01) << k.rx << " x " << k.ry;
+        RecordProperty("pieces_l1_" + std::to_string(int(k.rx)), std::to_string(diff / sum));
+    }
 }
 
 TEST(SplatDisc, ElongatedPencilsWithADiscKeepTheirShapeAndCost) {

@@ -132,6 +132,9 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(confusion_kernel, ConfusionKernel, ConfusionKernel::Disc, "--confusion-kernel", kAnyValue,  \
       "Two-pass blur of penumbrae and area-source caustics: disc (the luminaire's footprint) "    \
       "or gaussian (the paper's, of equal variance)")                                             \
+    X(caustic_pieces, bool, true, "--no-caustic-pieces", kAnyValue,                               \
+      "Two-pass: an area luminaire's image through curved glass or mirrors goes through in four " \
+      "pieces where the chain bends it (off: the whole disc, carried to first order)")            \
     X(clip_walls, bool, true, "--no-clip-walls", kAnyValue,                                       \
       "Two-pass: kernels on quads and polygons stop at walls standing on them (a box, a ring) "  \
       "and fold back there, so contacts stay hard")                                               \
