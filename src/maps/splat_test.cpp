@@ -47,6 +47,23 @@ struct QuadCentre {
     }
 };
 
+// A disc splat at the quad's centre: a round Gaussian of `sigma` texels and a disc of semi-axes
+// rx and ry texels, turned by `angle` from the map's first axis, of unit power.
+Splat centred_disc(const QuadCentre& q, double sigma, double rx, double ry, double angle) {
+    double h = 1 / q.f.texels_per_unit1;
+    Vec3 d1 = q.f.e1 * std::cos(angle) + q.f.e2 * std::sin(angle);
+    Vec3 d2 = q.f.e2 * std::cos(angle) - q.f.e1 * std::sin(angle);
+    Splat sp;
+    sp.surface = 0;
+    sp.p = q.p;
+    sp.power = Vec3(1.0);
+    sp.a = q.f.e1 * (sigma * h);
+    sp.b = q.f.e2 * (sigma * h);
+    sp.da = d1 * (rx * h);
+    sp.db = d2 * (ry * h);
+    return sp;
+}
+
 Vec3 random_power(Rng& rng) {
     double sign = rng.uniform() < 0.3 ? -1 : 1;
     return Vec3(rng.uniform() + 0.01, 2 * rng.uniform(), 0.001 + rng.uniform()) * sign;
@@ -415,16 +432,7 @@ TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
     for (Case k :
          {Case{1.5, 10, 6, 0.4, 0.025}, Case{1.5, 10, 6, 0, 0.025}, Case{2.0, 3, 3, 0, 0.13},
           Case{1.0, 14, 14, 0, 0.002}, Case{2.5, 2.0, 1.4, 1.0, 0.065}}) {
-        Vec3 d1 = f.e1 * std::cos(k.angle) + f.e2 * std::sin(k.angle);
-        Vec3 d2 = f.e2 * std::cos(k.angle) - f.e1 * std::sin(k.angle);
-        Splat sp;
-        sp.surface = 0;
-        sp.p = p;
-        sp.power = Vec3(1.0);
-        sp.a = f.e1 * (k.sigma * h);
-        sp.b = f.e2 * (k.sigma * h);
-        sp.da = d1 * (k.rx * h);
-        sp.db = d2 * (k.ry * h);
+        Splat sp = centred_disc(q, k.sigma, k.rx, k.ry, k.angle);
         std::vector<TexelPower> texels(m.texel_count());
         const double scale = 0x1p40;
         splat_into(m, texels.data(), scale, sp, SplatKernel::Elliptical);
@@ -554,23 +562,12 @@ TEST(SplatDisc, PieceConstantsAreTheWindowsMoments) {
 // angle, sharp and blurred rims.
 TEST(SplatDisc, FourPiecesMakeTheWholeDisc) {
     QuadCentre q(8);
-    const auto& [surfaces, maps, p, c, f] = q;
-    const SurfaceMap& m = *maps.map(0);
-    double h = 1 / f.texels_per_unit1;
+    const SurfaceMap& m = *q.maps.map(0);
     struct Case {
         double sigma, rx, ry, angle, turn;
     };
     for (Case k : {Case{0.8, 12, 12, 0, 0}, Case{1.5, 20, 9, 0.5, 0.3}, Case{3, 30, 14, 2, 1.1}}) {
-        Vec3 d1 = f.e1 * std::cos(k.angle) + f.e2 * std::sin(k.angle);
-        Vec3 d2 = f.e2 * std::cos(k.angle) - f.e1 * std::sin(k.angle);
-        Splat whole;
-        whole.surface = 0;
-        whole.p = p;
-        whole.power = Vec3(1.0);
-        whole.a = f.e1 * (k.sigma * h);
-        whole.b = f.e2 * (k.sigma * h);
-        whole.da = d1 * (k.rx * h);
-        whole.db = d2 * (k.ry * h);
+        Splat whole = centred_disc(q, k.sigma, k.rx, k.ry, k.angle);
         const double scale = 0x1p40;
         std::vector<TexelPower> one(m.texel_count()), four(m.texel_count());
         splat_into(m, one.data(), scale, whole, SplatKernel::Elliptical);
@@ -580,7 +577,7 @@ TEST(SplatDisc, FourPiecesMakeTheWholeDisc) {
             sp.power = Vec3(0.25);
             sp.window_x = std::cos(a);
             sp.window_y = std::sin(a);
-            sp.p = p + (whole.da * sp.window_x + whole.db * sp.window_y) * kPieceCentroid;
+            sp.p = q.p + (whole.da * sp.window_x + whole.db * sp.window_y) * kPieceCentroid;
             splat_into(m, four.data(), scale, sp, SplatKernel::Elliptical);
         }
         double diff = 0, sum = 0;
