@@ -44,6 +44,36 @@ RayDifferentials confusion_cone(const PencilSource& source, Vec3 p, Vec3 d) {
     return r;
 }
 
+// One specular event on a chain's strongest branch, for a line arriving along `in` at a
+// mirror or glass hit: the way out (glass refracts where it passes at least what it
+// reflects), and the differentials carried through it.
+struct StrongestTurn {
+    Vec3 in, d, n;
+    double sign = 1, eta = 1;
+    bool refracts = false;
+    RayDifferentials carry(const RayDifferentials& r, const Surface& surf) const {
+        return refracts ? refract_differentials(r, in, n, eta, d, surf, sign)
+                        : reflect_differentials(r, in, n, surf, sign);
+    }
+};
+
+StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
+    StrongestTurn t;
+    t.in = in;
+    t.sign = dot(hit.ng, in) < 0 ? 1.0 : -1.0;
+    t.n = hit.ng * t.sign;
+    if (m.type == MaterialType::Mirror) {
+        t.d = reflect(in, t.n);
+        return t;
+    }
+    DielectricSplit split = split_dielectric(m, in, hit.ng);
+    t.refracts =
+        split.transmitted && max_component(split.transmitted->weight) >= split.reflected.weight.x;
+    t.d = t.refracts ? split.transmitted->direction : split.reflected.direction;
+    t.eta = t.sign > 0 ? 1.0 / m.ior : m.ior;
+    return t;
+}
+
 }  // namespace
 
 FootprintPair PencilSource::disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const {
@@ -689,25 +719,12 @@ PencilTracer::BranchProbe PencilTracer::follow_strongest_branch(const Hit& first
     for (int k = 0; k < kMaxSpecularEvents && hit.hit_surface(); ++k) {
         const Material& m = scene_.material_of(hit.surface);
         const Surface& surf = scene_.surface(hit.surface);
-        double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
-        Vec3 n = hit.ng * sign;
-        Vec3 in = d;
-        if (m.type == MaterialType::Mirror) {
-            d = reflect(d, n);
-            diff = reflect_differentials(diff, in, n, surf, sign);
-            conf = reflect_differentials(conf, in, n, surf, sign);
-        } else {
-            DielectricSplit split = split_dielectric(m, d, hit.ng);
-            bool refracts = split.transmitted &&
-                            max_component(split.transmitted->weight) >= split.reflected.weight.x;
-            d = refracts ? split.transmitted->direction : split.reflected.direction;
-            double eta = sign > 0 ? 1.0 / m.ior : m.ior;
-            diff = refracts ? refract_differentials(diff, in, n, eta, d, surf, sign)
-                            : reflect_differentials(diff, in, n, surf, sign);
-            conf = refracts ? refract_differentials(conf, in, n, eta, d, surf, sign)
-                            : reflect_differentials(conf, in, n, surf, sign);
-            path.mark(refracts ? PathHasher::Mark::Refracted : PathHasher::Mark::Reflected);
-        }
+        StrongestTurn turn = strongest_turn(m, hit, d);
+        d = turn.d;
+        diff = turn.carry(diff, surf);
+        conf = turn.carry(conf, surf);
+        if (m.type != MaterialType::Mirror)
+            path.mark(turn.refracts ? PathHasher::Mark::Refracted : PathHasher::Mark::Reflected);
         hit = scene_.intersect(scene_.spawn_ray(hit, d), kLightQuery);
         ++tally.rays.light;
         path.surface(hit.surface);
@@ -804,23 +821,10 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
             out.events = k;
             return out;
         }
-        const Surface& surf = scene_.surface(hit.surface);
-        double sign = dot(hit.ng, d) < 0 ? 1.0 : -1.0;
-        Vec3 n = hit.ng * sign, in = d;
-        bool refracts = false;
-        if (m.type == MaterialType::Mirror) {
-            d = reflect(d, n);
-        } else {
-            DielectricSplit split = split_dielectric(m, d, hit.ng);
-            refracts = split.transmitted &&
-                       max_component(split.transmitted->weight) >= split.reflected.weight.x;
-            d = refracts ? split.transmitted->direction : split.reflected.direction;
-        }
-        if (refracts) out.chain |= 1u << k;
-        if (conf)
-            c = refracts
-                    ? refract_differentials(c, in, n, sign > 0 ? 1.0 / m.ior : m.ior, d, surf, sign)
-                    : reflect_differentials(c, in, n, surf, sign);
+        StrongestTurn turn = strongest_turn(m, hit, d);
+        d = turn.d;
+        if (turn.refracts) out.chain |= 1u << k;
+        if (conf) c = turn.carry(c, scene_.surface(hit.surface));
         // As advance() casts them: a luminaire met on the way absorbs the line.
         hit = scene_.intersect(scene_.spawn_ray(hit, d));
         ++tally.rays.caustic;
@@ -834,12 +838,13 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
     const std::array<Vec3, 2> e = beam.confusion.dd;  // one sigma: half the disc's radius
     const PieceWindows windows = piece_windows(d);
     std::array<Vec3, 4> dirs;
-    std::array<double, 4> weight{};
+    std::array<double, 4> weight{}, length_of{};
     double total = 0;
     double side = dot(d, hit.ng);
     for (size_t k = 0; k < 4; ++k) {
         Vec3 v = d + (e[0] * windows[k][0] + e[1] * windows[k][1]) * (2 * kPieceCentroid);
-        dirs[k] = normalize(v);
+        length_of[k] = length(v);
+        dirs[k] = v / length_of[k];
         // The light through p from the piece's part of the luminaire goes as its cosine there.
         double c = dot(dirs[k], hit.ng) / side;
         weight[k] = c > 0 ? c : 0.0;
@@ -873,10 +878,8 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
         piece.ray.direction = dirs[k];
         // The disc's direction differentials at the piece's axis: those of
         // normalize(d + 2 (u0 e0 + u1 e1)), taken across it.
-        double len =
-            length(d + (e[0] * windows[k][0] + e[1] * windows[k][1]) * (2 * kPieceCentroid));
         for (size_t i = 0; i < 2; ++i)
-            piece.confusion.dd[i] = (e[i] - dirs[k] * dot(dirs[k], e[i])) / len;
+            piece.confusion.dd[i] = (e[i] - dirs[k] * dot(dirs[k], e[i])) / length_of[k];
         scatter_specular(piece, hit, sink);
     }
 }
