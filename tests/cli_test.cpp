@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "io/image_io.h"
@@ -70,6 +71,19 @@ TEST_F(Cli, BdptRendersAndCountsItsRaysByKind) {
     EXPECT_EQ(count("camera"), 128);
     EXPECT_GE(count("light"), 128);
     EXPECT_GT(count("shadow"), 0);
+}
+
+// An image against itself has an infinite PSNR, which JSON cannot hold: --json prints null
+// there, and the rest as numbers (it printed "psnr": inf, which no JSON reader takes).
+TEST_F(Cli, CompareJsonHoldsNoInfinities) {
+    std::string out = (dir / "out.exr").string();
+    ASSERT_EQ(run("render '" + scene() + "' -o '" + out + "' --quiet").status, 0);
+    Outcome r = run("compare '" + out + "' '" + out + "' --json");
+    ASSERT_EQ(r.status, 0) << r.output;
+    nlohmann::json j = nlohmann::json::parse(r.output);
+    EXPECT_TRUE(j["psnr"].is_null()) << r.output;
+    EXPECT_EQ(j["rmse"].get<double>(), 0.0);
+    EXPECT_EQ(j["pixels"].get<long>(), 64);
 }
 
 TEST_F(Cli, OutOfRangeFlagSaysWhatIsExpected) {

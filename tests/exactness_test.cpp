@@ -96,20 +96,22 @@ TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
 }
 
 // Measured (L1 / umbra, heights 0.5, 1.0, 1.6 across, R/d 0.02, 0.1, 0.3 along):
-//   h 0.5: 0.0077 / 0.0030, 0.0065 / 0.0040, 0.0167 / 0
-//   h 1.0: 0.0048 / 0.0037, 0.0050 / 0.0025, 0.0090 / 0
-//   h 1.6: 0.0054 / 0.0029, 0.0044 / 0.0009, 0.0096 / 0
+//   h 0.5: 0.0077 / 0.0030, 0.0092 / 0.0046, 0.0065 / 0
+//   h 1.0: 0.0048 / 0.0037, 0.0053 / 0.0026, 0.0051 / 0
+//   h 1.6: 0.0054 / 0.0029, 0.0038 / 0.0017, 0.0049 / 0
+// Before the wide luminaires' shadows went in pieces (PencilTracer::ShadowPiece; the same
+// with shadow_pieces off): 0.0077 0.0065 0.0167 / 0.0048 0.0050 0.0090 / 0.0054 0.0044 0.0096,
+// h 0.5 under R/d 0.3 missing the goal (the single centre's limit, ALGORITHM.md 3.6).
 // Before the split shadow lines beside wide-disc edges (PencilTracer::split_shadow):
 // 0.0077 0.0059 0.0163 / 0.0048 0.0064 0.0096 / 0.0052 0.0046 0.0098.
 // Before the wide-confusion edges refined further and widened back gradually (light_pass.h):
 // L1 0.0145 0.0103 0.0171 / 0.0094 0.0098 0.0131 / 0.0072 0.0091 0.0121. Before issue 12 (the
 // exit apex, Gaussian kernels): 0.0119 0.0278 0.0653 / 0.0075 0.0305 0.0561 / 0.0085 0.0341
-// 0.0567. Missed: h 0.5 under R/d 0.3 (a wide luminaire over a thick occluder close to the
-// floor: the single centre's limit, ALGORITHM.md 3.6).
+// 0.0567.
 INSTANTIATE_TEST_SUITE_P(
     HeightsAndLuminaires, ExactnessSphere,
     ::testing::Values(SphereCase{0.5, 0.02, 0.01, 0.005}, SphereCase{0.5, 0.1, 0.01, 0.005},
-                      SphereCase{0.5, 0.3, 0.0185, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.005},
+                      SphereCase{0.5, 0.3, 0.01, 0.005}, SphereCase{1.0, 0.02, 0.01, 0.005},
                       SphereCase{1.0, 0.1, 0.01, 0.005}, SphereCase{1.0, 0.3, 0.01, 0.005},
                       SphereCase{1.6, 0.02, 0.01, 0.005}, SphereCase{1.6, 0.1, 0.01, 0.005},
                       SphereCase{1.6, 0.3, 0.01, 0.005}),
@@ -121,11 +123,44 @@ INSTANTIATE_TEST_SUITE_P(
         return std::string(name);
     });
 
+// A wide luminaire's shadow lines go in pieces (PencilTracer::ShadowPiece), and that is what
+// brings the ball close to the floor under R/d 0.3 to the goal: 0.65% L1 against 1.67% from
+// the centre's lines alone. Under R/d 0.02 the luminaire is too narrow for them (sin(beta)
+// under shadow_pieces_from at every apex) and none are laid.
+TEST(Exactness, WideLuminairesShadowsGoInPieces) {
+    for (double ratio : {0.3, 0.02}) {
+        SphereCase c{0.5, ratio, 0, 0};
+        Scene s = sphere_case(c);
+        double scale = 3 / (3 - c.height);
+        double cx = 0.4 + (0 - 0.4) * scale;
+        double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
+        RenderSettings centre = direct_only();
+        centre.shadow_pieces = false;
+        TwoPass on = two_pass(s), off = two_pass(s, centre);
+        ShadowErrors e_on = floor_errors(on, s, cx - half, cx + half, -half, half);
+        ShadowErrors e_off = floor_errors(off, s, cx - half, cx + half, -half, half);
+        std::printf(
+            "sphere h 0.5 R/d %.2f: L1 %.4f in pieces (%llu deposits), %.4f from the "
+            "centre\n",
+            ratio, e_on.l1, (unsigned long long)on.light.counts.shadow_pieces, e_off.l1);
+        EXPECT_EQ(off.light.counts.shadow_pieces, 0u);
+        if (ratio > 0.1) {
+            EXPECT_GT(on.light.counts.shadow_pieces, 0u);
+            EXPECT_GT(e_off.l1, 0.015);
+            EXPECT_LT(e_on.l1, 0.5 * e_off.l1);
+        } else {
+            EXPECT_EQ(on.light.counts.shadow_pieces, 0u);
+            EXPECT_EQ(e_on.l1, e_off.l1);  // the same maps
+        }
+    }
+}
+
 // The confusion disc's perspective (LightPassTuning::disc_perspective, off by default): the
 // wide penumbrae, where the first-order ellipse is furthest from the luminaire's true
 // footprint, come closer to quadrature. Measured (L1 with the ellipse, with the perspective):
 // sphere h 1.0 R/d 0.3 0.0090, 0.0078; h 1.6 R/d 0.3 0.0096, 0.0074; the tilted receiver 0.0077,
-// 0.0062; h 0.5 R/d 0.3 0.0167, 0.0154.
+// 0.0062; h 0.5 R/d 0.3 0.0167, 0.0154. Both are the centre's lines alone (shadow_pieces off);
+// the default, the pieces, reads 0.0051 and 0.0049 on the two spheres.
 TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
     LightPassTuning exact;
     exact.disc_perspective = true;
@@ -137,9 +172,14 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
         double scale = 3 / (3 - c.height);
         double cx = 0.4 + (0 - 0.4) * scale;
         double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
-        ShadowErrors first = floor_errors(two_pass(s), s, cx - half, cx + half, -half, half);
-        ShadowErrors with = floor_errors(TwoPass(s, direct_only(), ms, exact), s, cx - half,
-                                         cx + half, -half, half);
+        // Both with the centre's lines alone: the perspective shapes a whole disc, and the
+        // pieces (PencilTracer::ShadowPiece) are laid without it.
+        RenderSettings centre = direct_only();
+        centre.shadow_pieces = false;
+        ShadowErrors first =
+            floor_errors(two_pass(s, centre), s, cx - half, cx + half, -half, half);
+        ShadowErrors with =
+            floor_errors(TwoPass(s, centre, ms, exact), s, cx - half, cx + half, -half, half);
         char name[64];
         std::snprintf(name, sizeof name, "sphere h %.1f R/d 0.30, perspective", height);
         print(name, with);
@@ -155,29 +195,40 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
 // the half-texel floor U beat by +-1.5% against the texels, and along the lines below O / U
 // read 0.9988 to 1.0267 across the grid's rows (0.9957 to 1.0372 along them), which showed as
 // stripes in the umbra and a stair-step along its edge.
+//
+// With the centre's lines alone (shadow_pieces off) O / U sits 0.65-2% above 1 here, a bias of
+// the single centre's disc that kept the umbra black. The pieces take most of it away (O / U
+// 1.0054-1.0087 across the rows), and along the rows U's own ripple then dips just under 1:
+// 0.99897, which leaves 0.1% of the unoccluded light in a few texels. So the pieces' bound on
+// the lowest O / U is 0.998 (0.2% of light, against the exactness family's 0.5% for the umbra),
+// and the evenness bounds are the same for both.
 TEST(Exactness, UmbraIsEvenWherePencilsAreATexelApart) {
     Scene s = load_scene(std::string(PENUMBRA_SOURCE_DIR) + "/scenes/plate1b-r050.json");
-    RenderSettings options;
-    options.bounces = 0;
-    options.caustics = false;
-    TwoPass tp(s, options);
-    // The point shadow's centre: the line from the luminaire's centre through the ball's.
-    const Vec3 centre{0.32, 0, 0.24};
-    for (Vec3 along : {Vec3{0, 0, 1}, Vec3{1, 0, 0}}) {
-        double lo = INFINITY, hi = -INFINITY;
-        for (int k = 0; k <= 200; ++k) {
-            Vec3 x = centre + along * (-0.2 + 0.4 * k / 200.0);
-            double o = tp.occluded().irradiance(0, x).x, u = tp.unoccluded()->irradiance(0, x).x;
-            ASSERT_GT(u, 0);
-            lo = std::min(lo, o / u);
-            hi = std::max(hi, o / u);
+    for (bool pieces : {false, true}) {
+        RenderSettings options;
+        options.bounces = 0;
+        options.caustics = false;
+        options.shadow_pieces = pieces;
+        TwoPass tp(s, options);
+        // The point shadow's centre: the line from the luminaire's centre through the ball's.
+        const Vec3 centre{0.32, 0, 0.24};
+        for (Vec3 along : {Vec3{0, 0, 1}, Vec3{1, 0, 0}}) {
+            double lo = INFINITY, hi = -INFINITY;
+            for (int k = 0; k <= 200; ++k) {
+                Vec3 x = centre + along * (-0.2 + 0.4 * k / 200.0);
+                double o = tp.occluded().irradiance(0, x).x;
+                double u = tp.unoccluded()->irradiance(0, x).x;
+                ASSERT_GT(u, 0);
+                lo = std::min(lo, o / u);
+                hi = std::max(hi, o / u);
+            }
+            std::printf("umbra along (%g, %g, %g), %s: O / U from %.5f to %.5f\n", along.x, along.y,
+                        along.z, pieces ? "pieces" : "centre", lo, hi);
+            EXPECT_GT(lo, pieces ? 0.998 : 1.0);
+            // Across the rows the beat is gone (0.33-0.36% left); along them the lattice's own
+            // ripple is 1.3-1.4% from end to end (its kernels' cut at 3 sigma, splat.cpp).
+            EXPECT_LT(hi - lo, along.z > 0 ? 0.006 : 0.02);
         }
-        std::printf("umbra along (%g, %g, %g): O / U from %.5f to %.5f\n", along.x, along.y,
-                    along.z, lo, hi);
-        EXPECT_GT(lo, 1.0);
-        // Across the rows the beat is gone (0.36% left); along them the lattice's own ripple
-        // is 1.4% from end to end (its kernels' cut at 3 sigma, splat.cpp).
-        EXPECT_LT(hi - lo, along.z > 0 ? 0.006 : 0.02);
     }
 }
 
@@ -188,7 +239,9 @@ TEST(Exactness, ThinDiscOccluder) {
     TwoPass tp = two_pass(s);
     ShadowErrors e = floor_errors(tp, s, -1.1, 0.9, -1.0, 1.0);
     print("thin disc", e);
-    EXPECT_LT(e.l1, 0.01);  // 0.39% (0.85% before the wide-confusion edges; 2.09% before issue 12)
+    // 0.38% (0.42% before the shadows went in pieces; 0.85% before the wide-confusion edges;
+    // 2.09% before issue 12)
+    EXPECT_LT(e.l1, 0.01);
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -211,9 +264,10 @@ TEST(Exactness, BoxOnTheFloor) {
                                       unoccluded_irradiance(l, x, {0, 1, 0}).x);
         }
     std::printf("box on the floor: contact leak %.4f\n", leak);
-    // Missed: 1.33% (1.62% before the wide-confusion edges; 2.33% before issue 12).
-    EXPECT_LT(e.l1, 0.015);
-    EXPECT_LT(e.umbra, 0.0075);  // missed: 0.67% (before issue 12: 0.24%)
+    // 0.84% and an umbra of 0.35% (1.32% and 0.66% with the centre's lines alone, before the
+    // shadows went in pieces; 1.62% before the wide-confusion edges; 2.33% before issue 12).
+    EXPECT_LT(e.l1, 0.01);
+    EXPECT_LT(e.umbra, 0.005);
     EXPECT_LT(leak, 0.01);
 }
 
@@ -289,7 +343,9 @@ TEST(Exactness, TiltedReceiver) {
     ShadowErrors e =
         testing::shadow_errors(tp, l, {1.5, 0.2, -0.9}, {0, 1.6, 0}, {0, 0, 1.6}, {-1, 0, 0}, 28);
     print("tilted receiver (wall)", e);
-    EXPECT_LT(e.l1, 0.01);  // 0.77% (1.15% before the wide-confusion edges; 4.75% before issue 12)
+    // 0.54% (0.77% before the shadows went in pieces; 1.15% before the wide-confusion edges;
+    // 4.75% before issue 12)
+    EXPECT_LT(e.l1, 0.01);
     EXPECT_LT(e.umbra, 0.005);
 }
 
@@ -298,7 +354,8 @@ TEST(Exactness, TiltedReceiver) {
 // the luminaire's direction grid, and along z along a column: there each column (row) used
 // to hit the rod or miss it in step, and the shadow came out 2.07% (1.78%) off, against 0.71%
 // at 30 degrees. The split shadow lines beside edges (PencilTracer::split_shadow) take that
-// out: 0.62%, 0.56% and 0.78%.
+// out: 0.62%, 0.56% and 0.78%; with the shadows in pieces (PencilTracer::ShadowPiece),
+// 0.64%, 0.58% and 0.91%.
 class LongThinRod : public ::testing::TestWithParam<double> {};
 
 TEST_P(LongThinRod, PenumbraMatchesQuadrature) {

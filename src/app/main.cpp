@@ -6,11 +6,13 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <new>
+#include <string>
 
 #include "app/average_command.h"
 #include "app/progress_bar.h"
@@ -279,12 +281,22 @@ int run_compare(const CompareArgs& c) {
     }
     if (!c.diff.empty()) check_output_path(c.diff, "--diff");
     ImageError e = compare_images(a, b, w);
-    if (c.json)
+    if (c.json) {
+        // JSON has no infinities: a PSNR of identical images, or a relMSE against a black
+        // reference, is null.
+        auto number = [](double v, const char* format) {
+            char text[32] = "null";
+            if (std::isfinite(v)) std::snprintf(text, sizeof text, format, v);
+            return std::string(text);
+        };
         std::printf(
-            "{\"rmse\": %.9g, \"mae\": %.9g, \"relmse\": %.9g, \"psnr\": %.6g, "
-            "\"max_error\": %.9g, \"mean_a\": %.9g, \"mean_b\": %.9g, \"pixels\": %ld}\n",
-            e.rmse, e.mae, e.rel_mse, e.psnr, e.max_error, e.mean_a, e.mean_b, e.pixels);
-    else
+            "{\"rmse\": %s, \"mae\": %s, \"relmse\": %s, \"psnr\": %s, \"max_error\": %s, "
+            "\"mean_a\": %s, \"mean_b\": %s, \"pixels\": %ld}\n",
+            number(e.rmse, "%.9g").c_str(), number(e.mae, "%.9g").c_str(),
+            number(e.rel_mse, "%.9g").c_str(), number(e.psnr, "%.6g").c_str(),
+            number(e.max_error, "%.9g").c_str(), number(e.mean_a, "%.9g").c_str(),
+            number(e.mean_b, "%.9g").c_str(), e.pixels);
+    } else
         std::printf(
             "RMSE %.6g  MAE %.6g  relMSE %.6g  PSNR %.3f dB  max error %.6g  (%ld pixels; "
             "mean %.6g vs %.6g)\n",

@@ -58,13 +58,20 @@ struct LightPassTuning {
     // against a path-traced 7.4e-4, in faint stripes. Part of it (to 2.4e-3) is the fold at
     // the wall's foot, whose mirror images complete a uniform field only for a kernel
     // symmetric about the fold; the box's umbra rises from 0.66% to 0.82% and the thin
-    // disc's from 0.29% to 0.47%.
+    // disc's from 0.29% to 0.47%. With it on, the shadow lines are the centre's alone: the
+    // pieces (shadow_pieces) are laid as first-order discs.
     bool disc_perspective = false;
     // Caustics of area luminaires (the option caustic_pieces): the luminaire's disc goes
     // through the specular chain as four pieces where some piece's centroid lands further
     // than this many of the disc's smaller radius from where the first-order map puts it
     // (pencil_tracer.cpp, scatter_pieces and bent).
     double piece_bend = 0.02;
+    // Shadows of wide luminaires (the option shadow_pieces): each shadow line's O goes as four
+    // parallel lines from the pieces' centroids on the luminaire's cross-section, each with its
+    // own chord and a quarter of the disc (pencil_tracer.cpp, PencilTracer::ShadowPiece).
+    // Weighed in by the luminaire's half-angle at the line's apex: none below a sine of
+    // `shadow_pieces_from`, all above `shadow_pieces_full`, smoothly between.
+    double shadow_pieces_from = 0.06, shadow_pieces_full = 0.09;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
@@ -135,6 +142,8 @@ struct LightPassTuning {
     X(uint64_t, split_shadows, "split_shadows", "samples whose O share four lines weighed")   \
     X(uint64_t, caustic_pieces, "caustic_pieces", "pencils whose luminaire disc went through " \
       "the glass or mirrors in four pieces")                                                   \
+    X(uint64_t, shadow_pieces, "shadow_pieces", "O splats of shadow lines from a piece of the " \
+      "luminaire")                                                                             \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

@@ -5,6 +5,8 @@
 // point p, which widens the shadow behind p.
 #pragma once
 
+#include <array>
+
 #include "core/math.h"
 
 namespace penumbra {
@@ -71,13 +73,19 @@ struct FootprintPair {
     double area() const { return length(cross(a, b)); }
 };
 
-inline FootprintPair confusion_disc(Vec3 axis, Vec3 n, double tau, double sin_beta) {
-    double tan_beta = sin_beta / std::sqrt(std::max(1e-300, 1 - sin_beta * sin_beta));
-    double rho = tau * tan_beta;
+// The unit vectors across `axis` whose images on the plane with normal n a confusion disc's a
+// and b are: the first along the plane (axis x n), the second across it.
+inline std::array<Vec3, 2> confusion_frame(Vec3 axis, Vec3 n) {
     Vec3 w1 = cross(axis, n);
     if (length_squared(w1) < 1e-20) w1 = Frame(axis).s;
     w1 = normalize(w1);
-    Vec3 w2 = cross(w1, axis);
+    return {w1, cross(w1, axis)};
+}
+
+inline FootprintPair confusion_disc(Vec3 axis, Vec3 n, double tau, double sin_beta) {
+    double tan_beta = sin_beta / std::sqrt(std::max(1e-300, 1 - sin_beta * sin_beta));
+    double rho = tau * tan_beta;
+    auto [w1, w2] = confusion_frame(axis, n);
     Vec3 b = footprint_on_plane(axis, w2 * rho, 1.0, n);
     // A point y_b b along b lies (axis . b) y_b further from the apex along the axis.
     double g = tau > 0 ? dot(axis, b) / tau : 0.0;

@@ -240,10 +240,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
     out.hit = true;
     const double kernel = tuning_.footprint_sigma * cell.kernel_scale;
     const Vec3 du = pencil.du * kernel, dv = pencil.dv * kernel;
-    if (cell.split_shadow && tuning_.split_edges)
-        split_shadow(cell, pencil.axis, du, dv, hit, cell_power, sink);
-    else
-        shadow_line(pencil.axis, du, dv, hit, cell_power, sink);
+    shadow(cell, pencil.axis, du, dv, hit, cell_power, sink);
     if (sweep_ == Sweep::Unoccluded) return out;
 
     const Material& m = scene_.material_of(hit.surface);
@@ -352,14 +349,18 @@ struct PencilTracer::Chord {
     }
 };
 
-FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const {
-    Vec3 apex = chord.exit;
-    double tau = length(p - chord.exit);
+PencilTracer::Apex PencilTracer::apex_on(const Chord& chord, Vec3 p) const {
+    Apex a{chord.exit, length(p - chord.exit)};
     if (tuning_.chord_midpoint) {
-        apex = (chord.entry + chord.exit) * 0.5;
-        tau = std::min(length(p - apex), kContactHardening * tau);
+        a.p = (chord.entry + chord.exit) * 0.5;
+        a.tau = std::min(length(p - a.p), kContactHardening * a.tau);
     }
-    FootprintPair disc = source_.disc(apex, axis, n, tau);
+    return a;
+}
+
+FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const {
+    Apex apex = apex_on(chord, p);
+    FootprintPair disc = source_.disc(apex.p, axis, n, apex.tau);
     if (!tuning_.disc_perspective) disc.perspective = disc.tan_beta = 0;
     return disc;
 }
@@ -450,6 +451,14 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
     return out;
 }
 
+// Where a shadow line starts (a wide luminaire's shadow in pieces; the argument is at
+// PencilTracer::shadow).
+struct PencilTracer::ShadowPiece {
+    Vec3 origin;  // where the line starts: the luminaire's centre, or a piece's centroid
+    Vec3 out;     // unit, from the centre towards the piece's centroid; zero on the centre's line
+    bool is_centre() const { return out.x == 0 && out.y == 0 && out.z == 0; }
+};
+
 // One crossing of a shadow line, and its deposits: O's (with its confusion disc) where the
 // line is occluded, or for a split cell where part of it is (`o_share`); U's where the ratio
 // form keeps one.
@@ -461,6 +470,10 @@ struct PencilTracer::LineDeposit {
     FootprintPair pencil, fp, disc;  // U's kernel; O's, and its disc where has_disc
     bool has_disc, occluded, to_o, to_u;
     double o_share = 1;  // of the power that goes to O
+    // A wide luminaire's shadow in pieces: the line's piece (null: the centre alone), and
+    // sin(beta) at the apex, which weighs the piece in (piece_weight).
+    const ShadowPiece* piece = nullptr;
+    double sin_beta = 0;
 };
 
 // Gives d the confusion disc `disc` behind its occluder: its own kernel (the option's disc), or
@@ -483,17 +496,26 @@ bool PencilTracer::unread(const LineDeposit& d, Sink& sink) const {
 }
 
 void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
+    double share = d.o_share;
+    if (d.piece) {
+        double w = piece_weight(d.sin_beta);
+        share *= d.piece->is_centre() ? 1 - w : 0.25 * w;
+    }
+    // Where the pieces take all of O (or none), the centre's O (the piece's) is not laid.
+    const bool to_o = d.to_o && share > 0;
+    if (!to_o && !d.to_u) return;
     // O and U share the walls (found for the wider of their kernels), so O / U stays
     // exact up to a wall's foot.
     Walls walls = walls_near(d.hit, d.map, d.n, kernel_reach(d.fp, d.has_disc ? &d.disc : nullptr),
                              sink.tally);
-    if (d.to_o) {
-        Rgb p = d.power * d.o_share;
+    if (to_o) {
+        Rgb p = d.power * share;
         if (options_.shadow_form == ShadowForm::Negative) p = -p;
         Splat s = make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr);
         s.lattice_floor = sink.lattice_floor;
         sink.list.add(*occluded_, s, sweep_ == Sweep::Occluded ? reach_ : nullptr);
         ++sink.tally.counts.shadow_splats;
+        if (d.piece && !d.piece->is_centre()) ++sink.tally.counts.shadow_pieces;
     }
     if (d.to_u) {
         Splat s = make_splat(d.map, d.hit, d.power, d.pencil, walls);
@@ -503,8 +525,95 @@ void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
     }
 }
 
+// The pieces' share of O behind an apex that sees the luminaire at sin(beta): 0 below
+// shadow_pieces_from, 1 above shadow_pieces_full, a smoothstep between.
+double PencilTracer::piece_weight(double sin_beta) const {
+    double x = (sin_beta - tuning_.shadow_pieces_from) /
+               (tuning_.shadow_pieces_full - tuning_.shadow_pieces_from);
+    x = std::clamp(x, 0.0, 1.0);
+    return x * x * (3 - 2 * x);
+}
+
+// A piece's window on its disc: the direction away from the piece, in the disc's own
+// coordinates (confusion_frame).
+void PencilTracer::set_window(LineDeposit& d, Vec3 axis) const {
+    if (!d.has_disc || d.piece->is_centre()) return;
+    auto f = confusion_frame(axis, d.n);
+    double x = -dot(d.piece->out, f[0]), y = -dot(d.piece->out, f[1]);
+    double r = std::sqrt(x * x + y * y);
+    if (!(r > 0)) return;
+    d.disc.window_x = x / r;
+    d.disc.window_y = y / r;
+}
+
+// A wide luminaire's shadow in pieces (the option shadow_pieces). A sphere luminaire of radius
+// R sends, in each direction d, the same light along every line of direction d through its
+// cross-section, the disc of radius R across d at its centre. The shadow lines from the centre
+// stand for all of them with one chord through the occluder each. Under a wide luminaire that
+// is not enough for a thick occluder: each point of the luminaire sees another silhouette
+// (ALGORITHM.md 3.6), and the single centre's penumbra missed quadrature by 1.67% L1 for a
+// ball of radius 0.3 at height 0.5 under R/d = 0.3 (tests/exactness_test.cpp); in pieces,
+// 0.65%.
+//
+// So the cross-section is cut into the four windowed pieces of the caustics (Splat::window_x),
+// and each piece's line starts at its centroid, kPieceCentroid R out, parallel to the centre's.
+// It follows its own chord through the occluder, and its O deposit is the disc behind its own
+// apex times the window facing away from the piece (the luminaire's side at +w is seen through
+// the apex at -w), laid at the line's landing (the piece's centroid on the receiver) with a
+// quarter of the power. U stays the centre's: the line density the analytic term stands for.
+//
+// - The pieces' lines are the centre's grid moved sideways. Summed over the grid they lay what
+//   the centre's lines lay behind a thin occluder; line by line they do not (a piece's deposit
+//   stands for another point of the occluder, up to kPieceCentroid (R + rho) away). So a line
+//   is never swapped for its pieces on a test of its own: the pieces are weighed in smoothly by
+//   the half-angle at each deposit's apex (piece_weight), which varies slowly over a scene.
+// - The windows face along a frame that turns smoothly with the direction: about the grid's
+//   pole, which sees little of the scene (light_pass.cpp, grid_frame). In a noise-free model
+//   (the blocked fraction along the shadow's axis, mean error) with a fixed frame, the ball at
+//   height 0.5 and 1.0 under R/d = 0.3 went from 2.0% and 1.6% to 0.6%, and at R/d = 0.1 from
+//   0.32% to 0.21%. With the windows turned at random from line to line the error became
+//   noise: 1.4% at R/d = 0.1.
+void PencilTracer::shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
+                          const Hit& hit, Rgb power, Sink& sink) const {
+    const bool split = cell.split_shadow && tuning_.split_edges;
+    const bool pieces = options_.shadow_pieces && options_.confusion &&
+                        options_.confusion_kernel == ConfusionKernel::Disc &&
+                        !tuning_.disc_perspective && !source_.lambertian && source_.radius > 0 &&
+                        sweep_ != Sweep::Unoccluded;
+    if (!pieces) {
+        if (split)
+            split_shadow(cell, axis, du, dv, hit, power, sink);
+        else
+            shadow_line(axis, du, dv, hit, power, sink);
+        return;
+    }
+    auto line = [&](const ShadowPiece& piece, const Hit& first) {
+        if (split)
+            split_shadow(cell, axis, du, dv, first, power, sink, &piece);
+        else
+            shadow_line(axis, du, dv, first, power, sink, nullptr, &piece);
+    };
+    line(ShadowPiece{source_.origin, {0, 0, 0}}, hit);
+    // A piece's deposits weigh in only behind an apex that sees the luminaire wider than
+    // shadow_pieces_from, so nearer than R / shadow_pieces_from; a line whose first hit lies
+    // further off has none.
+    const double reach = source_.radius / tuning_.shadow_pieces_from;
+    Vec3 s = cross(grid_.n, axis);
+    s = length_squared(s) > 1e-12 ? normalize(s) : Frame(axis).s;
+    const Vec3 t = cross(axis, s);
+    for (Vec3 out : {s, t, -s, -t}) {
+        ShadowPiece piece{source_.origin + out * (kPieceCentroid * source_.radius), out};
+        Hit first = scene_.intersect(Ray{piece.origin, axis, reach}, kLightQuery);
+        ++sink.tally.rays.shadow;
+        if (first.hit_surface()) line(piece, first);
+    }
+}
+
 void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                               Sink& sink, std::vector<LineDeposit>* gathered) const {
+                               Sink& sink, std::vector<LineDeposit>* gathered,
+                               const ShadowPiece* piece) const {
+    const Vec3 origin = piece ? piece->origin : source_.origin;
+    const bool centre = !piece || piece->is_centre();
     // `du` and `dv` are the kernel's sigma vectors in direction, already scaled.
     // The last crossing before the receiver (the exit), and where the solid it left was entered.
     Chord chord(hit.p);
@@ -523,7 +632,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         LineDeposit d;
         d.occluded = occluded_line;
         d.to_o = occluded_line && sweep_ != Sweep::Unoccluded;
-        d.to_u = unoccluded_ && sweep_ != Sweep::Occluded;
+        d.to_u = unoccluded_ && sweep_ != Sweep::Occluded && centre;
         // A split cell's lines keep every crossing: the centre line's unoccluded ones may
         // still get some of O, and the jittered lines' tell what share.
         if (!d.to_o && !d.to_u && !gathered) return true;
@@ -531,12 +640,21 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         d.hit = h;
         d.n = side == kFront ? h.ng : -h.ng;
         d.power = power;
-        double t = length(h.p - source_.origin);
+        double t = length(h.p - origin);
         d.pencil = {footprint_on_plane(axis, du, t, d.n), footprint_on_plane(axis, dv, t, d.n)};
         if (!gathered && unread(d, sink)) return true;
         d.fp = d.pencil;
         d.has_disc = false;
-        if (occluded_line && options_.confusion) set_disc(d, confusion_at(chord, h.p, axis, d.n));
+        d.piece = piece;
+        if (occluded_line && options_.confusion) {
+            set_disc(d, confusion_at(chord, h.p, axis, d.n));
+            if (piece) {
+                d.sin_beta =
+                    source_.radius /
+                    std::max(length(apex_on(chord, h.p).p - source_.origin), source_.radius);
+                set_window(d, axis);
+            }
+        }
         if (gathered)
             gathered->push_back(d);
         else
@@ -588,23 +706,27 @@ bool PencilTracer::apart(const LineDeposit& d, Vec3 q, Tally& tally) const {
 //   outside the foot and the lines landing inside have both crossed the wall's solid).
 // - Both sweeps trace the same lines, so O and U look for walls with the same kernels.
 void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
-                                const Hit& hit, Rgb power, Sink& sink) const {
-    if (sweep_ != Sweep::Unoccluded) ++sink.tally.counts.split_shadows;
+                                const Hit& hit, Rgb power, Sink& sink,
+                                const ShadowPiece* piece) const {
+    if (sweep_ != Sweep::Unoccluded && (!piece || piece->is_centre()))
+        ++sink.tally.counts.split_shadows;
+    const Vec3 origin = piece ? piece->origin : source_.origin;
     std::vector<LineDeposit> centre, lines[4];
-    shadow_line(axis, du, dv, hit, power, sink, &centre);
+    shadow_line(axis, du, dv, hit, power, sink, &centre, piece);
     Rng jitter(options_.seed, 0x73706c6974ULL + source_.key, cell.stream);
     for (auto& line : lines) {
         int k = int(&line - lines);
         Vec2 x = jitter.uniform2();
         double su = ((k & 1) + x.x) * 0.5 - 0.5, sv = ((k >> 1) + x.y) * 0.5 - 0.5;
         Vec3 dir = direction(cell.u + su * cell.cu, cell.v + sv * cell.cv);
-        Hit first = scene_.intersect(Ray{source_.origin, dir, INFINITY}, kLightQuery);
+        Hit first = scene_.intersect(Ray{origin, dir, INFINITY}, kLightQuery);
         ++(sweep_ == Sweep::Unoccluded ? sink.tally.rays.unoccluded : sink.tally.rays.shadow);
-        if (first.hit_surface()) shadow_line(dir, du, dv, first, power, sink, &line);
+        if (first.hit_surface()) shadow_line(dir, du, dv, first, power, sink, &line, piece);
     }
     for (LineDeposit& d : centre) {
         int reached = 0, occluded = 0;
         FootprintPair disc{{0, 0, 0}, {0, 0, 0}};
+        double sin_beta = 0;
         for (const auto& line : lines) {
             const LineDeposit* near = nullptr;
             for (const LineDeposit& g : line)
@@ -619,14 +741,18 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
             ++occluded;
             disc = {disc.a + near->disc.a, disc.b + near->disc.b,
                     disc.perspective + near->disc.perspective, disc.tan_beta + near->disc.tan_beta};
+            sin_beta += near->sin_beta;
         }
         if (reached > 0) {
             d.o_share = double(occluded) / reached;
             // An occluded centre line keeps its own disc, so a contact stays hard: the lines
             // that landed beside it inside the solid have their apex far up its side.
-            if (!d.occluded && occluded > 0 && options_.confusion)
+            if (!d.occluded && occluded > 0 && options_.confusion) {
                 set_disc(d, {disc.a / occluded, disc.b / occluded, disc.perspective / occluded,
                              disc.tan_beta / occluded});
+                d.sin_beta = sin_beta / occluded;
+                if (piece) set_window(d, axis);
+            }
         } else {
             d.o_share = d.occluded ? 1 : 0;
         }

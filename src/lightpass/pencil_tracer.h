@@ -180,20 +180,39 @@ class PencilTracer {
     // A shadow line's confusion disc at receiver point p on the plane with normal n
     // (ALGORITHM.md 3.6), from its apex on `chord` (the rule is argued in pencil_tracer.cpp).
     struct FootprintPair confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const;
+    // That apex, and the distance tau from it to p.
+    struct Apex {
+        Vec3 p;
+        double tau;
+    };
+    Apex apex_on(const Chord& chord, Vec3 p) const;
     class PathHasher;
     struct BranchProbe;
 
     // A shadow line's deposits at one crossing (pencil_tracer.cpp).
     struct LineDeposit;
+    // Where a shadow line starts when a wide luminaire's shadow goes in pieces
+    // (pencil_tracer.cpp); null: the centre's line alone.
+    struct ShadowPiece;
     // Deposits along the shadow line from the first hit on: made, or with `gathered` kept
     // there unmade, every crossing (a split cell's lines, weighed by split_shadow).
     void shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv, Hit hit, Rgb power,
-                     Sink& sink, std::vector<LineDeposit>* gathered = nullptr) const;
+                     Sink& sink, std::vector<LineDeposit>* gathered = nullptr,
+                     const ShadowPiece* piece = nullptr) const;
     // The shadow line of a cell beside a shadow edge, its share of O from four jittered
     // lines (pencil_tracer.cpp).
     void split_shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv,
-                      const Hit& hit, Rgb power, Sink& sink) const;
+                      const Hit& hit, Rgb power, Sink& sink,
+                      const ShadowPiece* piece = nullptr) const;
+    // The cell's shadow, its lines split (split_shadow) or not, from the centre alone or in
+    // pieces (shadow_pieces).
+    void shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv, const Hit& hit,
+                Rgb power, Sink& sink) const;
+    // O's weight for a deposit whose apex sees the luminaire at sin(beta): what the pieces
+    // take of it (0 to 1).
+    double piece_weight(double sin_beta) const;
     void set_disc(LineDeposit& d, const struct FootprintPair& disc) const;
+    void set_window(LineDeposit& d, Vec3 axis) const;
     bool unread(const LineDeposit& d, Sink& sink) const;
     bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
     void make_deposits(const LineDeposit& d, Sink& sink) const;

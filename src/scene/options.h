@@ -135,6 +135,9 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(caustic_pieces, bool, true, "--no-caustic-pieces", kAnyValue,                               \
       "Two-pass: an area luminaire's image through curved glass or mirrors goes through in four " \
       "pieces where the chain bends it (off: the whole disc, carried to first order)")            \
+    X(shadow_pieces, bool, true, "--no-shadow-pieces", kAnyValue,                                 \
+      "Two-pass: a wide sphere luminaire's shadow lines go as four parallel lines from pieces of " \
+      "it, each with its own chord through the occluder (off: one line from its centre)")        \
     X(clip_walls, bool, true, "--no-clip-walls", kAnyValue,                                       \
       "Two-pass: kernels on quads and polygons stop at walls standing on them (a box, a ring) "  \
       "and fold back there, so contacts stay hard")                                               \
