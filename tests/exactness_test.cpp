@@ -76,18 +76,21 @@ ShadowErrors floor_errors(const TwoPass& tp, const Scene& s, double x0, double x
                                   n);
 }
 
+// A sphere case's shadow: the window about the point-source shadow's centre, wide enough for
+// the penumbra.
+ShadowErrors sphere_errors(const TwoPass& tp, const Scene& s, const SphereCase& c) {
+    double scale = 3 / (3 - c.height);
+    double cx = 0.4 + (0 - 0.4) * scale;
+    double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
+    return floor_errors(tp, s, cx - half, cx + half, -half, half);
+}
+
 class ExactnessSphere : public ::testing::TestWithParam<SphereCase> {};
 
 TEST_P(ExactnessSphere, PenumbraMatchesQuadrature) {
     SphereCase c = GetParam();
     Scene s = sphere_case(c);
-    TwoPass tp = two_pass(s);
-    // The point-source shadow's centre, and a window wide enough for the penumbra.
-    Vec3 light{0.4, 3, 0};
-    double scale = 3 / (3 - c.height);
-    double cx = 0.4 + (0 - 0.4) * scale;
-    double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
-    ShadowErrors e = floor_errors(tp, s, cx - half, cx + half, -half, half);
+    ShadowErrors e = sphere_errors(two_pass(s), s, c);
     char name[64];
     std::snprintf(name, sizeof name, "sphere h %.1f R/d %.2f", c.height, c.ratio);
     print(name, e);
@@ -131,14 +134,10 @@ TEST(Exactness, WideLuminairesShadowsGoInPieces) {
     for (double ratio : {0.3, 0.02}) {
         SphereCase c{0.5, ratio, 0, 0};
         Scene s = sphere_case(c);
-        double scale = 3 / (3 - c.height);
-        double cx = 0.4 + (0 - 0.4) * scale;
-        double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
         RenderSettings centre = direct_only();
         centre.shadow_pieces = false;
         TwoPass on = two_pass(s), off = two_pass(s, centre);
-        ShadowErrors e_on = floor_errors(on, s, cx - half, cx + half, -half, half);
-        ShadowErrors e_off = floor_errors(off, s, cx - half, cx + half, -half, half);
+        ShadowErrors e_on = sphere_errors(on, s, c), e_off = sphere_errors(off, s, c);
         std::printf(
             "sphere h 0.5 R/d %.2f: L1 %.4f in pieces (%llu deposits), %.4f from the "
             "centre\n",
@@ -169,17 +168,12 @@ TEST(Exactness, DiscPerspectiveNarrowsTheWidePenumbraeError) {
     for (double height : {1.0, 1.6}) {
         SphereCase c{height, 0.3, 0, 0};
         Scene s = sphere_case(c);
-        double scale = 3 / (3 - c.height);
-        double cx = 0.4 + (0 - 0.4) * scale;
-        double half = 0.3 * scale + c.ratio * 3 * 1.2 + 0.1;
         // Both with the centre's lines alone: the perspective shapes a whole disc, and the
         // pieces (PencilTracer::ShadowPiece) are laid without it.
         RenderSettings centre = direct_only();
         centre.shadow_pieces = false;
-        ShadowErrors first =
-            floor_errors(two_pass(s, centre), s, cx - half, cx + half, -half, half);
-        ShadowErrors with =
-            floor_errors(TwoPass(s, centre, ms, exact), s, cx - half, cx + half, -half, half);
+        ShadowErrors first = sphere_errors(two_pass(s, centre), s, c);
+        ShadowErrors with = sphere_errors(TwoPass(s, centre, ms, exact), s, c);
         char name[64];
         std::snprintf(name, sizeof name, "sphere h %.1f R/d 0.30, perspective", height);
         print(name, with);
