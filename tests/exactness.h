@@ -99,11 +99,14 @@ inline double visible_fraction(const TraceableScene& scene, const Emitter& e, Ve
     return all > 0 ? seen / all : 1;
 }
 
-// The irradiance the eye pass uses at receiver point x, seen from the side of normal n.
-inline double twopass_irradiance(const TwoPass& tp, Vec3 x, Vec3 n) {
+// The irradiance the eye pass uses at receiver point x, seen from the side of normal n; -1
+// where the probe's ray meets no surface, or with `at_x` none within 1e-4 of x (its start lies
+// inside a solid resting on the receiver).
+inline double twopass_irradiance(const TwoPass& tp, Vec3 x, Vec3 n, bool at_x = false) {
     Ray r{x + n * 1e-3, -n, INFINITY};
     Hit h = tp.scene->intersect(r);
-    return h.hit_surface() ? tp.eye->irradiance(h, r.direction).x : -1;
+    if (!h.hit_surface() || (at_x && length(h.p - x) > 1e-4)) return -1;
+    return tp.eye->irradiance(h, r.direction).x;
 }
 
 struct ShadowErrors {
@@ -119,7 +122,7 @@ struct ShadowErrors {
 // under luminaire l (a SphereLuminaire or an Emitter).
 template <typename L>
 ShadowErrors shadow_errors(const TwoPass& tp, const L& l, Vec3 origin, Vec3 e1, Vec3 e2, Vec3 nrm,
-                           int n, int k = 48) {
+                           int n, int k = 48, bool receiver_only = false) {
     ShadowErrors out;
     double err = 0, ref_err = 0, level = 0, umbra = 0;
     for (int i = 0; i < n; ++i)
@@ -130,7 +133,7 @@ ShadowErrors shadow_errors(const TwoPass& tp, const L& l, Vec3 origin, Vec3 e1, 
             double f = 0.5 * (f0 + f1);
             if (f > 0.999) continue;  // lit: not the shadow
             double e0 = unoccluded_irradiance(l, x, nrm).x;
-            double e = twopass_irradiance(tp, x, nrm);
+            double e = twopass_irradiance(tp, x, nrm, receiver_only);
             if (e == -1) {
                 ++out.missed;
                 continue;

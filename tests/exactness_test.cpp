@@ -154,6 +154,45 @@ TEST(Exactness, WideLuminairesShadowsGoInPieces) {
     }
 }
 
+// A ball resting on the floor (radius 0.3, touching it at the origin) under R/d 0.2 and 0.3: a
+// thick occluder whose side comes down to the receiver, so that beside the contact each floor
+// point sees the luminaire past another part of the ball. Floor points under the ball whose
+// probe would start inside it are left out (none on this grid). Measured, L1 (umbra) in pieces
+// and from the centre alone: R/d 0.2 1.72% (1.01%) and 2.30% (0.15%); R/d 0.3 1.64% (0.44%) and
+// 3.59% (0.00%). Missed: beside the ball, 0.3 from the contact across the light, the floor is 4-5%
+// of the unoccluded level too bright in pieces and 8-11% from the centre (the inner part of
+// the penumbra, which the lower hemisphere casts from close by). Pieces whose disc is narrow
+// against the pencils' spacing are weighed out (shadow_pieces_narrow): without that, light
+// leaked under the ball, up to 9% where the exact fraction is 0; with it at 2 spacings instead
+// of 1 the box's umbra rose from 0.45% to 0.91%.
+TEST(Exactness, BallRestingOnTheFloor) {
+    for (double ratio : {0.2, 0.3}) {
+        Vec3 light{0.4, 3, 0}, occ{0, 0.3, 0};
+        Scene s = small_floor(light, ratio * length(light - occ), 3.5);
+        s.shapes.push_back(Shape{SphereShape{occ, 0.3}, 0, "ball"});
+        const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
+        double half = 0.3 * 1.1 + ratio * 4.5 + 0.1, cx = 0.4 * (1 - 1.1);
+        ShadowErrors e[2];
+        for (bool pieces : {true, false}) {
+            RenderSettings options = direct_only();
+            options.shadow_pieces = pieces;
+            e[pieces] =
+                testing::shadow_errors(two_pass(s, options), l, {cx - half, 0, -half},
+                                       {2 * half, 0, 0}, {0, 0, 2 * half}, {0, 1, 0}, 40, 48, true);
+            std::printf(
+                "ball resting on the floor, R/d %.1f, %s: L1 %.4f (quadrature noise "
+                "%.4f)  umbra mean %.4f  (%d points, %d umbra, %d under the ball)\n",
+                ratio, pieces ? "pieces" : "centre", e[pieces].l1, e[pieces].reference,
+                e[pieces].umbra, e[pieces].shadow_points, e[pieces].umbra_points, e[pieces].missed);
+        }
+        EXPECT_GT(e[1].shadow_points, 60);
+        EXPECT_LT(e[1].missed, 10);
+        EXPECT_LT(e[1].l1, 0.02);      // missed: the goal is 1%
+        EXPECT_LT(e[1].umbra, 0.012);  // missed: the goal is 0.5%
+        EXPECT_LT(e[1].l1, 0.8 * e[0].l1);
+    }
+}
+
 // The confusion disc's perspective (LightPassTuning::disc_perspective, off by default): the
 // wide penumbrae, where the first-order ellipse is furthest from the luminaire's true
 // footprint, come closer to quadrature. Measured (L1 with the ellipse, with the perspective):

@@ -72,6 +72,11 @@ struct LightPassTuning {
     // Weighed in by the luminaire's half-angle at the line's apex: none below a sine of
     // `shadow_pieces_from`, all above `shadow_pieces_full`, smoothly between.
     double shadow_pieces_from = 0.06, shadow_pieces_full = 0.09;
+    // ... and by the disc's width: none where its minor semi-axis is under this many of the
+    // initial grid's pencil spacings, all from twice that. O / U cancels the pencils' lattice
+    // only where O's deposits land where U's do; a piece's land elsewhere, so its disc must
+    // be wide enough to smooth the lattice itself.
+    double shadow_pieces_narrow = 1;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).

@@ -456,6 +456,9 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
 struct PencilTracer::ShadowPiece {
     Vec3 origin;  // where the line starts: the luminaire's centre, or a piece's centroid
     Vec3 out;     // unit, from the centre towards the piece's centroid; zero on the centre's line
+    // The initial grid's spacing in units of the cell's kernel sigma: 2^depth / (footprint_sigma
+    // kernel_scale).
+    double spacing = 1;
     bool is_centre() const { return out.x == 0 && out.y == 0 && out.z == 0; }
 };
 
@@ -498,7 +501,7 @@ bool PencilTracer::unread(const LineDeposit& d, Sink& sink) const {
 void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
     double share = d.o_share;
     if (d.piece) {
-        double w = piece_weight(d.sin_beta);
+        double w = piece_weight(d);
         share *= d.piece->is_centre() ? 1 - w : 0.25 * w;
     }
     // Where the pieces take all of O (or none), the centre's O (the piece's) is not laid.
@@ -525,13 +528,23 @@ void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
     }
 }
 
-// The pieces' share of O behind an apex that sees the luminaire at sin(beta): 0 below
-// shadow_pieces_from, 1 above shadow_pieces_full, a smoothstep between.
-double PencilTracer::piece_weight(double sin_beta) const {
-    double x = (sin_beta - tuning_.shadow_pieces_from) /
-               (tuning_.shadow_pieces_full - tuning_.shadow_pieces_from);
-    x = std::clamp(x, 0.0, 1.0);
+namespace {
+double smoothstep(double x, double from, double to) {
+    x = std::clamp((x - from) / (to - from), 0.0, 1.0);
     return x * x * (3 - 2 * x);
+}
+}  // namespace
+
+// The pieces' share of a deposit's O: by the luminaire's half-angle at its apex (0 below
+// shadow_pieces_from, 1 above shadow_pieces_full), and by how wide its disc is against the
+// initial grid's spacing there (0 under shadow_pieces_narrow spacings, 1 from twice that).
+double PencilTracer::piece_weight(const LineDeposit& d) const {
+    double w = smoothstep(d.sin_beta, tuning_.shadow_pieces_from, tuning_.shadow_pieces_full);
+    if (!(w > 0) || !d.has_disc) return 0;
+    double spacing = minor_sigma(d.pencil) * d.piece->spacing;
+    double disc = minor_sigma(FootprintPair{d.disc.a, d.disc.b});
+    double n = tuning_.shadow_pieces_narrow;
+    return spacing > 0 ? w * smoothstep(disc / spacing, n, 2 * n) : w;
 }
 
 // A piece's window on its disc: the direction away from the piece, in the disc's own
@@ -593,7 +606,9 @@ void PencilTracer::shadow(const CellSample& cell, Vec3 axis, const Vec3& du, con
         else
             shadow_line(axis, du, dv, first, power, sink, nullptr, &piece);
     };
-    line(ShadowPiece{source_.origin, {0, 0, 0}}, hit);
+    const double spacing =
+        std::ldexp(1.0, cell.depth) / (tuning_.footprint_sigma * cell.kernel_scale);
+    line(ShadowPiece{source_.origin, {0, 0, 0}, spacing}, hit);
     // A piece's deposits weigh in only behind an apex that sees the luminaire wider than
     // shadow_pieces_from, so nearer than R / shadow_pieces_from; a line whose first hit lies
     // further off has none.
@@ -602,7 +617,7 @@ void PencilTracer::shadow(const CellSample& cell, Vec3 axis, const Vec3& du, con
     s = length_squared(s) > 1e-12 ? normalize(s) : Frame(axis).s;
     const Vec3 t = cross(axis, s);
     for (Vec3 out : {s, t, -s, -t}) {
-        ShadowPiece piece{source_.origin + out * (kPieceCentroid * source_.radius), out};
+        ShadowPiece piece{source_.origin + out * (kPieceCentroid * source_.radius), out, spacing};
         Hit first = scene_.intersect(Ray{piece.origin, axis, reach}, kLightQuery);
         ++sink.tally.rays.shadow;
         if (first.hit_surface()) line(piece, first);

@@ -208,9 +208,8 @@ class PencilTracer {
     // pieces (shadow_pieces).
     void shadow(const CellSample& cell, Vec3 axis, const Vec3& du, const Vec3& dv, const Hit& hit,
                 Rgb power, Sink& sink) const;
-    // O's weight for a deposit whose apex sees the luminaire at sin(beta): what the pieces
-    // take of it (0 to 1).
-    double piece_weight(double sin_beta) const;
+    // What the pieces take of a deposit's O (0 to 1; pencil_tracer.cpp).
+    double piece_weight(const LineDeposit& d) const;
     void set_disc(LineDeposit& d, const struct FootprintPair& disc) const;
     void set_window(LineDeposit& d, Vec3 axis) const;
     bool unread(const LineDeposit& d, Sink& sink) const;
