@@ -580,6 +580,10 @@ void PencilTracer::set_window(LineDeposit& d, Vec3 axis) const {
 //   stands for another point of the occluder, up to kPieceCentroid (R + rho) away). So a line
 //   is never swapped for its pieces on a test of its own: the pieces are weighed in smoothly by
 //   the half-angle at each deposit's apex (piece_weight), which varies slowly over a scene.
+// - A piece's O lands away from U's deposits, so O / U no longer cancels the pencils' lattice
+//   where its disc is narrow: under a ball resting on the floor it rippled by +-10% and let 9%
+//   of the light into the umbra. piece_weight also weighs the pieces out there
+//   (shadow_pieces_narrow).
 // - The windows face along a frame that turns smoothly with the direction: about the grid's
 //   pole, which sees little of the scene (light_pass.cpp, grid_frame). In a noise-free model
 //   (the blocked fraction along the shadow's axis, mean error) with a fixed frame, the ball at
