@@ -164,7 +164,7 @@ TEST(Exactness, WideLuminairesShadowsGoInPieces) {
 // the penumbra, which the lower hemisphere casts from close by). Pieces whose disc is narrow
 // against the pencils' spacing are weighed out (shadow_pieces_narrow): without that, light
 // leaked under the ball, up to 9% where the exact fraction is 0; with it at 2 spacings instead
-// of 1 the box's umbra rose from 0.45% to 0.91%.
+// of 1 the box's umbra rose from 0.39% to 0.91%.
 TEST(Exactness, BallRestingOnTheFloor) {
     for (double ratio : {0.2, 0.3}) {
         Vec3 light{0.4, 3, 0}, occ{0, 0.3, 0};
@@ -272,8 +272,8 @@ TEST(Exactness, ThinDiscOccluder) {
     TwoPass tp = two_pass(s);
     ShadowErrors e = floor_errors(tp, s, -1.1, 0.9, -1.0, 1.0);
     print("thin disc", e);
-    // 0.38% (0.42% before the shadows went in pieces; 0.85% before the wide-confusion edges;
-    // 2.09% before issue 12)
+    // 0.42%: an open surface gets no pieces (0.38% when it did; 0.85% before the
+    // wide-confusion edges; 2.09% before issue 12)
     EXPECT_LT(e.l1, 0.01);
     EXPECT_LT(e.umbra, 0.005);
 }
@@ -297,7 +297,7 @@ TEST(Exactness, BoxOnTheFloor) {
                                       unoccluded_irradiance(l, x, {0, 1, 0}).x);
         }
     std::printf("box on the floor: contact leak %.4f\n", leak);
-    // 0.84% and an umbra of 0.35% (1.32% and 0.66% with the centre's lines alone, before the
+    // 0.86% and an umbra of 0.39% (1.32% and 0.66% with the centre's lines alone, before the
     // shadows went in pieces; 1.62% before the wide-confusion edges; 2.33% before issue 12).
     EXPECT_LT(e.l1, 0.01);
     EXPECT_LT(e.umbra, 0.005);

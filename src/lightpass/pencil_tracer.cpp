@@ -477,6 +477,9 @@ struct PencilTracer::LineDeposit {
     // sin(beta) at the apex, which weighs the piece in (piece_weight).
     const ShadowPiece* piece = nullptr;
     double sin_beta = 0;
+    // The share of the deposit whose occluder is a solid (1), not an open surface (0): behind
+    // a sheet every piece sees the same sheet, and the pieces would only cost.
+    double solid = 1;
 };
 
 // Gives d the confusion disc `disc` behind its occluder: its own kernel (the option's disc), or
@@ -539,7 +542,8 @@ double smoothstep(double x, double from, double to) {
 // shadow_pieces_from, 1 above shadow_pieces_full), and by how wide its disc is against the
 // initial grid's spacing there (0 under shadow_pieces_narrow spacings, 1 from twice that).
 double PencilTracer::piece_weight(const LineDeposit& d) const {
-    double w = smoothstep(d.sin_beta, tuning_.shadow_pieces_from, tuning_.shadow_pieces_full);
+    double w =
+        d.solid * smoothstep(d.sin_beta, tuning_.shadow_pieces_from, tuning_.shadow_pieces_full);
     if (!(w > 0) || !d.has_disc) return 0;
     double spacing = minor_sigma(d.pencil) * d.piece->spacing;
     double disc = minor_sigma(FootprintPair{d.disc.a, d.disc.b});
@@ -584,6 +588,9 @@ void PencilTracer::set_window(LineDeposit& d, Vec3 axis) const {
 //   where its disc is narrow: under a ball resting on the floor it rippled by +-10% and let 9%
 //   of the light into the umbra. piece_weight also weighs the pieces out there
 //   (shadow_pieces_narrow).
+// - Behind an open surface (a quad, a disc: no chord) every piece sees the same sheet, and the
+//   pieces would lay what the centre's line does. They are laid behind solids only
+//   (LineDeposit::solid), which is again a property of the occluder point.
 // - The windows face along a frame that turns smoothly with the direction: about the grid's
 //   pole, which sees little of the scene (light_pass.cpp, grid_frame). In a noise-free model
 //   (the blocked fraction along the shadow's axis, mean error) with a fixed frame, the ball at
@@ -671,6 +678,7 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
                 d.sin_beta =
                     source_.radius /
                     std::max(length(apex_on(chord, h.p).p - source_.origin), source_.radius);
+                d.solid = length_squared(chord.exit - chord.entry) > 0 ? 1 : 0;
                 set_window(d, axis);
             }
         }
@@ -745,7 +753,7 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
     for (LineDeposit& d : centre) {
         int reached = 0, occluded = 0;
         FootprintPair disc{{0, 0, 0}, {0, 0, 0}};
-        double sin_beta = 0;
+        double sin_beta = 0, solid = 0;
         for (const auto& line : lines) {
             const LineDeposit* near = nullptr;
             for (const LineDeposit& g : line)
@@ -761,6 +769,7 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
             disc = {disc.a + near->disc.a, disc.b + near->disc.b,
                     disc.perspective + near->disc.perspective, disc.tan_beta + near->disc.tan_beta};
             sin_beta += near->sin_beta;
+            solid += near->solid;
         }
         if (reached > 0) {
             d.o_share = double(occluded) / reached;
@@ -770,6 +779,7 @@ void PencilTracer::split_shadow(const CellSample& cell, Vec3 axis, const Vec3& d
                 set_disc(d, {disc.a / occluded, disc.b / occluded, disc.perspective / occluded,
                              disc.tan_beta / occluded});
                 d.sin_beta = sin_beta / occluded;
+                d.solid = solid / occluded;
                 if (piece) set_window(d, axis);
             }
         } else {
