@@ -78,8 +78,7 @@ StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
 
 FootprintPair PencilSource::disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const {
     double to_apex = length(apex - origin);
-    if (!lambertian)
-        return confusion_disc(axis, n, tau, std::min(1.0, radius / std::max(to_apex, radius)));
+    if (!lambertian) return confusion_disc(axis, n, tau, sin_half_angle(apex));
     // A patch point at offset e from the origin is seen through the apex at offset
     // -e_perp tau / to_apex on the receiver (across the axis), then laid on its plane.
     auto through = [&](Vec3 e) {
@@ -92,7 +91,7 @@ FootprintPair PencilSource::disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const
 std::array<Vec3, 2> PencilSource::cone_sigma(Vec3 p, Vec3 d) const {
     double dist = length(p - origin);
     if (!lambertian) {
-        double sin_b = std::min(1.0, radius / dist);
+        double sin_b = sin_half_angle(p);
         double sigma = 0.5 * sin_b / std::sqrt(std::max(1e-300, 1 - sin_b * sin_b));
         auto e = across(d);
         return {e[0] * sigma, e[1] * sigma};
@@ -358,8 +357,7 @@ PencilTracer::Apex PencilTracer::apex_on(const Chord& chord, Vec3 p) const {
     return a;
 }
 
-FootprintPair PencilTracer::confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const {
-    Apex apex = apex_on(chord, p);
+FootprintPair PencilTracer::confusion_at(const Apex& apex, Vec3 axis, Vec3 n) const {
     FootprintPair disc = source_.disc(apex.p, axis, n, apex.tau);
     if (!tuning_.disc_perspective) disc.perspective = disc.tan_beta = 0;
     return disc;
@@ -624,10 +622,8 @@ void PencilTracer::shadow(const CellSample& cell, Vec3 axis, const Vec3& du, con
     // shadow_pieces_from, so nearer than R / shadow_pieces_from; a line whose first hit lies
     // further off has none.
     const double reach = source_.radius / tuning_.shadow_pieces_from;
-    Vec3 s = cross(grid_.n, axis);
-    s = length_squared(s) > 1e-12 ? normalize(s) : Frame(axis).s;
-    const Vec3 t = cross(axis, s);
-    for (Vec3 out : {s, t, -s, -t}) {
+    const auto [w1, w2] = confusion_frame(axis, grid_.n);
+    for (Vec3 out : {-w1, w2, w1, -w2}) {
         ShadowPiece piece{source_.origin + out * (kPieceCentroid * source_.radius), out, spacing};
         Hit first = scene_.intersect(Ray{piece.origin, axis, reach}, kLightQuery);
         ++sink.tally.rays.shadow;
@@ -673,11 +669,10 @@ void PencilTracer::shadow_line(const Vec3& axis, const Vec3& du, const Vec3& dv,
         d.has_disc = false;
         d.piece = piece;
         if (occluded_line && options_.confusion) {
-            set_disc(d, confusion_at(chord, h.p, axis, d.n));
+            const Apex apex = apex_on(chord, h.p);
+            set_disc(d, confusion_at(apex, axis, d.n));
             if (piece) {
-                d.sin_beta =
-                    source_.radius /
-                    std::max(length(apex_on(chord, h.p).p - source_.origin), source_.radius);
+                d.sin_beta = source_.sin_half_angle(apex.p);
                 d.solid = length_squared(chord.exit - chord.entry) > 0 ? 1 : 0;
                 set_window(d, axis);
             }
@@ -814,7 +809,7 @@ double PencilTracer::disc_texels(const Hit& h, Vec3 dir, const Chord& chord) con
     double texel = texel_size_[size_t(map)];
     if (!(texel > 0) || !std::isfinite(texel)) return 0;
     Vec3 n = side == kFront ? h.ng : -h.ng;
-    FootprintPair disc = confusion_at(chord, h.p, dir, n);
+    FootprintPair disc = confusion_at(apex_on(chord, h.p), dir, n);
     return minor_sigma({disc.a * 0.5, disc.b * 0.5}) / texel;
 }
 

@@ -121,6 +121,10 @@ struct PencilSource {
     // The confusion disc on the plane with normal n of a receiver `tau` behind `apex` along
     // `axis`: the source seen through the apex (pencil.h, confusion_disc).
     struct FootprintPair disc(Vec3 apex, Vec3 axis, Vec3 n, double tau) const;
+    // A sphere's half-angle seen from p, as its sine (1 from inside it).
+    double sin_half_angle(Vec3 p) const {
+        return std::min(1.0, radius / std::max(length(p - origin), radius));
+    }
     // The same source's angular extent seen from p across direction d, as one-sigma direction
     // differentials (the confusion of caustics).
     std::array<Vec3, 2> cone_sigma(Vec3 p, Vec3 d) const;
@@ -177,15 +181,15 @@ class PencilTracer {
     struct Beam;
     struct Sink;
     struct Chord;
-    // A shadow line's confusion disc at receiver point p on the plane with normal n
-    // (ALGORITHM.md 3.6), from its apex on `chord` (the rule is argued in pencil_tracer.cpp).
-    struct FootprintPair confusion_at(const Chord& chord, Vec3 p, Vec3 axis, Vec3 n) const;
-    // That apex, and the distance tau from it to p.
+    // A shadow line's apex on `chord` for a receiver point p (ALGORITHM.md 3.6; the rule is
+    // argued in pencil_tracer.cpp), and the distance tau from it to p.
     struct Apex {
         Vec3 p;
         double tau;
     };
     Apex apex_on(const Chord& chord, Vec3 p) const;
+    // The confusion disc behind that apex on the plane with normal n.
+    struct FootprintPair confusion_at(const Apex& apex, Vec3 axis, Vec3 n) const;
     class PathHasher;
     struct BranchProbe;
 
