@@ -291,22 +291,27 @@ class RefinementField {
 // kernels are f at its centre, in its own spacing (between 1 and about 2.8 times the usual
 // footprint). Deciding before tracing means no sample's deposits ever have to be thrown away;
 // the splat list still holds each sample's whole ray tree until the sample is done.
+// Cells along a row that offer their caustic pieces one turn (CellSample::turn).
+constexpr int kTurnRun = 8;
+
 class AdaptiveSampler {
   public:
     AdaptiveSampler(const PencilTracer& tracer, const RenderSettings& options, Grid g,
                     const RefinementField* field)
         : tracer_(tracer), options_(options), grid_(g), field_(field) {}
 
-    void sample_cell(int i, int j, Tally& tally) const {
+    // `merger`, if given, takes the caustic discs it can merge (PencilTracer::CausticMerger).
+    void sample_cell(int i, int j, Tally& tally,
+                     PencilTracer::CausticMerger* merger = nullptr) const {
         std::vector<RefinementField::Event> events;
         if (field_ && field_->near(i, j)) events = field_->events_near(i, j);
-        sample(i, j, 0, events, i, j, tally);
+        sample(i, j, 0, events, i, j, tally, merger);
     }
 
   private:
     // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid).
     void sample(int64_t iu, int64_t iv, int depth, const std::vector<RefinementField::Event>& ev,
-                int i, int j, Tally& tally) const {
+                int i, int j, Tally& tally, PencilTracer::CausticMerger* merger) const {
         double scale = std::ldexp(1.0, -depth);
         // Centre and half extent in initial cells.
         double pu = (double(iu) + 0.5) * scale, pv = (double(iv) + 0.5) * scale;
@@ -318,7 +323,7 @@ class AdaptiveSampler {
                 scale > field_->f_min(ev, pu, pv, 0.5 * scale, 0.5 * scale).f * (1 + 1e-9)) {
                 if (first_sweep()) ++tally.counts.refined_cells;
                 for (int k = 0; k < 4; ++k)
-                    sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally);
+                    sample(2 * iu + (k & 1), 2 * iv + (k >> 1), depth + 1, ev, i, j, tally, merger);
                 return;
             }
             RefinementField::Width w = field_->f_min(ev, pu, pv, 0, 0);
@@ -338,9 +343,15 @@ class AdaptiveSampler {
         // One stream per cell at every depth.
         cell.stream = mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv);
         cell.split_shadow = split;
+        // With merged caustics, the cells of a run of kTurnRun along the row offer their
+        // pieces one turn, their middle cell's (CellSample::turn), refined children with them.
+        if (options_.caustic_merge) {
+            const int mid = (j / kTurnRun) * kTurnRun + kTurnRun / 2;
+            cell.turn = piece_turn(tracer_.direction((i + 0.5) / grid_.nu, (mid + 0.5) / grid_.nv));
+        }
         Rng rng(options_.seed, 0x6c69676874ULL + tracer_.source().key, cell.stream);
         SplatList list;
-        SampleOutcome out = tracer_.trace(cell, rng, list, tally);
+        SampleOutcome out = tracer_.trace(cell, rng, list, tally, merger);
         list.apply(options_.kernel);
         if (!first_sweep()) return;
         ++tally.counts.samples;
@@ -700,13 +711,15 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                     row_finished();
                     return;
                 }
+                PencilTracer::CausticMerger merger(r.tracer);
                 for (int j = 0; j < grid.nv; ++j) {
                     if (!r.feeler.sampled(int(i), j)) {
                         ++t.counts.skipped_cells;
                         continue;
                     }
-                    r.sampler.sample_cell(int(i), j, t);
+                    r.sampler.sample_cell(int(i), j, t, &merger);
                 }
+                merger.flush(t);
                 r.row_done[i] = 1;
                 row_finished();
             });

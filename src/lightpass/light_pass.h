@@ -78,6 +78,15 @@ struct LightPassTuning {
     // be wide enough to smooth the lattice itself.
     double shadow_pieces_narrow = 1;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
+    // Caustic discs merged (the option caustic_merge; pencil_tracer.cpp, CausticMerger): a
+    // deposit may join another whose disc's minor semi-axis rho is at least
+    // `merge_dominance` times its footprint's larger sigma, if it lies within
+    // `merge_spread` rho of that one's point and its disc's second moments differ from that
+    // one's by at most `merge_disc_change` of theirs (Frobenius norms).
+    double merge_dominance = 4, merge_spread = 0.125, merge_disc_change = 0.25;
+    // Caustic pieces whose disc is this many footprint sigmas across take their run's turn
+    // (pencil_tracer.cpp, shares_turn), so that they can merge.
+    double merge_share_ratio = 32;
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;
@@ -149,6 +158,8 @@ struct LightPassTuning {
       "the glass or mirrors in four pieces")                                                   \
     X(uint64_t, shadow_pieces, "shadow_pieces", "O splats of shadow lines from a piece of the " \
       "luminaire")                                                                             \
+    X(uint64_t, caustic_merged, "caustic_merged", "caustic deposits laid merged with others")  \
+    X(uint64_t, merged_discs, "merged_discs", "splats that laid merged caustic deposits")      \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

@@ -122,7 +122,8 @@ struct PencilTracer::Beam {
     uint32_t chain = 0;
     int chain_events = -1;
     bool chain_only = false, on_chain = false;
-    int depth = 0;  // refinements of the sample it came from
+    int depth = 0;     // refinements of the sample it came from
+    double turn = -1;  // CellSample::turn
     int specular = 0;
     int bounce = 0;
 };
@@ -133,6 +134,7 @@ struct PencilTracer::Sink {
     SplatList& list;
     Tally& tally;
     SampleOutcome& out;
+    PencilTracer::CausticMerger* merger = nullptr;  // takes the caustic discs it can merge
     bool converged = false;  // a caustic wavefront converged onto a diffuse surface
     // Shadow deposits take the lattice's kernel floor (Splat::lattice_floor): cells of the
     // initial grid, whose kernels refinement has not narrowed on purpose.
@@ -187,9 +189,12 @@ PencilTracer::PencilTracer(const TraceableScene& scene, MapSets& maps,
     caustic_part_ = maps.caustic_part();
     interreflection_part_ = maps.interreflection_part();
     texel_size_.assign(size_t(sides_.map_count()), INFINITY);
+    flat_map_.assign(size_t(sides_.map_count()), 0);
     for (const MapInfo& info : occluded_->info())
-        if (info.surface >= 0 && info.surface < sides_.map_count())
+        if (info.surface >= 0 && info.surface < sides_.map_count()) {
             texel_size_[size_t(info.surface)] = info.texel_size;
+            flat_map_[size_t(info.surface)] = info.kind == SurfaceKind::Polygon && info.charts == 1;
+        }
 }
 
 Tally& Tally::operator+=(const Tally& o) {
@@ -223,10 +228,11 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
     return s;
 }
 
-SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list,
-                                  Tally& tally) const {
+SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally,
+                                  CausticMerger* merger) const {
     SampleOutcome out;
     Sink sink{rng, list, tally, out};
+    sink.merger = options_.caustic_merge ? merger : nullptr;
     sink.lattice_floor = cell.depth == 0;
     Pencil pencil = make_pencil(grid_, cell.u, cell.v, cell.cu, cell.cv);
     Rgb cell_power = source_.cell_power(pencil.axis, cell.cu, cell.cv);
@@ -264,6 +270,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
         beam.power = beam.cell_power = cell_power;
         beam.kernel = kernel;
         beam.depth = cell.depth;
+        beam.turn = cell.turn;
         beam.pencil.dd = {pencil.du, pencil.dv};
         beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
         if (options_.confusion) {
@@ -938,11 +945,17 @@ constexpr double kPieceMinAngle = 0.005;
 // lobes around a caustic (ring RMS up to 1.8% about a ball lens's axis), the same in every
 // disc. Turned at random, it averages out over the discs that overlap. The angle comes from
 // the direction's bits, not the sample's stream, so it is the same at any thread count.
-using PieceWindows = std::array<std::array<double, 2>, 4>;
-PieceWindows piece_windows(Vec3 d) {
+double piece_turn(Vec3 d) {
     uint64_t h = 0x2545f4914f6cdd1dULL;
     for (double c : {d.x, d.y, d.z}) h = mix64(h ^ std::bit_cast<uint64_t>(c));
-    double turn = 0.5 * kPi * double(h >> 11) * 0x1.0p-53;
+    return double(h >> 11) * 0x1.0p-53;
+}
+
+using PieceWindows = std::array<std::array<double, 2>, 4>;
+// With the caustic discs merged (CausticMerger), the samples of a refined cell take the turn
+// of its centre's direction instead (CellSample::turn): their pieces face alike and can merge.
+PieceWindows piece_windows(Vec3 d, double quarters) {
+    double turn = 0.5 * kPi * (quarters >= 0 ? quarters : piece_turn(d));
     double c = std::cos(turn), s = std::sin(turn);
     return {{{c, s}, {-s, c}, {-c, -s}, {s, -c}}};
 }
@@ -951,16 +964,18 @@ struct PencilTracer::Landing {
     int surface = -1;
     Vec3 p, n;
     RayDifferentials conf;
-    uint32_t chain = 0;  // Beam::chain
+    RayDifferentials pencil;  // with a pencil to carry (land's `pencil`)
+    uint32_t chain = 0;       // Beam::chain
     int events = 0;
 };
 
 PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDifferentials* conf,
-                                         Tally& tally) const {
+                                         Tally& tally, const RayDifferentials* pencil) const {
     Landing out;
     Hit hit = first;
     Vec3 d = dir;
     RayDifferentials c = conf ? *conf : RayDifferentials{};
+    RayDifferentials pen = pencil ? *pencil : RayDifferentials{};
     for (int k = 0; k < kMaxSpecularEvents && hit.hit_surface(); ++k) {
         const Material& m = scene_.material_of(hit.surface);
         if (m.type == MaterialType::Diffuse) {
@@ -968,6 +983,7 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
             out.p = hit.p;
             out.n = hit.ng;
             out.conf = c;
+            out.pencil = pen;
             out.events = k;
             return out;
         }
@@ -975,10 +991,12 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
         d = turn.d;
         if (turn.refracts) out.chain |= 1u << k;
         if (conf) c = turn.carry(c, scene_.surface(hit.surface));
+        if (pencil) pen = turn.carry(pen, scene_.surface(hit.surface));
         // As advance() casts them: a luminaire met on the way absorbs the line.
         hit = scene_.intersect(scene_.spawn_ray(hit, d));
         ++tally.rays.caustic;
         if (conf && hit.hit_surface()) c = transfer(c, d, hit.t, hit.ng);
+        if (pencil && hit.hit_surface()) pen = transfer(pen, d, hit.t, hit.ng);
     }
     return out;
 }
@@ -986,7 +1004,21 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
 void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const {
     const Vec3 d = beam.ray.direction;
     const std::array<Vec3, 2> e = beam.confusion.dd;  // one sigma: half the disc's radius
-    const PieceWindows windows = piece_windows(d);
+    // A luminaire under kPieceMinAngle (radians) across, seen from the hit, is mapped by any
+    // chain nearly linearly, and the pieces are not looked for.
+    if (2 * std::sqrt(std::max(length_squared(e[0]), length_squared(e[1]))) < kPieceMinAngle) {
+        scatter_specular(beam, hit, sink);
+        return;
+    }
+    // The centre's landing, with the disc's and the pencil's differentials carried there.
+    RayDifferentials cone;
+    cone.dd = beam.confusion.dd;
+    Landing centre = land(hit, d, &cone, sink.tally, &beam.pencil);
+    if (centre.surface < 0) {
+        scatter_specular(beam, hit, sink);
+        return;
+    }
+    const PieceWindows windows = piece_windows(d, shares_turn(beam, centre) ? beam.turn : -1);
     std::array<Vec3, 4> dirs;
     std::array<double, 4> weight{}, length_of{};
     double total = 0;
@@ -1000,8 +1032,7 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
         weight[k] = c > 0 ? c : 0.0;
         total += weight[k];
     }
-    Landing centre;
-    if (!(total > 0) || !bent(beam, hit, windows, dirs, centre, sink.tally)) {
+    if (!(total > 0) || !bent(hit, windows, dirs, centre, sink.tally)) {
         scatter_specular(beam, hit, sink);
         return;
     }
@@ -1034,17 +1065,32 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
     }
 }
 
-bool PencilTracer::bent(const Beam& beam, const Hit& hit, const PieceWindows& windows,
-                        const std::array<Vec3, 4>& dirs, Landing& centre, Tally& tally) const {
-    // A luminaire under kPieceMinAngle (radians) across, seen from the hit, is mapped by any
-    // chain nearly linearly, and the pieces are not looked for.
-    const std::array<Vec3, 2>& e = beam.confusion.dd;
-    if (2 * std::sqrt(std::max(length_squared(e[0]), length_squared(e[1]))) < kPieceMinAngle)
-        return false;
-    RayDifferentials cone;
-    cone.dd = beam.confusion.dd;
-    centre = land(hit, beam.ray.direction, &cone, tally);
-    if (centre.surface < 0) return false;
+// Whether a pencil's pieces take the turn its run of cells shares (CellSample::turn): where the
+// centre's disc on the receiver is at least merge_share_ratio of its pencil's footprint sigmas
+// across. There a receiver point lies under the discs of many runs, whose turns differ, and
+// the lobes of the pieces' errors still average out; the pieces of the run then face alike,
+// and can merge (CausticMerger). Below it every pencil keeps its own turn: on the wide
+// luminaire's ball lens (tests/caustic_profile_test.cpp), whose discs are mostly under 8
+// footprint sigmas, runs of 8 cells sharing one turn everywhere raised the ring RMS from
+// 0.0198-0.0201 to 0.0224-0.0248 over three draws of the turns.
+bool PencilTracer::shares_turn(const Beam& beam, const Landing& centre) const {
+    if (!(beam.turn >= 0) || !options_.caustic_merge) return false;
+    const Vec3 n = normalize(centre.n);
+    auto across = [&](Vec3 v) { return v - n * dot(v, n); };
+    double rho =
+        2 * minor_sigma(FootprintPair{across(centre.conf.dp[0]), across(centre.conf.dp[1])});
+    // The footprint's larger sigma: the larger eigenvalue of a a^T + b b^T, that of the Gram
+    // matrix of a and b.
+    Vec3 a = across(centre.pencil.dp[0]), b = across(centre.pencil.dp[1]);
+    double aa = dot(a, a), ab = dot(a, b), bb = dot(b, b);
+    double sigma = beam.kernel *
+                   std::sqrt(0.5 * (aa + bb) + std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab));
+    return rho >= tuning_.merge_share_ratio * sigma;
+}
+
+bool PencilTracer::bent(const Hit& hit, const PieceWindows& windows,
+                        const std::array<Vec3, 4>& dirs, const Landing& centre,
+                        Tally& tally) const {
     const Vec3 n = normalize(centre.n);
     auto across = [&](Vec3 v) { return v - n * dot(v, n); };
     Vec3 a = across(centre.conf.dp[0]), b = across(centre.conf.dp[1]);
@@ -1146,21 +1192,27 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     if (!has_disc) spread = fp;
     const FootprintPair* disc_or_none = has_disc ? &disc : nullptr;
     if (map >= 0) {
-        Walls walls = walls_near(hit, map, nn, kernel_reach(fp, disc_or_none), sink.tally);
-        add(*indirect_, map, hit, beam.power, fp, sink.list, walls, disc_or_none,
-            beam.from_diffuse);
+        const bool merged = has_disc && !beam.from_diffuse && sink.merger &&
+                            sink.merger->offer(map, hit, nn, beam.power, fp, disc, sink.tally);
+        if (!merged) {
+            Walls walls = walls_near(hit, map, nn, kernel_reach(fp, disc_or_none), sink.tally);
+            add(*indirect_, map, hit, beam.power, fp, sink.list, walls, disc_or_none,
+                beam.from_diffuse);
+            // The copy --maps-out shows alone (not read by the eye pass).
+            if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
+                add(*part, map, hit, beam.power, fp, sink.list, walls, disc_or_none,
+                    beam.from_diffuse);
+        }
         LightPassCounts& c = sink.tally.counts;
         if (beam.from_diffuse) {
             ++c.diffuse_splats;
             c.diffuse_power += beam.power;
         } else {
             ++c.caustic_splats;
+            if (merged) ++c.caustic_merged;
             c.caustic_power += beam.power;
             sink.out.caustic = true;
         }
-        // The copy --maps-out shows alone (not read by the eye pass).
-        if (IlluminationMaps* part = beam.from_diffuse ? interreflection_part_ : caustic_part_)
-            add(*part, map, hit, beam.power, fp, sink.list, walls, disc_or_none, beam.from_diffuse);
     }
     if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;
@@ -1180,6 +1232,171 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
         }
         shoot_diffuse(hit, nn, spread, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
+}
+
+// Caustic discs merged (the option caustic_merge). Under a wide luminaire a pencil's caustic
+// deposit is the luminaire's image, a disc of semi-axes rho, convolved with the pencil's own
+// footprint, whose sigma is about the pencils' spacing. Where rho is tens of spacings, every
+// pencil writes the whole disc's texels while its neighbours write nearly the same disc a
+// spacing away. In plate5-crystal, a luminaire inside a glass icosahedron whose facets throw
+// discs a fifth of the room across, such discs made 83% of the light pass's 3.2e9 texel writes
+// at 2^16 light rays, and the light pass took 47 s on two threads.
+//
+// The sum of n deposits with weights w_i at points p_i, footprint covariances S_i and one disc
+// D is D convolved with the sum of the w_i Gaussians G(S_i) about the p_i. One deposit at the
+// weighted mean p, with covariance sum_i w_i (S_i + (p_i - p)(p_i - p)^T) / sum_i w_i, has the
+// same power, mean and second moments. The two differ from the fourth moments on, by terms of
+// order (spread / rho)^2 that lie at the disc's rim, which the footprints blur anyway. So
+// deposits are merged where:
+// - the disc dominates: rho is at least merge_dominance (4) footprint sigmas, so the deposit
+//   has the disc's shape;
+// - they lie within merge_spread (1/8) rho of the group's first deposit;
+// - their discs are alike: second moments within merge_disc_change (10%) of the first's, so
+//   the merged disc (their mean second moments) is each of theirs to a few percent;
+// - they are on one flat chart (a quad or a polygon, where the mean point lies on the surface);
+// - they are whole discs without perspective (a piece's window turns from pencil to pencil).
+// Power is kept exactly, and walls are looked for once per merged deposit, at its point.
+//
+// The merger keeps up to kOpenGroups groups open, oldest first. A deposit joins the first that
+// accepts it, or else opens one, laying the oldest if all are taken. A row's deposits arrive in
+// the order of its cells and of each cell's quadtree, so a group holds neighbouring pencils.
+// What merging costs in accuracy does not shrink with more light rays (it is set by rho, not
+// by the spacing); the note in docs/options.md gives what it was measured at.
+namespace {
+
+constexpr size_t kOpenGroups = 8;
+
+// The second moments (xx, xy, yy) in the frame (s, t) of the pair of vectors a, b: a a^T + b b^T.
+struct Moments {
+    double xx = 0, xy = 0, yy = 0;
+    Moments(Vec3 a, Vec3 b, Vec3 s, Vec3 t) {
+        double a1 = dot(a, s), a2 = dot(a, t), b1 = dot(b, s), b2 = dot(b, t);
+        xx = a1 * a1 + b1 * b1;
+        xy = a1 * a2 + b1 * b2;
+        yy = a2 * a2 + b2 * b2;
+    }
+    // The eigenvalues' mean and half their difference.
+    double mean() const { return 0.5 * (xx + yy); }
+    double half_gap() const { return std::sqrt(0.25 * (xx - yy) * (xx - yy) + xy * xy); }
+};
+
+// Two orthogonal vectors along the principal axes of the symmetric matrix (xx, xy, yy) in the
+// frame (s, t), of lengths the square roots of its eigenvalues.
+FootprintPair principal_vectors(double xx, double xy, double yy, Vec3 s, Vec3 t) {
+    double mean = 0.5 * (xx + yy), diff = 0.5 * (xx - yy);
+    double r = std::sqrt(diff * diff + xy * xy);
+    double l1 = std::max(0.0, mean + r), l2 = std::max(0.0, mean - r);
+    double angle = 0.5 * std::atan2(2 * xy, xx - yy);
+    double c = std::cos(angle), sn = std::sin(angle);
+    return {(s * c + t * sn) * std::sqrt(l1), (t * c - s * sn) * std::sqrt(l2)};
+}
+
+}  // namespace
+
+bool PencilTracer::CausticMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
+                                        const FootprintPair& fp, const FootprintPair& disc,
+                                        Tally& tally) {
+    const PencilTracer& tr = tracer_;
+    if (size_t(map) >= tr.flat_map_.size() || !tr.flat_map_[size_t(map)]) return false;
+    if (disc.perspective != 0 || disc.tan_beta != 0) return false;
+    const bool piece = disc.window_x != 0 || disc.window_y != 0;
+    const double w = power.x + power.y + power.z;
+    if (!(w > 0)) return false;
+    const LightPassTuning& tuning = tr.tuning_;
+    auto join = [&](Group& g, double x, double y) {
+        Moments f(fp.a, fp.b, g.s, g.t), d(disc.a, disc.b, g.s, g.t);
+        g.w += w;
+        g.x += w * x;
+        g.y += w * y;
+        g.xx += w * (x * x + f.xx);
+        g.xy += w * (x * y + f.xy);
+        g.yy += w * (y * y + f.yy);
+        g.dxx += w * d.xx;
+        g.dxy += w * d.xy;
+        g.dyy += w * d.yy;
+        g.sa += disc.a * w;
+        g.sb += disc.b * w;
+        g.power += power;
+        ++g.count;
+    };
+    for (Group& g : open_) {
+        if (g.map != map || g.piece != piece) continue;
+        if (piece && (g.window_x != disc.window_x || g.window_y != disc.window_y)) continue;
+        Vec3 off = hit.p - g.hit.p;
+        double x = dot(off, g.s), y = dot(off, g.t);
+        if (x * x + y * y > g.limit2) continue;
+        Moments d(disc.a, disc.b, g.s, g.t);
+        double change = piece ? length_squared(disc.a - g.ea) + length_squared(disc.b - g.eb)
+                              : (d.xx - g.axx) * (d.xx - g.axx) +
+                                    2 * (d.xy - g.axy) * (d.xy - g.axy) +
+                                    (d.yy - g.ayy) * (d.yy - g.ayy);
+        if (change > g.tolerance2) continue;
+        // Joining takes the footprint's test too, in the group's frame.
+        Moments f(fp.a, fp.b, g.s, g.t);
+        double rho2 = d.mean() - d.half_gap(), sigma2 = f.mean() + f.half_gap();
+        if (!(rho2 >= tuning.merge_dominance * tuning.merge_dominance * sigma2)) continue;
+        join(g, x, y);
+        return true;
+    }
+    Frame frame(n);
+    Moments d(disc.a, disc.b, frame.s, frame.t), f(fp.a, fp.b, frame.s, frame.t);
+    double rho2 = d.mean() - d.half_gap(), sigma2 = f.mean() + f.half_gap();
+    if (!(rho2 > 0) || !(rho2 >= tuning.merge_dominance * tuning.merge_dominance * sigma2))
+        return false;
+    if (open_.size() == kOpenGroups) {
+        lay(open_.front(), tally);
+        open_.erase(open_.begin());
+    }
+    Group g;
+    g.map = map;
+    g.hit = hit;
+    g.n = n;
+    g.s = frame.s;
+    g.t = frame.t;
+    g.limit2 = tuning.merge_spread * tuning.merge_spread * rho2;
+    g.axx = d.xx;
+    g.axy = d.xy;
+    g.ayy = d.yy;
+    g.piece = piece;
+    g.window_x = disc.window_x;
+    g.window_y = disc.window_y;
+    g.ea = disc.a;
+    g.eb = disc.b;
+    // For pieces the vectors' change against their size, for whole discs the second moments'.
+    g.tolerance2 = tuning.merge_disc_change * tuning.merge_disc_change *
+                   (piece ? length_squared(disc.a) + length_squared(disc.b)
+                          : d.xx * d.xx + 2 * d.xy * d.xy + d.yy * d.yy);
+    join(g, 0, 0);
+    open_.push_back(g);
+    return true;
+}
+
+void PencilTracer::CausticMerger::lay(const Group& g, Tally& tally) const {
+    const PencilTracer& tr = tracer_;
+    const double mx = g.x / g.w, my = g.y / g.w;
+    FootprintPair fp = principal_vectors(g.xx / g.w - mx * mx, g.xy / g.w - mx * my,
+                                         g.yy / g.w - my * my, g.s, g.t);
+    FootprintPair disc;
+    if (g.piece) {
+        disc.a = g.sa / g.w;
+        disc.b = g.sb / g.w;
+        disc.window_x = g.window_x;
+        disc.window_y = g.window_y;
+    } else {
+        disc = principal_vectors(g.dxx / g.w, g.dxy / g.w, g.dyy / g.w, g.s, g.t);
+    }
+    Hit h = g.hit;
+    h.p = g.hit.p + g.s * mx + g.t * my;
+    Walls walls = tr.walls_near(h, g.map, g.n, kernel_reach(fp, &disc), tally);
+    Splat s = tr.make_splat(g.map, h, g.power, fp, walls, &disc);
+    tr.indirect_->splat(s, tr.options_.kernel);
+    if (tr.caustic_part_) tr.caustic_part_->splat(s, tr.options_.kernel);
+    ++tally.counts.merged_discs;
+}
+
+void PencilTracer::CausticMerger::flush(Tally& tally) {
+    for (const Group& g : open_) lay(g, tally);
+    open_.clear();
 }
 
 // Interreflection: a cosine-distributed ray carrying the reflected power. Its kernel

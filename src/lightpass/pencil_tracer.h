@@ -57,7 +57,15 @@ struct CellSample {
     // cell's random numbers.
     bool split_shadow = false;
     uint64_t stream = 0;
+    // The turn its run of cells along the row shares for their caustic pieces' windows, in
+    // quarter turns (pencil_tracer.cpp, shares_turn): pieces that face alike can be merged
+    // (CausticMerger). Negative: every pencil's own, drawn from its direction.
+    double turn = -1;
 };
+
+// The turn of the caustic pieces' windows of a pencil along d, in quarter turns: drawn from
+// the direction's bits (pencil_tracer.cpp, piece_windows).
+double piece_turn(Vec3 d);
 
 // The surfaces an exact ray from the luminaire's centre meets (its shadow line, then the
 // strongest branch of any specular chain), summed up for comparing neighbours: an edge event
@@ -161,8 +169,48 @@ class PencilTracer {
     // The same for a corner of the grid (shared by four cells), without differentials.
     PathSummary probe_corner(Vec3 dir, Tally& tally) const;
 
-    // Traces one cell; its deposits go to `list`, its rays and counts to `tally`.
-    SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally) const;
+    // Caustic discs of neighbouring pencils laid as one (the option caustic_merge; argued in
+    // pencil_tracer.cpp above CausticMerger::offer). One merger serves one row of the grid,
+    // whose samples are traced in order on one thread, so what it merges does not depend on
+    // the threads. flush() lays what it still holds; call it before the row's tally is read.
+    class CausticMerger {
+      public:
+        explicit CausticMerger(const PencilTracer& tracer) : tracer_(tracer) {}
+        // Takes a caustic deposit (its power, 1-sigma footprint fp and confusion disc, at hit
+        // on map `map` whose side faces n) if it may join others; false: lay it as usual.
+        bool offer(int map, const Hit& hit, Vec3 n, Rgb power, const FootprintPair& fp,
+                   const FootprintPair& disc, Tally& tally);
+        void flush(Tally& tally);
+
+      private:
+        struct Group {
+            int map = -1;
+            Hit hit;  // the first deposit's, where the merged one is laid from
+            Vec3 n, s, t;
+            double limit2 = 0;                 // how far from the first a deposit may join, squared
+            double axx = 0, axy = 0, ayy = 0;  // the first disc's second moments
+            double tolerance2 = 0;             // how far another disc's may differ, squared
+            // Weighted sums: weight, offset from the first point, offset's and footprint's
+            // second moments, and discs' second moments (all in the frame s, t).
+            double w = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, dxx = 0, dxy = 0, dyy = 0;
+            Rgb power{0.0};
+            int count = 0;
+            // A group of pieces: their window (the same for all), the first piece's disc
+            // vectors, and the weighted sums of theirs (a window is set in the disc's own
+            // coordinates, so pieces merge by their vectors, not their second moments).
+            bool piece = false;
+            double window_x = 0, window_y = 0;
+            Vec3 ea, eb, sa, sb;
+        };
+        void lay(const Group& g, Tally& tally) const;
+        const PencilTracer& tracer_;
+        std::vector<Group> open_;  // oldest first
+    };
+
+    // Traces one cell; its deposits go to `list` (and, with a merger, the caustic discs it
+    // takes), its rays and counts to `tally`.
+    SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally,
+                        CausticMerger* merger = nullptr) const;
 
     const PencilSource& source() const { return source_; }
     // Where deposits found walls is marked there; null: walls are not looked for.
@@ -222,10 +270,11 @@ class PencilTracer {
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
     void scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const;
     struct Landing;
-    Landing land(const Hit& first, Vec3 dir, const struct RayDifferentials* conf,
-                 Tally& tally) const;
-    bool bent(const Beam& beam, const Hit& hit, const std::array<std::array<double, 2>, 4>& windows,
-              const std::array<Vec3, 4>& dirs, Landing& centre, Tally& tally) const;
+    Landing land(const Hit& first, Vec3 dir, const struct RayDifferentials* conf, Tally& tally,
+                 const struct RayDifferentials* pencil = nullptr) const;
+    bool shares_turn(const Beam& beam, const Landing& centre) const;
+    bool bent(const Hit& hit, const std::array<std::array<double, 2>, 4>& windows,
+              const std::array<Vec3, 4>& dirs, const Landing& centre, Tally& tally) const;
     void advance(Beam& beam, Sink& sink) const;
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
@@ -268,6 +317,7 @@ class PencilTracer {
     double diffuse_rays_;
     double shoot_probability_;         // of a first diffuse hit shooting an interreflection ray
     std::vector<double> texel_size_;   // per map
+    std::vector<uint8_t> flat_map_;    // per map: one flat chart (a quad's or a polygon's)
     WallTiles* wall_tiles_ = nullptr;  // null: no walls looked for (--no-clip-walls)
     Sweep sweep_ = Sweep::All;
     MapTiles* reach_ = nullptr;
