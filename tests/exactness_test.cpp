@@ -126,6 +126,34 @@ INSTANTIATE_TEST_SUITE_P(
         return std::string(name);
     });
 
+// Wide O discs merge (PencilTracer::DiscMerger): neighbouring shadow lines' O deposits whose
+// discs are much wider than their footprints are laid as one, and the penumbra is the same.
+// Measured at 2^18 light rays (L1 merged / apart; O deposits merged -> splats):
+//   h 0.5, R/d 0.3: 0.0064 / 0.0065; 9,366 -> 4,125
+//   h 1.0, R/d 0.3: 0.0051 / 0.0051; 14,985 -> 4,071
+//   h 1.0, R/d 0.1: 0.0053 / 0.0053; 18,150 -> 10,081
+TEST(Exactness, WideDiscsMergeWithoutChangingThePenumbra) {
+    for (SphereCase c : {SphereCase{0.5, 0.3, 0, 0}, SphereCase{1.0, 0.3, 0, 0},
+                         SphereCase{1.0, 0.1, 0, 0}}) {
+        Scene s = sphere_case(c);
+        RenderSettings apart = direct_only();
+        apart.disc_merge = false;
+        TwoPass on = two_pass(s), off = two_pass(s, apart);
+        ShadowErrors e_on = sphere_errors(on, s, c), e_off = sphere_errors(off, s, c);
+        const LightPassCounts& n = on.light.counts;
+        std::printf(
+            "sphere h %.1f R/d %.2f: L1 %.4f merged, %.4f apart; %llu O deposits merged into "
+            "%llu\n",
+            c.height, c.ratio, e_on.l1, e_off.l1, (unsigned long long)n.shadow_merged,
+            (unsigned long long)n.merged_shadow_discs);
+        EXPECT_EQ(off.light.counts.shadow_merged, 0u);
+        EXPECT_GT(n.shadow_merged, 1000u);
+        EXPECT_LT(4 * n.merged_shadow_discs, 3 * n.shadow_merged);  // a quarter fewer at least
+        EXPECT_NEAR(e_on.l1, e_off.l1, 0.0005);
+        EXPECT_LT(e_on.umbra, e_off.umbra + 0.0005);
+    }
+}
+
 // A wide luminaire's shadow lines go in pieces (PencilTracer::ShadowPiece), and that is what
 // brings the ball close to the floor under R/d 0.3 to the goal: 0.65% L1 against 1.67% from
 // the centre's lines alone. Under R/d 0.02 the luminaire is too narrow for them (sin(beta)

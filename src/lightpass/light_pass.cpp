@@ -300,9 +300,8 @@ class AdaptiveSampler {
                     const RefinementField* field)
         : tracer_(tracer), options_(options), grid_(g), field_(field) {}
 
-    // `merger`, if given, takes the caustic discs it can merge (PencilTracer::CausticMerger).
-    void sample_cell(int i, int j, Tally& tally,
-                     PencilTracer::CausticMerger* merger = nullptr) const {
+    // `merger`, if given, takes the caustic discs it can merge (PencilTracer::DiscMerger).
+    void sample_cell(int i, int j, Tally& tally, PencilTracer::DiscMerger* merger = nullptr) const {
         std::vector<RefinementField::Event> events;
         if (field_ && field_->near(i, j)) events = field_->events_near(i, j);
         sample(i, j, 0, events, i, j, tally, merger);
@@ -311,7 +310,7 @@ class AdaptiveSampler {
   private:
     // Cell (iu, iv) of the grid refined `depth` times (2^depth finer than the initial grid).
     void sample(int64_t iu, int64_t iv, int depth, const std::vector<RefinementField::Event>& ev,
-                int i, int j, Tally& tally, PencilTracer::CausticMerger* merger) const {
+                int i, int j, Tally& tally, PencilTracer::DiscMerger* merger) const {
         double scale = std::ldexp(1.0, -depth);
         // Centre and half extent in initial cells.
         double pu = (double(iu) + 0.5) * scale, pv = (double(iv) + 0.5) * scale;
@@ -345,7 +344,7 @@ class AdaptiveSampler {
         cell.split_shadow = split;
         // With merged caustics, the cells of a run of kTurnRun along the row offer their
         // pieces one turn, their middle cell's (CellSample::turn), refined children with them.
-        if (options_.caustic_merge) {
+        if (options_.disc_merge) {
             const int mid = (j / kTurnRun) * kTurnRun + kTurnRun / 2;
             cell.turn = piece_turn(tracer_.direction((i + 0.5) / grid_.nu, (mid + 0.5) / grid_.nv));
         }
@@ -711,7 +710,7 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                     row_finished();
                     return;
                 }
-                PencilTracer::CausticMerger merger(r.tracer);
+                PencilTracer::DiscMerger merger(r.tracer);
                 for (int j = 0; j < grid.nv; ++j) {
                     if (!r.feeler.sampled(int(i), j)) {
                         ++t.counts.skipped_cells;

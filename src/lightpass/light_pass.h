@@ -78,7 +78,7 @@ struct LightPassTuning {
     // be wide enough to smooth the lattice itself.
     double shadow_pieces_narrow = 1;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
-    // Caustic discs merged (the option caustic_merge; pencil_tracer.cpp, CausticMerger): a
+    // Wide discs merged (the option disc_merge; pencil_tracer.cpp, DiscMerger): a
     // deposit may join another whose disc's minor semi-axis rho is at least
     // `merge_dominance` times its footprint's larger sigma, if it lies within
     // `merge_spread` rho of that one's point and its disc's second moments differ from that
@@ -87,6 +87,10 @@ struct LightPassTuning {
     // Caustic pieces whose disc is this many footprint sigmas across take their run's turn
     // (pencil_tracer.cpp, shares_turn), so that they can merge.
     double merge_share_ratio = 32;
+    bool merge_shadows = true;  // shadow lines' O discs merge too (the ratio form)
+    // Pieces merge where their windows (unit vectors in their discs' coordinates) lie within
+    // this of the group's first: a shadow piece's window turns smoothly from line to line.
+    double merge_window_change = 0.05;
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;
@@ -160,6 +164,9 @@ struct LightPassTuning {
       "luminaire")                                                                             \
     X(uint64_t, caustic_merged, "caustic_merged", "caustic deposits laid merged with others")  \
     X(uint64_t, merged_discs, "merged_discs", "splats that laid merged caustic deposits")      \
+    X(uint64_t, shadow_merged, "shadow_merged", "O deposits of shadow lines laid merged")      \
+    X(uint64_t, merged_shadow_discs, "merged_shadow_discs", "splats that laid merged O "      \
+      "deposits")                                                                              \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

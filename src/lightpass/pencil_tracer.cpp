@@ -134,7 +134,7 @@ struct PencilTracer::Sink {
     SplatList& list;
     Tally& tally;
     SampleOutcome& out;
-    PencilTracer::CausticMerger* merger = nullptr;  // takes the caustic discs it can merge
+    PencilTracer::DiscMerger* merger = nullptr;  // takes the caustic discs it can merge
     bool converged = false;  // a caustic wavefront converged onto a diffuse surface
     // Shadow deposits take the lattice's kernel floor (Splat::lattice_floor): cells of the
     // initial grid, whose kernels refinement has not narrowed on purpose.
@@ -229,10 +229,10 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
 }
 
 SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally,
-                                  CausticMerger* merger) const {
+                                  DiscMerger* merger) const {
     SampleOutcome out;
     Sink sink{rng, list, tally, out};
-    sink.merger = options_.caustic_merge ? merger : nullptr;
+    sink.merger = options_.disc_merge ? merger : nullptr;
     sink.lattice_floor = cell.depth == 0;
     Pencil pencil = make_pencil(grid_, cell.u, cell.v, cell.cu, cell.cv);
     Rgb cell_power = source_.cell_power(pencil.axis, cell.cu, cell.cv);
@@ -515,16 +515,28 @@ void PencilTracer::make_deposits(const LineDeposit& d, Sink& sink) const {
     // Where the pieces take all of O (or none), the centre's O (the piece's) is not laid.
     const bool to_o = d.to_o && share > 0;
     if (!to_o && !d.to_u) return;
+    Rgb p = d.power * share;
+    if (options_.shadow_form == ShadowForm::Negative) p = -p;
+    // O's disc may merge with its neighbours' (DiscMerger), which look for walls where the
+    // merged deposit lies.
+    const bool merged = to_o && tuning_.merge_shadows && d.has_disc && sink.merger &&
+                        options_.shadow_form != ShadowForm::Negative &&
+                        sink.merger->offer(d.map, d.hit, d.n, p, d.fp, d.disc, sink.tally, true);
     // O and U share the walls (found for the wider of their kernels), so O / U stays
-    // exact up to a wall's foot.
-    Walls walls = walls_near(d.hit, d.map, d.n, kernel_reach(d.fp, d.has_disc ? &d.disc : nullptr),
-                             sink.tally);
+    // exact up to a wall's foot. U's are the same whether O merged or not: the Unoccluded
+    // sweep, which merges nothing, must lay the same U.
+    Walls walls = Walls{};
+    if (!merged || d.to_u)
+        walls = walls_near(d.hit, d.map, d.n, kernel_reach(d.fp, d.has_disc ? &d.disc : nullptr),
+                           sink.tally);
     if (to_o) {
-        Rgb p = d.power * share;
-        if (options_.shadow_form == ShadowForm::Negative) p = -p;
-        Splat s = make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr);
-        s.lattice_floor = sink.lattice_floor;
-        sink.list.add(*occluded_, s, sweep_ == Sweep::Occluded ? reach_ : nullptr);
+        if (merged) {
+            ++sink.tally.counts.shadow_merged;
+        } else {
+            Splat s = make_splat(d.map, d.hit, p, d.fp, walls, d.has_disc ? &d.disc : nullptr);
+            s.lattice_floor = sink.lattice_floor;
+            sink.list.add(*occluded_, s, sweep_ == Sweep::Occluded ? reach_ : nullptr);
+        }
         ++sink.tally.counts.shadow_splats;
         if (d.piece && !d.piece->is_centre()) ++sink.tally.counts.shadow_pieces;
     }
@@ -952,7 +964,7 @@ double piece_turn(Vec3 d) {
 }
 
 using PieceWindows = std::array<std::array<double, 2>, 4>;
-// With the caustic discs merged (CausticMerger), the samples of a refined cell take the turn
+// With the caustic discs merged (DiscMerger), the samples of a refined cell take the turn
 // of its centre's direction instead (CellSample::turn): their pieces face alike and can merge.
 PieceWindows piece_windows(Vec3 d, double quarters) {
     double turn = 0.5 * kPi * (quarters >= 0 ? quarters : piece_turn(d));
@@ -1069,12 +1081,12 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
 // centre's disc on the receiver is at least merge_share_ratio of its pencil's footprint sigmas
 // across. There a receiver point lies under the discs of many runs, whose turns differ, and
 // the lobes of the pieces' errors still average out; the pieces of the run then face alike,
-// and can merge (CausticMerger). Below it every pencil keeps its own turn: on the wide
+// and can merge (DiscMerger). Below it every pencil keeps its own turn: on the wide
 // luminaire's ball lens (tests/caustic_profile_test.cpp), whose discs are mostly under 8
 // footprint sigmas, runs of 8 cells sharing one turn everywhere raised the ring RMS from
 // 0.0198-0.0201 to 0.0224-0.0248 over three draws of the turns.
 bool PencilTracer::shares_turn(const Beam& beam, const Landing& centre) const {
-    if (!(beam.turn >= 0) || !options_.caustic_merge) return false;
+    if (!(beam.turn >= 0) || !options_.disc_merge) return false;
     const Vec3 n = normalize(centre.n);
     auto across = [&](Vec3 v) { return v - n * dot(v, n); };
     double rho =
@@ -1234,13 +1246,13 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     }
 }
 
-// Caustic discs merged (the option caustic_merge). Under a wide luminaire a pencil's caustic
-// deposit is the luminaire's image, a disc of semi-axes rho, convolved with the pencil's own
-// footprint, whose sigma is about the pencils' spacing. Where rho is tens of spacings, every
-// pencil writes the whole disc's texels while its neighbours write nearly the same disc a
-// spacing away. In plate5-crystal, a luminaire inside a glass icosahedron whose facets throw
-// discs a fifth of the room across, such discs made 83% of the light pass's 3.2e9 texel writes
-// at 2^16 light rays, and the light pass took 47 s on two threads.
+// Wide discs merged (the option disc_merge). Under a wide luminaire a pencil's caustic deposit
+// is the luminaire's image, a disc of semi-axes rho, convolved with the pencil's own
+// footprint, whose sigma is about the pencils' spacing; a shadow line's O is the same disc
+// behind its apex. Where rho is tens of spacings, every pencil writes the whole disc's texels
+// while its neighbours write nearly the same disc a spacing away. In plate5-crystal, a
+// luminaire inside a glass icosahedron whose facets throw discs a fifth of the room across,
+// caustic discs made 83% of the light pass's 3.2e9 texel writes at 2^16 light rays.
 //
 // The sum of n deposits with weights w_i at points p_i, footprint covariances S_i and one disc
 // D is D convolved with the sum of the w_i Gaussians G(S_i) about the p_i. One deposit at the
@@ -1251,17 +1263,23 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
 // - the disc dominates: rho is at least merge_dominance (4) footprint sigmas, so the deposit
 //   has the disc's shape;
 // - they lie within merge_spread (1/8) rho of the group's first deposit;
-// - their discs are alike: second moments within merge_disc_change (10%) of the first's, so
-//   the merged disc (their mean second moments) is each of theirs to a few percent;
+// - their discs are alike: second moments within merge_disc_change (25%) of the first's, about
+//   12% in radius, so the merged disc (their mean second moments) is each of theirs to about
+//   as much as the spread;
 // - they are on one flat chart (a quad or a polygon, where the mean point lies on the surface);
-// - they are whole discs without perspective (a piece's window turns from pencil to pencil).
-// Power is kept exactly, and walls are looked for once per merged deposit, at its point.
+// - they have no perspective, and pieces (caustic or shadow) merge only with pieces whose
+//   windows face within merge_window_change of theirs, by their disc vectors (a window is set
+//   in its disc's own coordinates).
+// Caustics and O merge apart (DiscMerger::Group::shadow), O only in the ratio form: U stays
+// every line's own, and O / U still cancels U's lattice where O is that wide, since O there is
+// smooth on its own. Power is kept exactly, and walls are looked for once per merged deposit,
+// at its point.
 //
 // The merger keeps up to kOpenGroups groups open, oldest first. A deposit joins the first that
 // accepts it, or else opens one, laying the oldest if all are taken. A row's deposits arrive in
 // the order of its cells and of each cell's quadtree, so a group holds neighbouring pencils.
 // What merging costs in accuracy does not shrink with more light rays (it is set by rho, not
-// by the spacing); the note in docs/options.md gives what it was measured at.
+// by the spacing); docs/options.md gives what it was measured at.
 namespace {
 
 constexpr size_t kOpenGroups = 8;
@@ -1293,9 +1311,9 @@ FootprintPair principal_vectors(double xx, double xy, double yy, Vec3 s, Vec3 t)
 
 }  // namespace
 
-bool PencilTracer::CausticMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
-                                        const FootprintPair& fp, const FootprintPair& disc,
-                                        Tally& tally) {
+bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
+                                     const FootprintPair& fp, const FootprintPair& disc,
+                                     Tally& tally, bool shadow) {
     const PencilTracer& tr = tracer_;
     if (size_t(map) >= tr.flat_map_.size() || !tr.flat_map_[size_t(map)]) return false;
     if (disc.perspective != 0 || disc.tan_beta != 0) return false;
@@ -1316,12 +1334,17 @@ bool PencilTracer::CausticMerger::offer(int map, const Hit& hit, Vec3 n, Rgb pow
         g.dyy += w * d.yy;
         g.sa += disc.a * w;
         g.sb += disc.b * w;
+        g.swx += w * disc.window_x;
+        g.swy += w * disc.window_y;
         g.power += power;
         ++g.count;
     };
     for (Group& g : open_) {
-        if (g.map != map || g.piece != piece) continue;
-        if (piece && (g.window_x != disc.window_x || g.window_y != disc.window_y)) continue;
+        if (g.map != map || g.piece != piece || g.shadow != shadow) continue;
+        if (piece && (disc.window_x - g.window_x) * (disc.window_x - g.window_x) +
+                             (disc.window_y - g.window_y) * (disc.window_y - g.window_y) >
+                         tuning.merge_window_change * tuning.merge_window_change)
+            continue;
         Vec3 off = hit.p - g.hit.p;
         double x = dot(off, g.s), y = dot(off, g.t);
         if (x * x + y * y > g.limit2) continue;
@@ -1349,6 +1372,7 @@ bool PencilTracer::CausticMerger::offer(int map, const Hit& hit, Vec3 n, Rgb pow
     }
     Group g;
     g.map = map;
+    g.shadow = shadow;
     g.hit = hit;
     g.n = n;
     g.s = frame.s;
@@ -1362,16 +1386,17 @@ bool PencilTracer::CausticMerger::offer(int map, const Hit& hit, Vec3 n, Rgb pow
     g.window_y = disc.window_y;
     g.ea = disc.a;
     g.eb = disc.b;
-    // For pieces the vectors' change against their size, for whole discs the second moments'.
+    // For pieces the vectors' change against their size (half the second moments' change
+    // allowed, as the moments change twice as fast), for whole discs the second moments'.
     g.tolerance2 = tuning.merge_disc_change * tuning.merge_disc_change *
-                   (piece ? length_squared(disc.a) + length_squared(disc.b)
+                   (piece ? 0.25 * (length_squared(disc.a) + length_squared(disc.b))
                           : d.xx * d.xx + 2 * d.xy * d.xy + d.yy * d.yy);
     join(g, 0, 0);
     open_.push_back(g);
     return true;
 }
 
-void PencilTracer::CausticMerger::lay(const Group& g, Tally& tally) const {
+void PencilTracer::DiscMerger::lay(const Group& g, Tally& tally) const {
     const PencilTracer& tr = tracer_;
     const double mx = g.x / g.w, my = g.y / g.w;
     FootprintPair fp = principal_vectors(g.xx / g.w - mx * mx, g.xy / g.w - mx * my,
@@ -1380,8 +1405,10 @@ void PencilTracer::CausticMerger::lay(const Group& g, Tally& tally) const {
     if (g.piece) {
         disc.a = g.sa / g.w;
         disc.b = g.sb / g.w;
-        disc.window_x = g.window_x;
-        disc.window_y = g.window_y;
+        // The windows' mean direction (they differ by at most merge_window_change).
+        double len = std::sqrt(g.swx * g.swx + g.swy * g.swy);
+        disc.window_x = g.swx / len;
+        disc.window_y = g.swy / len;
     } else {
         disc = principal_vectors(g.dxx / g.w, g.dxy / g.w, g.dyy / g.w, g.s, g.t);
     }
@@ -1389,12 +1416,21 @@ void PencilTracer::CausticMerger::lay(const Group& g, Tally& tally) const {
     h.p = g.hit.p + g.s * mx + g.t * my;
     Walls walls = tr.walls_near(h, g.map, g.n, kernel_reach(fp, &disc), tally);
     Splat s = tr.make_splat(g.map, h, g.power, fp, walls, &disc);
+    if (g.shadow) {
+        // As make_deposits lays O: its read box marked in the Occluded sweep.
+        if (tr.sweep_ == Sweep::Occluded && tr.reach_)
+            tr.occluded_->splat(s, tr.options_.kernel, *tr.reach_);
+        else
+            tr.occluded_->splat(s, tr.options_.kernel);
+        ++tally.counts.merged_shadow_discs;
+        return;
+    }
     tr.indirect_->splat(s, tr.options_.kernel);
     if (tr.caustic_part_) tr.caustic_part_->splat(s, tr.options_.kernel);
     ++tally.counts.merged_discs;
 }
 
-void PencilTracer::CausticMerger::flush(Tally& tally) {
+void PencilTracer::DiscMerger::flush(Tally& tally) {
     for (const Group& g : open_) lay(g, tally);
     open_.clear();
 }

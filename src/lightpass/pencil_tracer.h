@@ -59,7 +59,7 @@ struct CellSample {
     uint64_t stream = 0;
     // The turn its run of cells along the row shares for their caustic pieces' windows, in
     // quarter turns (pencil_tracer.cpp, shares_turn): pieces that face alike can be merged
-    // (CausticMerger). Negative: every pencil's own, drawn from its direction.
+    // (DiscMerger). Negative: every pencil's own, drawn from its direction.
     double turn = -1;
 };
 
@@ -169,23 +169,26 @@ class PencilTracer {
     // The same for a corner of the grid (shared by four cells), without differentials.
     PathSummary probe_corner(Vec3 dir, Tally& tally) const;
 
-    // Caustic discs of neighbouring pencils laid as one (the option caustic_merge; argued in
-    // pencil_tracer.cpp above CausticMerger::offer). One merger serves one row of the grid,
-    // whose samples are traced in order on one thread, so what it merges does not depend on
-    // the threads. flush() lays what it still holds; call it before the row's tally is read.
-    class CausticMerger {
+    // Wide confusion discs of neighbouring pencils (caustics, shadow lines' O) laid as one (the
+    // option disc_merge; argued in pencil_tracer.cpp above DiscMerger::offer). One merger serves
+    // one row of the grid, whose samples are traced in order on one thread, so what it merges does
+    // not depend on the threads. flush() lays what it still holds; call it before the row's tally
+    // is read.
+    class DiscMerger {
       public:
-        explicit CausticMerger(const PencilTracer& tracer) : tracer_(tracer) {}
-        // Takes a caustic deposit (its power, 1-sigma footprint fp and confusion disc, at hit
+        explicit DiscMerger(const PencilTracer& tracer) : tracer_(tracer) {}
+        // Takes a deposit (its power, 1-sigma footprint fp and confusion disc, at hit
         // on map `map` whose side faces n) if it may join others; false: lay it as usual.
+        // With `shadow`, the deposit is a shadow line's O (the occluded set), else a caustic.
         bool offer(int map, const Hit& hit, Vec3 n, Rgb power, const FootprintPair& fp,
-                   const FootprintPair& disc, Tally& tally);
+                   const FootprintPair& disc, Tally& tally, bool shadow = false);
         void flush(Tally& tally);
 
       private:
         struct Group {
             int map = -1;
-            Hit hit;  // the first deposit's, where the merged one is laid from
+            bool shadow = false;  // O's deposits, not caustics
+            Hit hit;              // the first deposit's, where the merged one is laid from
             Vec3 n, s, t;
             double limit2 = 0;                 // how far from the first a deposit may join, squared
             double axx = 0, axy = 0, ayy = 0;  // the first disc's second moments
@@ -201,6 +204,7 @@ class PencilTracer {
             bool piece = false;
             double window_x = 0, window_y = 0;
             Vec3 ea, eb, sa, sb;
+            double swx = 0, swy = 0;  // the windows' weighted sum
         };
         void lay(const Group& g, Tally& tally) const;
         const PencilTracer& tracer_;
@@ -210,7 +214,7 @@ class PencilTracer {
     // Traces one cell; its deposits go to `list` (and, with a merger, the caustic discs it
     // takes), its rays and counts to `tally`.
     SampleOutcome trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally,
-                        CausticMerger* merger = nullptr) const;
+                        DiscMerger* merger = nullptr) const;
 
     const PencilSource& source() const { return source_; }
     // Where deposits found walls is marked there; null: walls are not looked for.

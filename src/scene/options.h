@@ -138,9 +138,10 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(shadow_pieces, bool, true, "--no-shadow-pieces", kAnyValue,                                 \
       "Two-pass: a wide sphere luminaire's shadow lines go as four parallel lines from pieces of " \
       "it, each with its own chord through the occluder (off: one line from its centre)")        \
-    X(caustic_merge, bool, true, "--no-caustic-merge", kAnyValue,                                 \
-      "Two-pass: caustic discs of neighbouring pencils that are much wider than the pencils and " \
-      "lie close together on a flat receiver are laid as one disc (off: each pencil's own)")    \
+    X(disc_merge, bool, true, "--no-disc-merge", kAnyValue,                                       \
+      "Two-pass: neighbouring pencils' confusion discs (caustics, and shadows' O) that are much "  \
+      "wider than the pencils and lie close together on a flat receiver are laid as one disc "    \
+      "(off: each pencil's own)")                                                                 \
     X(clip_walls, bool, true, "--no-clip-walls", kAnyValue,                                       \
       "Two-pass: kernels on quads and polygons stop at walls standing on them (a box, a ring) "  \
       "and fold back there, so contacts stay hard")                                               \

@@ -1,5 +1,5 @@
-// Caustic discs of neighbouring pencils merged into one (the option caustic_merge;
-// pencil_tracer.cpp, CausticMerger): a flat mirror throws a wide luminaire's image onto the
+// Caustic discs of neighbouring pencils merged into one (the option disc_merge;
+// pencil_tracer.cpp, DiscMerger): a flat mirror throws a wide luminaire's image onto the
 // floor as discs tens of pencil spacings wide, which merge. The merged caustic must keep the
 // power and match the exact mirror image as well as the unmerged one does.
 #include <gtest/gtest.h>
@@ -67,7 +67,7 @@ Measured measure(bool merge, bool pieces, double spread = 0.125) {
     RenderSettings options;
     options.light_rays = 1 << 18;
     options.bounces = 0;
-    options.caustic_merge = merge;
+    options.disc_merge = merge;
     options.caustic_pieces = pieces;
     MapSettings ms;
     ms.map_density = 64;
@@ -103,7 +103,7 @@ Measured measure(bool merge, bool pieces, double spread = 0.125) {
 // The whole discs (caustic_pieces off), which merge wherever they are wide.
 // Measured: L1 0.1295 merged, 0.1295 apart (the first-order disc's own error: in pieces it is
 // 0.0397); 16,868 of 17,156 deposits merged into 8,080 splats.
-TEST(CausticMerge, MirrorImageOfAWideLuminaireKeepsItsShapeAndPower) {
+TEST(DiscMerge, MirrorImageOfAWideLuminaireKeepsItsShapeAndPower) {
     Measured merged = measure(true, false), apart = measure(false, false);
     std::printf(
         "mirror image, whole discs: L1 %.4f merged, %.4f apart; power %.6g of %.6g; %llu of "
@@ -124,7 +124,7 @@ TEST(CausticMerge, MirrorImageOfAWideLuminaireKeepsItsShapeAndPower) {
 // discs are 32 footprint sigmas across (shares_turn), and a refined cell's samples. Here few
 // are that wide; the caustic is the same as apart.
 // Measured: L1 0.0397 merged, 0.0397 apart; 59,263 of 60,599 deposits merged into 51,871.
-TEST(CausticMerge, MirrorImageInPiecesIsTheSameMerged) {
+TEST(DiscMerge, MirrorImageInPiecesIsTheSameMerged) {
     Measured merged = measure(true, true), apart = measure(false, true);
     std::printf(
         "mirror image, pieces: L1 %.4f merged, %.4f apart; power %.6g of %.6g; %llu of "
