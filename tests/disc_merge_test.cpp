@@ -63,7 +63,7 @@ struct Measured {
     uint64_t offered = 0, merged = 0, laid = 0;
 };
 
-Measured measure(bool merge, bool pieces, double spread = 0.125) {
+Measured measure(bool merge, bool pieces) {
     RenderSettings options;
     options.light_rays = 1 << 18;
     options.bounces = 0;
@@ -71,9 +71,7 @@ Measured measure(bool merge, bool pieces, double spread = 0.125) {
     options.caustic_pieces = pieces;
     MapSettings ms;
     ms.map_density = 64;
-    LightPassTuning tuning;
-    tuning.merge_spread = spread;
-    TwoPass tp(mirror_scene(), options, ms, tuning);
+    TwoPass tp(mirror_scene(), options, ms);
     Measured out;
     out.offered = tp.light.counts.caustic_splats;
     out.merged = tp.light.counts.caustic_merged;
@@ -100,16 +98,21 @@ Measured measure(bool merge, bool pieces, double spread = 0.125) {
     return out;
 }
 
+void print(const char* what, const Measured& merged, const Measured& apart) {
+    std::printf(
+        "mirror image, %s: L1 %.4f merged, %.4f apart; power %.6g of %.6g; %llu of %llu "
+        "deposits merged into %llu splats\n",
+        what, merged.l1, apart.l1, merged.power, merged.deposited,
+        (unsigned long long)merged.merged, (unsigned long long)merged.offered,
+        (unsigned long long)merged.laid);
+}
+
 // The whole discs (caustic_pieces off), which merge wherever they are wide.
 // Measured: L1 0.1295 merged, 0.1295 apart (the first-order disc's own error: in pieces it is
 // 0.0397); 16,868 of 17,156 deposits merged into 8,080 splats.
 TEST(DiscMerge, MirrorImageOfAWideLuminaireKeepsItsShapeAndPower) {
     Measured merged = measure(true, false), apart = measure(false, false);
-    std::printf(
-        "mirror image, whole discs: L1 %.4f merged, %.4f apart; power %.6g of %.6g; %llu of "
-        "%llu deposits merged into %llu splats\n",
-        merged.l1, apart.l1, merged.power, merged.deposited, (unsigned long long)merged.merged,
-        (unsigned long long)merged.offered, (unsigned long long)merged.laid);
+    print("whole discs", merged, apart);
     EXPECT_EQ(apart.merged, 0u);
     // Most deposits merge, two or more to a splat.
     EXPECT_GT(merged.merged, merged.offered / 2);
@@ -123,14 +126,10 @@ TEST(DiscMerge, MirrorImageOfAWideLuminaireKeepsItsShapeAndPower) {
 // In pieces (the default), which merge where their windows face alike: a run of pencils whose
 // discs are 32 footprint sigmas across (shares_turn), and a refined cell's samples. Here few
 // are that wide; the caustic is the same as apart.
-// Measured: L1 0.0397 merged, 0.0397 apart; 59,263 of 60,599 deposits merged into 51,871.
+// Measured: L1 0.0397 merged, 0.0397 apart; 59,263 of 60,599 deposits merged into 49,484.
 TEST(DiscMerge, MirrorImageInPiecesIsTheSameMerged) {
     Measured merged = measure(true, true), apart = measure(false, true);
-    std::printf(
-        "mirror image, pieces: L1 %.4f merged, %.4f apart; power %.6g of %.6g; %llu of "
-        "%llu deposits merged into %llu splats\n",
-        merged.l1, apart.l1, merged.power, merged.deposited, (unsigned long long)merged.merged,
-        (unsigned long long)merged.offered, (unsigned long long)merged.laid);
+    print("pieces", merged, apart);
     EXPECT_NEAR(merged.power, merged.deposited, 1e-6 * merged.deposited);
     EXPECT_NEAR(apart.power, apart.deposited, 1e-6 * apart.deposited);
     EXPECT_LT(merged.l1, apart.l1 + 0.002);
