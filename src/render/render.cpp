@@ -207,10 +207,11 @@ RenderResult eye_stage(const Scene& scene, const TraceableScene& traceable,
             Vec2 f = stratified(p, pass.spp, rng.uniform2());
             EyeSample e = eye.sample(camera.ray(x + f.x, y + f.y), counts.rays);
             agreement.add(x, y, e.radiance, e.path);
-            if (p == 0) {
-                Hit h = traceable.intersect(camera.ray(x + 0.5, y + 0.5));
-                coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] = h.surface;
-            }
+            // The pixel's surface for the statistics: what its first sample saw first (a ray
+            // of its own at the pixel's centre cost a fifth more camera rays).
+            if (p == 0)
+                coverage.first_surface[size_t(y) * size_t(pass.width) + size_t(x)] =
+                    e.first_surface;
             return e.radiance;
         },
         progress);
