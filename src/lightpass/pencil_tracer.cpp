@@ -1275,14 +1275,17 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
 // smooth on its own. Power is kept exactly, and walls are looked for once per merged deposit,
 // at its point.
 //
-// The merger keeps up to kOpenGroups groups open, oldest first. A deposit joins the first that
+// The merger keeps up to kOpenGroups (32) groups open, oldest first: one pencil through a
+// crystal leaves a dozen deposits in as many places, and at 2^16 light rays on plate5-crystal
+// 8 groups laid its 3.37 M caustic deposits as 1.04 M splats, 32 as 0.69 M, 64 as 0.65 M
+// (each deposit scans the open groups, so more cost time). A deposit joins the first that
 // accepts it, or else opens one, laying the oldest if all are taken. A row's deposits arrive in
 // the order of its cells and of each cell's quadtree, so a group holds neighbouring pencils.
 // What merging costs in accuracy does not shrink with more light rays (it is set by rho, not
 // by the spacing); docs/options.md gives what it was measured at.
 namespace {
 
-constexpr size_t kOpenGroups = 8;
+constexpr size_t kOpenGroups = 32;
 
 // The second moments (xx, xy, yy) in the frame (s, t) of the pair of vectors a, b: a a^T + b b^T.
 struct Moments {
