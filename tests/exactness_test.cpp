@@ -133,8 +133,8 @@ INSTANTIATE_TEST_SUITE_P(
 //   h 1.0, R/d 0.3: 0.0051 / 0.0051; 14,985 -> 4,071
 //   h 1.0, R/d 0.1: 0.0053 / 0.0053; 18,150 -> 10,081
 TEST(Exactness, WideDiscsMergeWithoutChangingThePenumbra) {
-    for (SphereCase c : {SphereCase{0.5, 0.3, 0, 0}, SphereCase{1.0, 0.3, 0, 0},
-                         SphereCase{1.0, 0.1, 0, 0}}) {
+    for (SphereCase c :
+         {SphereCase{0.5, 0.3, 0, 0}, SphereCase{1.0, 0.3, 0, 0}, SphereCase{1.0, 0.1, 0, 0}}) {
         Scene s = sphere_case(c);
         RenderSettings apart = direct_only();
         apart.disc_merge = false;
