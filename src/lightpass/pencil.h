@@ -103,6 +103,19 @@ inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double s
 
 namespace penumbra {
 
+// Two orthogonal vectors along the principal axes of the symmetric 2 x 2 matrix (xx, xy, yy)
+// given in the frame's s and t, of lengths the square roots of its eigenvalues (the second
+// along n x the first).
+inline FootprintPair principal_vectors(double xx, double xy, double yy, const Frame& f) {
+    double mean = 0.5 * (xx + yy), diff = 0.5 * (xx - yy);
+    double r = std::sqrt(diff * diff + xy * xy);
+    double l1 = std::max(0.0, mean + r), l2 = std::max(0.0, mean - r);
+    double angle = 0.5 * std::atan2(2 * xy, xx - yy);
+    Vec3 e1 = f.s * std::cos(angle) + f.t * std::sin(angle);
+    Vec3 e2 = cross(f.n, e1);
+    return {e1 * std::sqrt(l1), e2 * std::sqrt(l2)};
+}
+
 // The footprint whose covariance is the sum of two footprints' covariances (the convolution
 // of the two Gaussians), as two orthogonal vectors along its principal axes on the plane
 // with normal n.
@@ -115,14 +128,7 @@ inline FootprintPair combine_footprints(const FootprintPair& x, const FootprintP
         sxy += a * b;
         syy += b * b;
     }
-    // Eigen-decomposition of the symmetric 2x2 covariance.
-    double mean = 0.5 * (sxx + syy), diff = 0.5 * (sxx - syy);
-    double r = std::sqrt(diff * diff + sxy * sxy);
-    double l1 = mean + r, l2 = std::max(0.0, mean - r);
-    double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
-    Vec3 e1 = f.s * std::cos(angle) + f.t * std::sin(angle);
-    Vec3 e2 = cross(f.n, e1);
-    return {e1 * std::sqrt(l1), e2 * std::sqrt(l2)};
+    return principal_vectors(sxx, sxy, syy, f);
 }
 
 }  // namespace penumbra

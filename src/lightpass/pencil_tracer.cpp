@@ -27,11 +27,16 @@ double cross_section(const RayDifferentials& r, Vec3 d, double t) {
     return length(cross(a, b));
 }
 
-// The smaller principal standard deviation of a footprint (the kernel's minor axis).
+// The smaller and the larger principal standard deviations of a footprint (the kernel's
+// minor and major axes): the eigenvalues of a a^T + b b^T, those of the Gram matrix of a, b.
 double minor_sigma(const FootprintPair& fp) {
     double aa = dot(fp.a, fp.a), bb = dot(fp.b, fp.b), ab = dot(fp.a, fp.b);
     double mean = 0.5 * (aa + bb), r = std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab);
     return std::sqrt(std::max(0.0, mean - r));
+}
+double major_sigma(const FootprintPair& fp) {
+    double aa = dot(fp.a, fp.a), bb = dot(fp.b, fp.b), ab = dot(fp.a, fp.b);
+    return std::sqrt(0.5 * (aa + bb) + std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab));
 }
 
 // The confusion of caustics (ALGORITHM.md 3.6): seen from a first specular hit at p the
@@ -1091,12 +1096,8 @@ bool PencilTracer::shares_turn(const Beam& beam, const Landing& centre) const {
     auto across = [&](Vec3 v) { return v - n * dot(v, n); };
     double rho =
         2 * minor_sigma(FootprintPair{across(centre.conf.dp[0]), across(centre.conf.dp[1])});
-    // The footprint's larger sigma: the larger eigenvalue of a a^T + b b^T, that of the Gram
-    // matrix of a and b.
-    Vec3 a = across(centre.pencil.dp[0]), b = across(centre.pencil.dp[1]);
-    double aa = dot(a, a), ab = dot(a, b), bb = dot(b, b);
-    double sigma = beam.kernel *
-                   std::sqrt(0.5 * (aa + bb) + std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab));
+    double sigma = beam.kernel * major_sigma(FootprintPair{across(centre.pencil.dp[0]),
+                                                           across(centre.pencil.dp[1])});
     return rho >= tuning_.merge_share_ratio * sigma;
 }
 
@@ -1296,21 +1297,7 @@ struct Moments {
         xy = a1 * a2 + b1 * b2;
         yy = a2 * a2 + b2 * b2;
     }
-    // The eigenvalues' mean and half their difference.
-    double mean() const { return 0.5 * (xx + yy); }
-    double half_gap() const { return std::sqrt(0.25 * (xx - yy) * (xx - yy) + xy * xy); }
 };
-
-// Two orthogonal vectors along the principal axes of the symmetric matrix (xx, xy, yy) in the
-// frame (s, t), of lengths the square roots of its eigenvalues.
-FootprintPair principal_vectors(double xx, double xy, double yy, Vec3 s, Vec3 t) {
-    double mean = 0.5 * (xx + yy), diff = 0.5 * (xx - yy);
-    double r = std::sqrt(diff * diff + xy * xy);
-    double l1 = std::max(0.0, mean + r), l2 = std::max(0.0, mean - r);
-    double angle = 0.5 * std::atan2(2 * xy, xx - yy);
-    double c = std::cos(angle), sn = std::sin(angle);
-    return {(s * c + t * sn) * std::sqrt(l1), (t * c - s * sn) * std::sqrt(l2)};
-}
 
 }  // namespace
 
@@ -1324,6 +1311,10 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
     const double w = power.x + power.y + power.z;
     if (!(w > 0)) return false;
     const LightPassTuning& tuning = tr.tuning_;
+    // The disc must dominate the footprint (its minor semi-axis rho against the footprint's
+    // larger sigma), whichever group it joins.
+    const double rho = minor_sigma(disc);
+    if (!(rho > 0) || !(rho >= tuning.merge_dominance * major_sigma(fp))) return false;
     auto join = [&](Group& g, double x, double y) {
         Moments f(fp.a, fp.b, g.s, g.t), d(disc.a, disc.b, g.s, g.t);
         g.w += w;
@@ -1340,7 +1331,6 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
         g.swx += w * disc.window_x;
         g.swy += w * disc.window_y;
         g.power += power;
-        ++g.count;
     };
     for (Group& g : open_) {
         if (g.map != map || g.piece != piece || g.shadow != shadow) continue;
@@ -1357,18 +1347,11 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
                                     2 * (d.xy - g.axy) * (d.xy - g.axy) +
                                     (d.yy - g.ayy) * (d.yy - g.ayy);
         if (change > g.tolerance2) continue;
-        // Joining takes the footprint's test too, in the group's frame.
-        Moments f(fp.a, fp.b, g.s, g.t);
-        double rho2 = d.mean() - d.half_gap(), sigma2 = f.mean() + f.half_gap();
-        if (!(rho2 >= tuning.merge_dominance * tuning.merge_dominance * sigma2)) continue;
         join(g, x, y);
         return true;
     }
     Frame frame(n);
-    Moments d(disc.a, disc.b, frame.s, frame.t), f(fp.a, fp.b, frame.s, frame.t);
-    double rho2 = d.mean() - d.half_gap(), sigma2 = f.mean() + f.half_gap();
-    if (!(rho2 > 0) || !(rho2 >= tuning.merge_dominance * tuning.merge_dominance * sigma2))
-        return false;
+    Moments d(disc.a, disc.b, frame.s, frame.t);
     if (open_.size() == kOpenGroups) {
         lay(open_.front(), tally);
         open_.erase(open_.begin());
@@ -1380,7 +1363,7 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
     g.n = n;
     g.s = frame.s;
     g.t = frame.t;
-    g.limit2 = tuning.merge_spread * tuning.merge_spread * rho2;
+    g.limit2 = tuning.merge_spread * tuning.merge_spread * rho * rho;
     g.axx = d.xx;
     g.axy = d.xy;
     g.ayy = d.yy;
@@ -1402,8 +1385,9 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
 void PencilTracer::DiscMerger::lay(const Group& g, Tally& tally) const {
     const PencilTracer& tr = tracer_;
     const double mx = g.x / g.w, my = g.y / g.w;
-    FootprintPair fp = principal_vectors(g.xx / g.w - mx * mx, g.xy / g.w - mx * my,
-                                         g.yy / g.w - my * my, g.s, g.t);
+    const Frame frame(g.s, g.t, g.n);
+    FootprintPair fp =
+        principal_vectors(g.xx / g.w - mx * mx, g.xy / g.w - mx * my, g.yy / g.w - my * my, frame);
     FootprintPair disc;
     if (g.piece) {
         disc.a = g.sa / g.w;
@@ -1413,7 +1397,7 @@ void PencilTracer::DiscMerger::lay(const Group& g, Tally& tally) const {
         disc.window_x = g.swx / len;
         disc.window_y = g.swy / len;
     } else {
-        disc = principal_vectors(g.dxx / g.w, g.dxy / g.w, g.dyy / g.w, g.s, g.t);
+        disc = principal_vectors(g.dxx / g.w, g.dxy / g.w, g.dyy / g.w, frame);
     }
     Hit h = g.hit;
     h.p = g.hit.p + g.s * mx + g.t * my;

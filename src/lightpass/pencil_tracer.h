@@ -197,7 +197,6 @@ class PencilTracer {
             // second moments, and discs' second moments (all in the frame s, t).
             double w = 0, x = 0, y = 0, xx = 0, xy = 0, yy = 0, dxx = 0, dxy = 0, dyy = 0;
             Rgb power{0.0};
-            int count = 0;
             // A group of pieces: their window (the same for all), the first piece's disc
             // vectors, and the weighted sums of theirs (a window is set in the disc's own
             // coordinates, so pieces merge by their vectors, not their second moments).
