@@ -1,6 +1,7 @@
 // Caustic discs of neighbouring pencils merged into one (the option disc_merge;
 // pencil_tracer.cpp, DiscMerger): a flat mirror throws a wide luminaire's image onto the
-// floor as discs tens of pencil spacings wide, which merge. The merged caustic must keep the
+// floor as discs tens of pencil spacings wide, which merge (as first-order discs: the mirror's
+// exact cones, the option caustic_cone, do not). The merged caustic must keep the
 // power and match the exact mirror image as well as the unmerged one does.
 #include <gtest/gtest.h>
 
@@ -71,6 +72,9 @@ Measured measure(bool merge, bool pieces) {
     options.caustic_pieces = pieces;
     MapSettings ms;
     ms.map_density = 64;
+    // The mirror's discs as first-order discs and pieces, which merge: laid as its exact cone
+    // (caustic_cone_test.cpp), they have perspective and never do.
+    options.caustic_cone = false;
     TwoPass tp(mirror_scene(), options, ms);
     Measured out;
     out.offered = tp.light.counts.caustic_splats;

@@ -160,6 +160,8 @@ struct LightPassTuning {
     X(uint64_t, split_shadows, "split_shadows", "samples whose O share four lines weighed")   \
     X(uint64_t, caustic_pieces, "caustic_pieces", "pencils whose luminaire disc went through " \
       "the glass or mirrors in four pieces")                                                   \
+    X(uint64_t, caustic_cones, "caustic_cones", "caustic deposits laid as the luminaire's "    \
+      "exact cone from a mirror")                                                              \
     X(uint64_t, shadow_pieces, "shadow_pieces", "O splats of shadow lines from a piece of the " \
       "luminaire")                                                                             \
     X(uint64_t, caustic_merged, "caustic_merged", "caustic deposits laid merged with others")  \

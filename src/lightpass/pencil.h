@@ -70,6 +70,8 @@ struct FootprintPair {
     // A piece of the disc (Splat::window_x): the unit vector, in the coordinates of a and b,
     // along which the piece's window opens. Zero: the whole disc.
     double window_x = 0, window_y = 0;
+    // A caustic cone's mirror cosine (Splat::tilt_x), in the coordinates of a and b. Zero: none.
+    double tilt_x = 0, tilt_y = 0;
     double area() const { return length(cross(a, b)); }
 };
 

@@ -62,6 +62,11 @@ struct StrongestTurn {
     }
 };
 
+// A surface whose normal is the same everywhere: a flat mirror reflects a cone rigidly.
+bool is_flat(const Surface& s) {
+    return s.kind == SurfaceKind::Polygon || s.kind == SurfaceKind::Disc;
+}
+
 StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
     StrongestTurn t;
     t.in = in;
@@ -127,6 +132,14 @@ struct PencilTracer::Beam {
     uint32_t chain = 0;
     int chain_events = -1;
     bool chain_only = false, on_chain = false;
+    // The luminaire's cone from the apex (the option caustic_cone, cone_disc): set at a first
+    // specular event that reflects, kept through reflections off flat surfaces. The first
+    // reflection's normal on the reflected side, reflected on since like a direction; the
+    // reflected axis's cosine to it there; the luminaire's half-angle there (its sine); and
+    // the path length since.
+    bool cone = false;
+    Vec3 cone_normal{0.0};
+    double cone_cos = 0, cone_sin_beta = 0, cone_tau = 0;
     int depth = 0;     // refinements of the sample it came from
     double turn = -1;  // CellSample::turn
     int specular = 0;
@@ -229,6 +242,8 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
         s.tan_beta = disc->tan_beta;
         s.window_x = disc->window_x;
         s.window_y = disc->window_y;
+        s.tilt_x = disc->tilt_x;
+        s.tilt_y = disc->tilt_y;
     }
     return s;
 }
@@ -369,9 +384,14 @@ PencilTracer::Apex PencilTracer::apex_on(const Chord& chord, Vec3 p) const {
     return a;
 }
 
+// The shadow discs' perspective (tuning.disc_perspective) is held to 0.5, where the kernels
+// were measured, below the caustic cones' bound (splat.h, kMaxPerspective).
+constexpr double kMaxShadowPerspective = 0.5;
+
 FootprintPair PencilTracer::confusion_at(const Apex& apex, Vec3 axis, Vec3 n) const {
     FootprintPair disc = source_.disc(apex.p, axis, n, apex.tau);
     if (!tuning_.disc_perspective) disc.perspective = disc.tan_beta = 0;
+    disc.perspective = std::clamp(disc.perspective, -kMaxShadowPerspective, kMaxShadowPerspective);
     return disc;
 }
 
@@ -984,6 +1004,7 @@ struct PencilTracer::Landing {
     RayDifferentials pencil;  // with a pencil to carry (land's `pencil`)
     uint32_t chain = 0;       // Beam::chain
     int events = 0;
+    bool rigid = true;  // every event a reflection, all but the first off flat surfaces
 };
 
 PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDifferentials* conf,
@@ -1007,6 +1028,7 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
         StrongestTurn turn = strongest_turn(m, hit, d);
         d = turn.d;
         if (turn.refracts) out.chain |= 1u << k;
+        if (turn.refracts || (k > 0 && !is_flat(scene_.surface(hit.surface)))) out.rigid = false;
         if (conf) c = turn.carry(c, scene_.surface(hit.surface));
         if (pencil) pen = turn.carry(pen, scene_.surface(hit.surface));
         // As advance() casts them: a luminaire met on the way absorbs the line.
@@ -1032,6 +1054,11 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
     cone.dd = beam.confusion.dd;
     Landing centre = land(hit, d, &cone, sink.tally, &beam.pencil);
     if (centre.surface < 0) {
+        scatter_specular(beam, hit, sink);
+        return;
+    }
+    // Reflections alone: the whole disc is the luminaire's cone, exactly (cone_disc).
+    if (centre.rigid && cone_starts(hit)) {
         scatter_specular(beam, hit, sink);
         return;
     }
@@ -1118,6 +1145,58 @@ bool PencilTracer::bent(const Hit& hit, const PieceWindows& windows,
     return false;
 }
 
+// Caustics by reflection, exactly. Light from a sphere luminaire reaches a point p of a mirror
+// from the directions of a cone of half-angle beta, sin(beta) = R / |p - c|, all of one
+// radiance, and leaves it in the reflected cone, a rigid copy; flat mirrors after it copy it
+// rigidly again. So a pencil that hits p carries the power E(p) dA_p, and lays it over the
+// cone's section on the receiver, weighted by the power through the apex p towards each
+// receiver point q: L cos(theta_p) dA_p cos(theta_q) / |q - p|^2, theta_p taken at the first
+// mirror. That is a shadow sheet's weight (Splat::perspective) with the mirror's cosine in
+// place of the sheet's (Splat::tilt_x), and the sum over the pencils is the mirror's caustic
+// with no approximation in the disc: its conic section and its falloff are the luminaire's
+// own. (Curved mirrors after the first, and refraction, bend the cone; those chains keep the
+// first-order ellipse and its pieces.)
+//
+// Against quadrature of the mirror image (tests/caustic_cone_test.cpp: three flat mirrors,
+// upright, leaning and turned, under luminaires whose radius is 0.2-0.35 of their distance)
+// the floor's caustic went from L1 0.039, 0.017 and 0.058 as first-order discs in pieces to
+// 0.008, 0.005 and 0.018. Outside a mirror band (a convex mirror, one reflection), against
+// quadrature by rays, from 0.051 to 0.035.
+bool PencilTracer::cone_starts(const Hit& hit) const {
+    return options_.caustic_cone && options_.confusion && !source_.lambertian &&
+           source_.radius > 0 && options_.confusion_kernel == ConfusionKernel::Disc &&
+           scene_.material_of(hit.surface).type == MaterialType::Mirror;
+}
+
+void PencilTracer::carry_cone(Beam& child, const Hit& hit, Vec3 n, Vec3 dir, bool refracted) const {
+    if (child.from_diffuse || refracted) {
+        child.cone = false;
+    } else if (child.specular == 1) {
+        child.cone = cone_starts(hit);
+        child.cone_normal = n;
+        child.cone_cos = dot(dir, n);
+        child.cone_sin_beta = source_.sin_half_angle(hit.p);
+        child.cone_tau = 0;
+        if (!(child.cone_cos > 0) || !(child.cone_sin_beta < 1)) child.cone = false;
+    } else if (child.cone && is_flat(scene_.surface(hit.surface))) {
+        child.cone_normal = reflect(child.cone_normal, n);
+    } else {
+        child.cone = false;
+    }
+}
+
+FootprintPair PencilTracer::cone_disc(const Beam& beam, Vec3 d, Vec3 n) const {
+    FootprintPair disc = confusion_disc(d, n, beam.cone_tau, beam.cone_sin_beta);
+    // The mirror's cosine along the direction d + tan(beta) (u_x w1 + u_y w2) through the apex,
+    // over its cosine along the axis and the sheet's cos(psi): 1 + tan(beta) u . (w . n') /
+    // cos(theta_p), with n' the first mirror's normal carried on like the light.
+    auto [w1, w2] = confusion_frame(d, n);
+    double k = disc.tan_beta / beam.cone_cos;
+    disc.tilt_x = k * dot(w1, beam.cone_normal);
+    disc.tilt_y = k * dot(w2, beam.cone_normal);
+    return disc;
+}
+
 void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const {
     if (beam.specular >= kMaxSpecularEvents) return;
     const Surface& surf = scene_.surface(hit.surface);
@@ -1144,6 +1223,7 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
             child.confusion = reflect_differentials(beam.confusion, d, n, surf, sign);
         }
         child.ray = scene_.spawn_ray(hit, dir);
+        carry_cone(child, hit, n, dir, refracted);
         advance(child, sink);
     };
     if (m.type == MaterialType::Mirror) {
@@ -1168,6 +1248,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     double after = cross_section(beam.pencil, d, hit.t);
     beam.pencil = transfer(beam.pencil, d, hit.t, hit.ng);
     if (beam.has_confusion) beam.confusion = transfer(beam.confusion, d, hit.t, hit.ng);
+    beam.cone_tau += hit.t;
     const Material& m = scene_.material_of(hit.surface);
     if (m.type != MaterialType::Diffuse) {
         scatter_specular(beam, hit, sink);
@@ -1192,9 +1273,14 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             // carry (twice them), or the Gaussian of its variance.
             FootprintPair conf{beam.confusion.dp[0], beam.confusion.dp[1]};
             if (options_.confusion_kernel == ConfusionKernel::Disc) {
-                disc = {conf.a * 2.0, conf.b * 2.0};
-                disc.window_x = beam.window_x;
-                disc.window_y = beam.window_y;
+                if (beam.cone) {
+                    disc = cone_disc(beam, d, nn);
+                    ++sink.tally.counts.caustic_cones;
+                } else {
+                    disc = {conf.a * 2.0, conf.b * 2.0};
+                    disc.window_x = beam.window_x;
+                    disc.window_y = beam.window_y;
+                }
                 has_disc = true;
                 spread = combine_footprints(fp, conf, nn);
             } else {

@@ -272,6 +272,9 @@ class PencilTracer {
     void make_deposits(const LineDeposit& d, Sink& sink) const;
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
     void scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const;
+    void carry_cone(Beam& child, const Hit& hit, Vec3 n, Vec3 dir, bool refracted) const;
+    struct FootprintPair cone_disc(const Beam& beam, Vec3 d, Vec3 n) const;
+    bool cone_starts(const Hit& hit) const;
     struct Landing;
     Landing land(const Hit& first, Vec3 dir, const struct RayDifferentials* conf, Tally& tally,
                  const struct RayDifferentials* pencil = nullptr) const;

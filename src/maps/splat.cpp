@@ -697,6 +697,7 @@ struct DiscTexels {
     double minor = 0, major = 0;                // its semi-axes (singular values of E)
     double perspective = 0, tan_beta = 0;       // Splat's, the perspective held to its bound
     double window_x = 0, window_y = 0;          // Splat's: a piece of the disc
+    double tilt_x = 0, tilt_y = 0;              // Splat's: a mirror's cosine
     bool piece() const { return window_x != 0 || window_y != 0; }
 };
 
@@ -787,12 +788,14 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     const double stretch = perspective_reach(persp);
     double reach = (1 + kDiscCut * smax) * stretch;
     const double reach2 = reach * reach;
-    const bool flat = persp == 0 && tan2 == 0;
+    const double tx = d.tilt_x, ty = d.tilt_y;
+    const bool flat = persp == 0 && tan2 == 0 && tx == 0 && ty == 0;
     const DiscProfile disc = DiscProfile::make(pxx, pxy, pyy, smax, reach2, flat);
     thread_local std::vector<double> row_weights;
     // With the perspective, the point sees the luminaire through the apex at the angular
     // offset y / s, s = 1 + g yy: the disc's profile is taken there (the pencil's Gaussian
-    // scaled with it), times the sheet's falloff s^-3 cos^4(psi) (Splat::perspective).
+    // scaled with it), times the sheet's falloff s^-3 cos^4(psi) (Splat::perspective), and
+    // behind a mirror its cosine (Splat::tilt_x).
     auto perspective_weight = [&](double yx, double yy) {
         double r2 = yx * yx + yy * yy;
         if (r2 >= reach2) return 0.0;
@@ -802,7 +805,8 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
         double shrink = 1 / s, k2 = shrink * shrink;
         double c2 = 1 / (1 + tan2 * r2 * k2);  // cos^2(psi)
         double q = pxx * yx * yx + 2 * pxy * yx * yy + pyy * yy * yy;
-        return disc.profile(r2 * k2, q * k2 * k2, pm * k2) * (shrink * k2 * c2 * c2);
+        double tilt = std::max(0.0, 1 + (tx * yx + ty * yy) * shrink);
+        return disc.profile(r2 * k2, q * k2 * k2, pm * k2) * (shrink * k2 * c2 * c2 * tilt);
     };
     GridRect rect = m.chart_rect(c.chart);
     bool wrap = m.kind == MapKind::Band;
@@ -1012,6 +1016,8 @@ LevelKernel level_kernel(const SurfaceMap& m, const TangentFrame& f, const Splat
         lk.disc.tan_beta = sp.tan_beta;
         lk.disc.window_x = sp.window_x;
         lk.disc.window_y = sp.window_y;
+        lk.disc.tilt_x = sp.tilt_x;
+        lk.disc.tilt_y = sp.tilt_y;
         double j1 = f.texels_per_unit1, j2 = f.texels_per_unit2;
         KernelShape raw{c.xx * j1 * j1, c.xy * j1 * j2, c.yy * j2 * j2, false};
         bool grid = m.kind == MapKind::Planar || m.kind == MapKind::Band;

@@ -81,6 +81,11 @@ struct Splat {
     // centre kPieceCentroid (w.x da + w.y db) behind it. Where the disc becomes a Gaussian it
     // takes the piece's own covariance about p. Zero: the whole disc.
     double window_x = 0, window_y = 0;
+    // A caustic's cone from a mirror (pencil_tracer.cpp, cone_disc): the light through the
+    // apex leaves the mirror with the cosine of its direction to the mirror's normal, not the
+    // sheet's cos(psi), so the perspective weight takes a further factor max(0, 1 + t . u), t =
+    // (tilt_x, tilt_y), at the angular offset u = (x, y) / s. Zero: the sheet's weight.
+    double tilt_x = 0, tilt_y = 0;
     // Walls within the kernel's reach (planar maps of quads and polygons; other maps ignore
     // them).
     Walls walls;
@@ -95,8 +100,12 @@ struct Splat {
 // How much further than the first-order ellipse a confusion disc with this perspective reaches
 // along its b axis (Splat::perspective): its section's far end lies at y = 1 / (1 - |g|). The
 // perspective is held to kMaxPerspective (a cone that nearly grazes the receiver has a section
-// reaching far out; it keeps the shape of one at that bound).
-inline constexpr double kMaxPerspective = 0.5;
+// reaching far out; it keeps the shape of one at that bound, ten first-order radii long).
+// Caustic cones from mirrors reach it where light leaves a mirror at a grazing angle to the
+// floor: on tests/caustic_cone_test.cpp's plane mirror, holding them to 0.5 left the caustic's
+// L1 at 0.033 against 0.015 at 0.9, and 0.97 gained nothing more. Shadow discs are held to
+// 0.5 before they get here (pencil_tracer.cpp, kMaxShadowPerspective).
+inline constexpr double kMaxPerspective = 0.9;
 
 // A disc piece (Splat::window_x): its window max(0, u . w)^2 / |u|^2 is cos^2 of the angle
 // from w over the half-plane u . w > 0, and the four windows sum to cos^2 + sin^2 = 1. (A

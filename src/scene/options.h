@@ -135,6 +135,9 @@ constexpr int kMaxAaSpp = 1 << 20;
     X(caustic_pieces, bool, true, "--no-caustic-pieces", kAnyValue,                               \
       "Two-pass: an area luminaire's image through curved glass or mirrors goes through in four " \
       "pieces where the chain bends it (off: the whole disc, carried to first order)")            \
+    X(caustic_cone, bool, true, "--no-caustic-cone", kAnyValue,                                   \
+      "Two-pass: light reflected by a mirror, then by flat mirrors alone, is laid as the "         \
+      "luminaire's exact cone from the first mirror (off: the first-order disc, or its pieces)")   \
     X(shadow_pieces, bool, true, "--no-shadow-pieces", kAnyValue,                                 \
       "Two-pass: a wide sphere luminaire's shadow lines go as four parallel lines from pieces of " \
       "it, each with its own chord through the occluder (off: one line from its centre)")        \
