@@ -885,9 +885,18 @@ Hit PencilTracer::follow_line(Vec3 dir, const std::optional<Pencil>& pencil, Pat
         if (!hit.hit_surface()) break;
         t += hit.t;
         if (pencil) {
-            widen(kernel_texels, footprint_texels(hit, dir, *pencil, t));
-            if (options_.confusion)
-                confusion_texels = std::max(confusion_texels, disc_texels(hit, dir, chord));
+            // Behind an occluder the deposit is the pencil's kernel convolved with the
+            // confusion disc. A disc past sharp_confusion refine_texels needs no refinement
+            // (light_pass.h; the cells beside such an edge split their lines instead), so
+            // there refining past the disc's width gains nothing, as for a caustic
+            // (follow_strongest_branch). Narrower discs, and a diffuse surface the line met
+            // first, keep their footprints' cap.
+            double disc = options_.confusion ? disc_texels(hit, dir, chord) : 0.0;
+            double shrink = disc >= tuning_.sharp_confusion * options_.refine_texels
+                                ? options_.refine_texels / disc
+                                : 1.0;
+            widen(kernel_texels, footprint_texels(hit, dir, *pencil, t) * shrink);
+            confusion_texels = std::max(confusion_texels, disc);
         }
         chord.cross(scene_, hit, dir);
         path.surface(hit.surface);
