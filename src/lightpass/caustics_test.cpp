@@ -262,5 +262,57 @@ TEST(Caustics, PowerThroughGlassIsConservedWithFresnelAndTint) {
     EXPECT_NEAR(tp.indirect().total_power().x, got, 1e-6 * got);
 }
 
+// Light that reaches the diffuse surfaces only through glass shoots its interreflection rays
+// within the luminaire's budget of diffuse rays, and their kernels are sized for the rays shot.
+// A luminaire inside a glass ball at the centre of a diffuse spherical room: every first hit
+// is the glass. The room is an integrating sphere, so the first bounce's irradiance is the
+// same everywhere, rho times the mean of the light that came through the glass (less the
+// little that the ball sends back to the luminaire). Before, the budget counted the cells
+// whose first hit is diffuse alone: here none, so every landing pencil shot (78,108 rays for
+// a budget of 4,096) and each ray's kernel was sized as if it were the only one. Now 5,018;
+// over seeds 1-4 the first bounce read 0.510, 0.490, 0.488 and 0.507 of the light through the
+// glass (rho 0.5), which is the noise of some 5,000 rays, and its spread 0.002-0.004.
+TEST(Caustics, InterreflectionThroughGlassKeepsTheDiffuseBudget) {
+    const double room = 6, rho = 0.5;
+    Scene s = testing::sphere_room(room);
+    s.materials.push_back(glass(1.5));
+    s.luminaires.push_back(SphereLuminaire{{0.1, 0.05, 0}, 0.05, Rgb(100.0)});
+    s.shapes.push_back(Shape{SphereShape{{0, 0, 0}, 0.4}, 1, "ball"});
+    RenderSettings lps;
+    lps.light_rays = 1 << 16;
+    LightPassTuning tuning;
+    tuning.diffuse_rays = 1 << 12;
+    MapSettings ms;
+    ms.max_log2 = 7;
+    lps.bounces = 0;
+    testing::TwoPass direct(s, lps, ms, tuning);
+    lps.bounces = 1;
+    testing::TwoPass bounced(s, lps, ms, tuning);
+    const uint64_t rays = bounced.light.rays.diffuse;
+    // Points over the room, by a Fibonacci lattice.
+    const int n = 400;
+    double mean_direct = 0, mean_bounce = 0, sq = 0;
+    std::vector<double> bounce(n);
+    for (int k = 0; k < n; ++k) {
+        double z = 1 - (k + 0.5) * 2 / n, r = std::sqrt(1 - z * z), phi = k * 2.399963229728653;
+        Vec3 p = Vec3(r * std::cos(phi), r * std::sin(phi), z) * room;
+        double e0 = direct.indirect().irradiance(0, p).x;
+        bounce[size_t(k)] = bounced.indirect().irradiance(0, p).x - e0;
+        mean_direct += e0 / n;
+        mean_bounce += bounce[size_t(k)] / n;
+    }
+    for (double b : bounce) sq += (b - mean_bounce) * (b - mean_bounce) / n;
+    double spread = std::sqrt(sq) / mean_bounce;
+    std::printf(
+        "diffuse rays %llu for a budget of %lld; first bounce %.5g (%.4g of the light "
+        "through the glass, %.5g), its spread over the room %.4f\n",
+        (unsigned long long)rays, (long long)tuning.diffuse_rays, mean_bounce,
+        mean_bounce / mean_direct, mean_direct, spread);
+    EXPECT_LT(double(rays), 3.0 * double(tuning.diffuse_rays));
+    EXPECT_GT(double(rays), 0.3 * double(tuning.diffuse_rays));
+    EXPECT_NEAR(mean_bounce / mean_direct, rho, 0.05 * rho);
+    EXPECT_LT(spread, 0.1);
+}
+
 }  // namespace
 }  // namespace penumbra

@@ -47,7 +47,7 @@ struct Feeler {
     int block = 8;
     Grid blocks;
     std::vector<uint8_t> active;
-    int diffuse_hits = 0, rays = 0;
+    int diffuse_hits = 0, specular_hits = 0, rays = 0;
 
     Feeler(const TraceableScene& scene, const PencilSource& source, const Frame& frame, Grid g,
            int block_size, bool enabled)
@@ -65,7 +65,10 @@ struct Feeler {
                 ++rays;
                 if (h.hit_surface()) {
                     hit[blocks.index(i, j)] = 1;
-                    if (scene.material_of(h.surface).type == MaterialType::Diffuse) ++diffuse_hits;
+                    if (scene.material_of(h.surface).type == MaterialType::Diffuse)
+                        ++diffuse_hits;
+                    else
+                        ++specular_hits;
                 }
             }
         // Blocks wholly behind a one-sided luminaire emit nothing: their corners and centre
@@ -96,6 +99,7 @@ struct Feeler {
     }
     bool sampled(int i, int j) const { return active[blocks.index(i / block, j / block)] != 0; }
     double diffuse_fraction() const { return rays ? double(diffuse_hits) / rays : 0; }
+    double specular_fraction() const { return rays ? double(specular_hits) / rays : 0; }
 };
 
 // The refinement field (ALGORITHM.md 4): how narrow kernels should be around the events the
@@ -589,8 +593,11 @@ struct SourceRun {
         double rays, shoot;
     };
     static DiffuseBudget diffuse_budget(const LightPassTuning& tuning, const SourceGrid& g,
-                                        const Feeler& feeler) {
+                                        const Feeler& feeler, bool caustics) {
         double hits = double(g.grid.cells()) * feeler.diffuse_fraction();
+        // A cell whose first hit is a mirror or glass shoots about once from where its light
+        // lands (PencilTracer::advance), with the same probability.
+        if (caustics) hits += double(g.grid.cells()) * feeler.specular_fraction();
         double rays = double(tuning.diffuse_rays) / double(g.sources);
         double shoot = hits > 0 ? std::min(1.0, rays / hits) : 1.0;
         return {hits * shoot * double(g.sources), shoot};
@@ -612,7 +619,7 @@ struct SourceRun {
         : sg(g),
           frame(grid_frame(scene, g.source.origin)),
           feeler(scene, g.source, frame, g.grid, options.feeler_block, options.feeler),
-          diffuse(diffuse_budget(tuning, g, feeler)),
+          diffuse(diffuse_budget(tuning, g, feeler, options.caustics)),
           tracer(scene, maps, options, tuning, g.light, g.source, diffuse.rays, diffuse.shoot,
                  frame),
           // A patch's grid is sqrt(P) times coarser than its luminaire's would be: its

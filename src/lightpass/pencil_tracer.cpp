@@ -1330,13 +1330,18 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             // crystal does not multiply the interreflection rays.
             // A refined sample's share is 4^-depth of its initial cell's, as in trace().
             // A piece of the luminaire's disc shoots with its share of the probability.
+            // And the cell shoots with the same probability as a diffuse first hit (the
+            // budget of diffuse rays counts the cells whose first hit is specular too,
+            // light_pass.cpp), standing for 1 / p cells' worth of surface as there.
             double q =
-                beam.share *
+                beam.share * shoot_probability_ *
                 std::ldexp(std::min(1.0, 4 * max_component(beam.power) /
                                              std::max(1e-300, max_component(beam.cell_power))),
                            -2 * beam.depth);
             if (sink.rng.uniform() >= q) return;
             power = power / q;
+            double widen = 1 / std::sqrt(shoot_probability_);
+            spread = {spread.a * widen, spread.b * widen};
         }
         shoot_diffuse(hit, nn, spread, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
