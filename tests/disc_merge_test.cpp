@@ -7,6 +7,7 @@
 
 #include <cstdio>
 
+#include "tests/mirror_caustic.h"
 #include "tests/test_scenes.h"
 #include "tests/twopass_fixture.h"
 
@@ -16,44 +17,14 @@ namespace {
 using testing::TwoPass;
 
 // The luminaire over a floor, and a mirror standing on the floor at x = 1 facing it.
-constexpr Vec3 kLight{0.2, 1.4, 0.1};
-constexpr double kRadius = 0.3, kPower = 40;
-constexpr double kMirrorX = 1, kMirrorY0 = 0.1, kMirrorY1 = 1.1, kMirrorZ = 0.6;
+const testing::MirrorCase kMirror{"upright", {0.2, 1.4, 0.1}, 0.3, 40, {1, 0.6, 0},
+                                  {0, 1, 0}, {0, 0, 1},       0.5, 0.6};
 
 Scene mirror_scene() {
-    Scene s = testing::lit_floor(0.5, kLight, kRadius, Rgb(kPower));
+    Scene s = testing::lit_floor(0.5, kMirror.light, kMirror.radius, Rgb(kMirror.power));
     s.materials.push_back(testing::mirror("mirror"));
-    // Wound so that its normal faces -x, towards the luminaire.
-    s.shapes.push_back(
-        Shape{QuadShape{{Vec3(kMirrorX, kMirrorY0, -kMirrorZ), Vec3(kMirrorX, kMirrorY1, -kMirrorZ),
-                         Vec3(kMirrorX, kMirrorY1, kMirrorZ), Vec3(kMirrorX, kMirrorY0, kMirrorZ)}},
-              1, "mirror"});
+    s.shapes.push_back(testing::mirror_shape(kMirror, 1));
     return s;
-}
-
-// The mirror's caustic at floor point q by quadrature: the luminaire's image (its centre
-// reflected in the mirror's plane) seen from q through the mirror's rectangle, radiance
-// Phi / (4 pi^2 R^2) times the cosine at q, over the image's cone in n x n strata.
-double exact_caustic(Vec3 q, int n = 96) {
-    const Vec3 image{2 * kMirrorX - kLight.x, kLight.y, kLight.z};
-    const double radiance = kPower / (4 * kPi * kPi * kRadius * kRadius);
-    Vec3 to = image - q;
-    double dist = length(to);
-    Frame f(to / dist);
-    double cos_max = std::sqrt(1 - kRadius * kRadius / (dist * dist));
-    double cone = 2 * kPi * (1 - cos_max), sum = 0;
-    for (int a = 0; a < n; ++a)
-        for (int b = 0; b < n; ++b) {
-            double c = 1 - (1 - cos_max) * (a + 0.5) / n, phi = 2 * kPi * (b + 0.5) / n;
-            double s = std::sqrt(1 - c * c);
-            Vec3 d = f.to_world({s * std::cos(phi), s * std::sin(phi), c});
-            if (!(d.x > 0) || d.y <= 0) continue;
-            double t = (kMirrorX - q.x) / d.x;
-            Vec3 m = q + d * t;
-            if (m.y < kMirrorY0 || m.y > kMirrorY1 || std::abs(m.z) > kMirrorZ) continue;
-            sum += d.y;  // the floor's cosine
-        }
-    return radiance * sum * cone / (n * n);
 }
 
 struct Measured {
@@ -83,22 +54,7 @@ Measured measure(bool merge, bool pieces) {
     out.power = tp.indirect().surface_power(0).x;
     out.deposited = tp.light.counts.caustic_power.x;
     // Floor points in front of the mirror, where its caustic lies.
-    double peak = 0;
-    std::vector<std::pair<Vec3, double>> points;
-    for (double x = -2.5; x <= 0.95; x += 0.05)
-        for (double z = -1.5; z <= 1.5; z += 0.05) {
-            Vec3 q{x, 0, z};
-            double e = exact_caustic(q);
-            points.push_back({q, e});
-            peak = std::max(peak, e);
-        }
-    double err = 0, level = 0;
-    for (const auto& [q, e] : points) {
-        if (e < 0.1 * peak) continue;
-        err += std::abs(tp.indirect().irradiance(0, q).x - e);
-        level += e;
-    }
-    out.l1 = err / level;
+    out.l1 = testing::mirror_caustic_l1(tp.indirect(), kMirror, -2.5, 0.95, -1.5, 1.5);
     return out;
 }
 
