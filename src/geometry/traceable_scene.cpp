@@ -215,6 +215,17 @@ namespace {
 
 // Written in place, field by field: a ray built apart and copied in whole would be read back
 // in 16-byte pieces from its separate 4-byte stores, which the processor cannot forward.
+// Whether Embree takes the ray: it refuses (an assertion, in Debian's build) origins and
+// directions past 1.8e18 in any coordinate, and NaNs. Such a ray, from a beam whose footprint
+// a grazing hit has blown up, is a miss.
+bool embree_takes(const Ray& r) {
+    constexpr double kLarge = 1e18;
+    for (Vec3 v : {r.origin, r.direction})
+        if (!(std::abs(v.x) <= kLarge && std::abs(v.y) <= kLarge && std::abs(v.z) <= kLarge))
+            return false;
+    return r.tmax >= 0;
+}
+
 void to_embree(const Ray& r, RTCRay& e) {
     e.org_x = float(r.origin.x);
     e.org_y = float(r.origin.y);
@@ -234,6 +245,7 @@ void to_embree(const Ray& r, RTCRay& e) {
 
 Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
     if (log_) log_->rays.push_back({ray, q, false});
+    if (!embree_takes(ray)) return Hit{};
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
@@ -281,6 +293,7 @@ Hit TraceableScene::intersect(const Ray& ray, RayQuery q) const {
 
 bool TraceableScene::occluded(const Ray& ray, RayQuery q) const {
     if (log_) log_->rays.push_back({ray, q, true});
+    if (!embree_takes(ray)) return false;
     QueryContext ctx;
     rtcInitIntersectContext(&ctx.embree);
     ctx.ray = &ray;
@@ -294,6 +307,7 @@ bool TraceableScene::occluded(const Ray& ray, RayQuery q) const {
 size_t TraceableScene::cast_raw(const RayLog& log) const {
     size_t hits = 0;
     for (const RayLog::Entry& e : log.rays) {
+        if (!embree_takes(e.ray)) continue;
         QueryContext ctx;
         rtcInitIntersectContext(&ctx.embree);
         ctx.ray = &e.ray;

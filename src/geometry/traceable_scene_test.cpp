@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "core/rng.h"
 #include "geometry/shapes.h"
 #include "optics/bsdf.h"
@@ -107,6 +109,26 @@ TEST(Intersect, Mesh) {
     Hit slanted = ts.intersect(ray({1, 1, 1}, {-1, -1, -1}));
     EXPECT_EQ(slanted.prim, 3);
     EXPECT_NEAR(slanted.t, std::sqrt(3.0) - 1 / std::sqrt(3.0), 1e-9);
+}
+
+// Rays Embree refuses (coordinates past 1.8e18, NaNs) are misses, not an assertion inside
+// Embree: a light-pass beam whose footprint a grazing hit had blown up cast wall rays from
+// 1e15 away at --bounces 12 in room-spheres, and the render aborted.
+TEST(Intersect, RaysEmbreeRefusesAreMisses) {
+    Scene s = one_shape(testing::floor_quad(1));
+    TraceableScene ts(s);
+    // Along the quad's own plane's normal from far away, and from nearby: the second hits.
+    Ray far{{0, 1e19, 0}, {0, -1, 0}, INFINITY};
+    Ray near{{0, 1, 0}, {0, -1, 0}, INFINITY};
+    Ray nan{{0, std::nan(""), 0}, {0, -1, 0}, INFINITY};
+    Ray huge_direction{{0, 1, 0}, {0, -1e19, 0}, INFINITY};
+    EXPECT_FALSE(ts.intersect(far).hit_anything());
+    EXPECT_FALSE(ts.occluded(far));
+    EXPECT_FALSE(ts.intersect(nan).hit_anything());
+    EXPECT_FALSE(ts.occluded(nan));
+    EXPECT_FALSE(ts.intersect(huge_direction).hit_anything());
+    EXPECT_TRUE(ts.intersect(near).hit_surface());
+    EXPECT_TRUE(ts.occluded(near));
 }
 
 TEST(Intersect, LuminairesCanBeIgnored) {

@@ -429,6 +429,11 @@ Walls PencilTracer::walls_near(const Hit& h, int map, Vec3 n, double reach, Tall
     // The kernel as laid on the map is a little wider than its footprint: the minor-axis
     // floor and coarser pyramid levels.
     reach = 1.25 * reach + 2 * texel;
+    // A beam that met a surface at a grazing angle can carry a footprint far wider than the
+    // scene (transfer divides by the cosine); no wall lies further than the scene is wide, and
+    // the rays cast back at a wall's foot a reach along it must stay within what Embree takes
+    // (at --bounces 12 in room-spheres they started 1e15 away and failed its ray check).
+    reach = std::min(reach, 2 * scene_.extent());
     Vec3 origin = h.p + n * scene_.offset_scale(h.p);
     Frame f(n);
     struct Found {
