@@ -10,7 +10,8 @@ For each suite scene (scenes/NAME.json with a scenes/NAME.windows.json sidecar; 
 if none is named) this renders two independent halves with different seeds, by the scene's
 reference method (evalsuite.reference_method: the sidecar's "reference", else `--method bdpt`
 for scenes with mirrors or glass, whose caustics the path tracer cannot converge, else
-`--method path`), measures how converged they are (relMSE of half A against half B, by
+`--method path`) at `--max-depth` MAX_DEPTH (32: the default 8 leaves a closed room's deeper
+interreflection out), measures how converged they are (relMSE of half A against half B, by
 `penumbra compare`, over the whole image and over each window of the sidecar), and averages
 them into the reference (`penumbra average`; without that subcommand half A alone is the
 reference, and meta.json says so). The table it prints flags windows whose reference noise is
@@ -18,7 +19,8 @@ above 1e-3.
 
 Results are cached outside git under references/NAME/KEY/METHOD/ (references/ is gitignored),
 KEY hashing the scene file, its meshes and the resolution: a changed scene re-renders, an
-unchanged one is reused unless more samples are asked for than the cache holds (or --force).
+unchanged one is reused unless more samples are asked for than the cache holds, it was rendered
+at another depth, or --force.
 Each folder holds A.exr, B.exr, reference.exr, reference.png and meta.json:
 
     {"method": "bdpt", "spp_per_half": N, "seconds_per_half": [a, b], "relmse_halves": r,
@@ -44,6 +46,10 @@ import evalsuite as ev  # noqa: E402
 
 CACHE = os.path.join(ev.REPO, "references")
 SEEDS = (1001, 2002)
+# Scattering events per reference path. The integrators' default of 8 truncates a closed room:
+# room-spheres at 96 x 96 read 5% darker at --max-depth 8 than at 20 with the path tracer, and
+# bdpt at its default 12% darker in the shadow window. 32 leaves about rho^32 of the light out.
+MAX_DEPTH = 32
 NOISE_GOAL = 1e-3  # reference relMSE (estimated) the report aims at in every window
 
 
@@ -58,7 +64,9 @@ def ensure_reference(binary, name, width, spp, time_limit=0, threads=0, force=Fa
     if not force and os.path.exists(meta_path):
         with open(meta_path) as f:
             meta = json.load(f)
-        if meta["spp_per_half"] >= spp or (time_limit and meta.get("time_limit") == time_limit):
+        deep = meta.get("max_depth") == MAX_DEPTH
+        if deep and (meta["spp_per_half"] >= spp or
+                     (time_limit and meta.get("time_limit") == time_limit)):
             meta.update(path=os.path.join(folder, "reference.exr"), scene=scene)
             log.write("references: %s %dx%d cached (%d spp per half, relMSE(A,B) %.3g)\n"
                       % (name, w, h, meta["spp_per_half"], meta["relmse_halves"]))
@@ -67,7 +75,7 @@ def ensure_reference(binary, name, width, spp, time_limit=0, threads=0, force=Fa
     seconds, spps = [], []
     for half, seed in zip("AB", SEEDS):
         args = ["--method", method, "--spp", str(spp), "--seed", str(seed),
-                "--threads", str(threads)]
+                "--threads", str(threads), "--max-depth", str(MAX_DEPTH)]
         if time_limit:
             args += ["--time-limit", str(time_limit)]
         t0 = time.time()
@@ -91,7 +99,7 @@ def ensure_reference(binary, name, width, spp, time_limit=0, threads=0, force=Fa
         shutil.copyfile(os.path.join(folder, "A.png"), os.path.join(folder, "reference.png"))
     meta = {"scene": name, "method": method, "width": w, "height": h,
             "spp_per_half": min(spps),
-            "time_limit": time_limit, "seconds_per_half": seconds,
+            "time_limit": time_limit, "max_depth": MAX_DEPTH, "seconds_per_half": seconds,
             "relmse_halves": err["relmse"], "relmse_halves_windows": windows,
             "relmse_reference_estimate": err["relmse"] / (4 if averaged else 2),
             "averaged": averaged}

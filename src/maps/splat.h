@@ -102,9 +102,10 @@ struct Splat {
 // perspective is held to kMaxPerspective (a cone that nearly grazes the receiver has a section
 // reaching far out; it keeps the shape of one at that bound, ten first-order radii long).
 // Caustic cones from mirrors reach it where light leaves a mirror at a grazing angle to the
-// floor: on tests/caustic_cone_test.cpp's plane mirror, holding them to 0.5 left the caustic's
-// L1 at 0.033 against 0.015 at 0.9, and 0.97 gained nothing more. Shadow discs are held to
-// 0.5 before they get here (pencil_tracer.cpp, kMaxShadowPerspective).
+// floor: on tests/caustic_cone_test.cpp's upright mirror (over a floor of half-size 3),
+// holding them to 0.5 left the caustic's L1 at 0.033 against 0.015 at 0.9, and 0.97 gained
+// nothing more. Shadow discs are held to 0.5 before they get here (pencil_tracer.cpp,
+// kMaxShadowPerspective).
 inline constexpr double kMaxPerspective = 0.9;
 
 // A disc piece (Splat::window_x): its window max(0, u . w)^2 / |u|^2 is cos^2 of the angle
