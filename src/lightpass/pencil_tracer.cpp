@@ -1347,6 +1347,15 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
             power = power / q;
             double widen = 1 / std::sqrt(shoot_probability_);
             spread = {spread.a * widen, spread.b * widen};
+        } else if (beam.specular > 0) {
+            // An interreflection ray split by glass on its way (its reflection and its
+            // refraction both land) goes on from each branch by the same roulette, on the
+            // branch's share of what the ray set out with: otherwise every glass object it
+            // meets doubles the chains of the bounces after it.
+            double q = std::min(1.0, 4 * max_component(beam.power) /
+                                         std::max(1e-300, max_component(beam.cell_power)));
+            if (sink.rng.uniform() >= q) return;
+            power = power / q;
         }
         shoot_diffuse(hit, nn, spread, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
