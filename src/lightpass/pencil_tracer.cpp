@@ -1329,33 +1329,27 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     }
     if (beam.bounce < options_.bounces) {
         Rgb power = beam.power;
-        if (!beam.from_diffuse) {
-            // A glass object splits a pencil into many weak branches; let those under a
-            // quarter of the cell's power go on diffusely only by Russian roulette, so a
-            // crystal does not multiply the interreflection rays.
-            // A refined sample's share is 4^-depth of its initial cell's, as in trace().
-            // A piece of the luminaire's disc shoots with its share of the probability.
-            // And the cell shoots with the same probability as a diffuse first hit (the
-            // budget of diffuse rays counts the cells whose first hit is specular too,
-            // light_pass.cpp), standing for 1 / p cells' worth of surface as there.
-            double q =
-                beam.share * shoot_probability_ *
-                std::ldexp(std::min(1.0, 4 * max_component(beam.power) /
-                                             std::max(1e-300, max_component(beam.cell_power))),
-                           -2 * beam.depth);
-            if (sink.rng.uniform() >= q) return;
-            power = power / q;
-            double widen = 1 / std::sqrt(shoot_probability_);
-            spread = {spread.a * widen, spread.b * widen};
-        } else if (beam.specular > 0) {
-            // An interreflection ray split by glass on its way (its reflection and its
-            // refraction both land) goes on from each branch by the same roulette, on the
-            // branch's share of what the ray set out with: otherwise every glass object it
-            // meets doubles the chains of the bounces after it.
+        if (!beam.from_diffuse || beam.specular > 0) {
+            // Glass splits a beam into branches that all land (a crystal, many weak ones; an
+            // interreflection ray meeting a glass ball, its reflection and its refraction);
+            // those under a quarter of what the beam set out with go on diffusely only by
+            // Russian roulette, so glass does not multiply the interreflection's chains.
             double q = std::min(1.0, 4 * max_component(beam.power) /
                                          std::max(1e-300, max_component(beam.cell_power)));
+            // A pencil's landing, besides: a refined sample's share is 4^-depth of its initial
+            // cell's, as in trace(); a piece of the luminaire's disc shoots with its share of
+            // the probability; and the cell shoots with the same probability as a diffuse
+            // first hit (the budget of diffuse rays counts the cells whose first hit is
+            // specular too, light_pass.cpp), standing for 1 / p cells' worth of surface as
+            // there.
+            if (!beam.from_diffuse)
+                q = beam.share * shoot_probability_ * std::ldexp(q, -2 * beam.depth);
             if (sink.rng.uniform() >= q) return;
             power = power / q;
+            if (!beam.from_diffuse) {
+                double widen = 1 / std::sqrt(shoot_probability_);
+                spread = {spread.a * widen, spread.b * widen};
+            }
         }
         shoot_diffuse(hit, nn, spread, power, m.reflectance, beam.bounce + 1, std::nullopt, sink);
     }
