@@ -311,7 +311,7 @@ TEST(Caustics, InterreflectionThroughGlassKeepsTheDiffuseBudget) {
     EXPECT_LT(double(rays), 3.0 * double(tuning.diffuse_rays));
     EXPECT_GT(double(rays), 0.3 * double(tuning.diffuse_rays));
     EXPECT_NEAR(mean_bounce / mean_direct, rho, 0.05 * rho);
-    EXPECT_LT(spread, 0.1);
+    EXPECT_LT(spread, 0.02);
 }
 
 }  // namespace
