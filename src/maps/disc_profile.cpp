@@ -223,11 +223,23 @@ void flat_row_scalar(const DiscProfile& d, double yx, double yy, double sx, doub
 }
 
 #if defined(__x86_64__)
-// Four doubles at base[at[q]] (the masked form, whose unmasked twin reads an undefined source
-// that GCC 12 warns of).
-[[gnu::target("avx2")]] inline __m256d gather4(const double* base, __m128i at) {
-    return _mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, at,
-                                    _mm256_castsi256_pd(_mm256_set1_epi64x(-1)), 8);
+// The four lanes' pairs base[at[q]], base[at[q] + 1], as two vectors: the first elements and
+// the second. Loaded one pair at a time: on some processors a hardware gather of four doubles
+// costs seven times four loads (14 ns against 2 ns, measured where the light pass's profile put
+// a third of its time in these rows).
+[[gnu::target("avx2")]] inline void load_pairs(const double* base, const int* at, __m256d& first,
+                                               __m256d& second) {
+    __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(base + at[0])),
+                                     _mm_loadu_pd(base + at[2]), 1);
+    __m256d b = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(base + at[1])),
+                                     _mm_loadu_pd(base + at[3]), 1);
+    first = _mm256_unpacklo_pd(a, b);
+    second = _mm256_unpackhi_pd(a, b);
+}
+
+// The four doubles base[at[q]].
+[[gnu::target("avx2")]] inline __m256d load4(const double* base, const int* at) {
+    return _mm256_setr_pd(base[at[0]], base[at[1]], base[at[2]], base[at[3]]);
 }
 
 // flat_row_scalar four texels at a time: DiscProfile::weight without branches, each lane doing the
@@ -309,10 +321,13 @@ template <bool kEdgeOnly>
             __m128i row0 = _mm_mullo_epi32(ia, _mm_set1_epi32(cols));
             __m128i at = _mm_add_epi32(row0, ir);
             const double* f0 = table.f.data();
-            __m256d r00 = gather4(f0, at), r01 = gather4(f0 + 1, at);
-            __m256d r10 = gather4(f0 + cols, at);
-            __m256d r11 = gather4(f0 + cols + 1, at);
-            __m256d c0 = gather4(f0, row0), c1 = gather4(f0 + cols, row0);
+            alignas(16) int ats[4], rows[4];
+            _mm_store_si128(reinterpret_cast<__m128i*>(ats), at);
+            _mm_store_si128(reinterpret_cast<__m128i*>(rows), row0);
+            __m256d r00, r01, r10, r11;
+            load_pairs(f0, ats, r00, r01);
+            load_pairs(f0 + cols, ats, r10, r11);
+            __m256d c0 = load4(f0, rows), c1 = load4(f0 + cols, rows);
             __m256d ua = _mm256_sub_pd(one, wa), ur = _mm256_sub_pd(one, wr);
             __m256d cov = _mm256_add_pd(
                 _mm256_mul_pd(ua, _mm256_add_pd(_mm256_mul_pd(ur, r00), _mm256_mul_pd(wr, r01))),
