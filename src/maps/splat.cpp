@@ -703,16 +703,53 @@ struct DiscTexels {
 
 // A piece's window (Splat::window_x) at u = (x, y) in the disc's coordinates, max(0, u . w)^2 /
 // |u|^2. At the centre, where every direction meets, each of the four pieces takes a quarter.
-// Written without branches, so that a row's loop (piece_row) vectorises.
 inline double piece_window(double wx, double wy, double x, double y) {
     double t = wx * x + wy * y, r2 = x * x + y * y;
     double w = t * t / (r2 > 0 ? r2 : 1.0);
     return r2 > 0 ? (t > 0 ? w : 0.0) : 0.25;
 }
 
+void piece_row_scalar(double wx, double wy, double x, double y, double sx, double sy, int n,
+                      double* w) {
+    for (int q = 0; q < n; ++q) w[q] *= piece_window(wx, wy, x + q * sx, y + q * sy);
+}
+
+#if defined(__x86_64__)
+// piece_row_scalar four texels at a time, each lane doing the scalar arithmetic in the same
+// order with nothing fused, so both give the same bits. The compiler left the scalar loop
+// unvectorised, and its division per texel was a fifth of grid_disc's own time on
+// plate5-crystal, whose caustics go in pieces.
+[[gnu::target("avx2")]] void piece_row_avx2(double wx, double wy, double x, double y, double sx,
+                                            double sy, int n, double* w) {
+    const __m256d vwx = _mm256_set1_pd(wx), vwy = _mm256_set1_pd(wy);
+    const __m256d vx = _mm256_set1_pd(x), vy = _mm256_set1_pd(y);
+    const __m256d vsx = _mm256_set1_pd(sx), vsy = _mm256_set1_pd(sy);
+    const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
+    const __m256d quarter = _mm256_set1_pd(0.25);
+    __m256d k = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
+    int q = 0;
+    for (; q + 4 <= n; q += 4, k = _mm256_add_pd(k, _mm256_set1_pd(4.0))) {
+        __m256d ux = _mm256_add_pd(vx, _mm256_mul_pd(k, vsx));
+        __m256d uy = _mm256_add_pd(vy, _mm256_mul_pd(k, vsy));
+        __m256d t = _mm256_add_pd(_mm256_mul_pd(vwx, ux), _mm256_mul_pd(vwy, uy));
+        __m256d r2 = _mm256_add_pd(_mm256_mul_pd(ux, ux), _mm256_mul_pd(uy, uy));
+        __m256d off = _mm256_cmp_pd(r2, zero, _CMP_GT_OQ);
+        __m256d win = _mm256_div_pd(_mm256_mul_pd(t, t), _mm256_blendv_pd(one, r2, off));
+        win = _mm256_and_pd(win, _mm256_cmp_pd(t, zero, _CMP_GT_OQ));
+        win = _mm256_blendv_pd(quarter, win, off);
+        _mm256_storeu_pd(w + q, _mm256_mul_pd(_mm256_loadu_pd(w + q), win));
+    }
+    // The rest from texel q on, where k is q exactly.
+    for (; q < n; ++q) w[q] *= piece_window(wx, wy, x + q * sx, y + q * sy);
+}
+#endif
+
 // Multiplies a row's weights w[q], q = 0 .. n - 1, by the window at (x + q sx, y + q sy).
 void piece_row(double wx, double wy, double x, double y, double sx, double sy, int n, double* w) {
-    for (int q = 0; q < n; ++q) w[q] *= piece_window(wx, wy, x + q * sx, y + q * sy);
+#if defined(__x86_64__)
+    if (use_avx2()) return piece_row_avx2(wx, wy, x, y, sx, sy, n, w);
+#endif
+    piece_row_scalar(wx, wy, x, y, sx, sy, n, w);
 }
 
 // Narrows a row's texels k in [k0, k1] to those with n . (y + k s) > 0, a texel wider each way;

@@ -487,10 +487,10 @@ TEST(SplatDisc, KernelIsTheDiscConvolvedWithTheGaussian) {
 // budget's few thousand writes. Taking the Gaussian's spread along each radius alone instead,
 // such a splat spread over two wide lobes: 640,000 texel writes, and a moment across the
 // pencil of about 40^2 instead of 0.8^2 + 23^2 / 4.
-// Splats laid with AVX2 (where the processor has it: disc kernels' rows weighed and shares
-// rounded four texels at a time) and without give the same bits: a quad and a band under
-// discs from 3 to 60 texels, round and elongated, at every angle, sharp (1 / sg past the edge
-// table's reach) and soft, near the borders and away from them, and Gaussians without a disc.
+// Splats laid with AVX2 (where the processor has it: disc kernels' rows weighed, pieces' windows
+// applied and shares rounded four texels at a time) and without give the same bits: a quad and a
+// band under discs from 3 to 60 texels, round and elongated, at every angle, sharp (1 / sg past the
+// edge table's reach) and soft, near the borders and away from them, and Gaussians without a disc.
 TEST(SplatDisc, VectorAndScalarSplatsGiveTheSameBits) {
     std::vector<Surface> surfaces{make_quad(), make_band()};
     IlluminationMaps vector_maps = build_maps(surfaces, 8);
