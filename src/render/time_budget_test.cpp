@@ -29,7 +29,9 @@ TEST(TimeBudget, RoundsOfMorePencilsFillTheBudgetAndKeepTheLastCompleteRound) {
     RenderSettings s;
     s.threads = 2;
     s.bounces = 1;
-    s.time_limit = 1.5;
+    // 3 s, not 1.5: beside the suite's other tests on two slow cores, 1.5 s once held only the
+    // first round (a run alone takes 1.4 s in all). What is asserted does not depend on it.
+    s.time_limit = 3;
     // Anti-aliasing, run last against the deadline, may be cut short on a loaded machine (a
     // warning, not an incomplete render): the kept image would then not be the untimed one.
     // So may the eye pass's passes after its first, which it always completes: one sample a
@@ -46,7 +48,7 @@ TEST(TimeBudget, RoundsOfMorePencilsFillTheBudgetAndKeepTheLastCompleteRound) {
     ASSERT_TRUE(timed.stats.complete);
     int rounds = int(figure(timed.stats, "rounds"));
     double pencils = figure(timed.stats, "round_light_rays");
-    // A small scene's rounds are quick: several fit in 1.5 s, each with 4x the pencils.
+    // A small scene's rounds are quick: several fit in 3 s, each with 4x the pencils.
     EXPECT_GE(rounds, 2);
     EXPECT_EQ(pencils, 1024.0 * std::pow(4.0, rounds - 1));
     EXPECT_TRUE(phases.count("round 1: light pass"));
