@@ -388,6 +388,67 @@ TEST(Exactness, RingOnTheFloorKeepsItsContactHard) {
     EXPECT_LT(seen_leak, 0.01);
 }
 
+// plate4-band's ring and luminaire (radius 1, height 0.5; R = 0.2 at 4.5 from the ring's
+// axis, 1.55 up), the floor cut down to fit the maps: the far wall's inner foot, where the near
+// wall's umbra gives way to the light over its rim (polar angles 280 to 350 degrees from +x).
+// The maps there show a sawtooth along the foot (issue 12, item 3). What the light pass lays
+// near it, measured with a scratch build on plate4-band itself (2^20 light rays, 170 texels a
+// unit):
+// - U, every line's pencil kernel folded back at the foot (walls, splat.h), swings from 0.3 to
+//   1.4 of its level a texel and a half in: the last lines before the foot lie from 0 to a
+//   spacing from it, the offset varying along the foot, and their mirror images leave a gap or
+//   a crowd. The teeth are about four pencil spacings apart and halve with 4x the light rays,
+//   but keep their height. O's kernels, the confusion disc (semi-axes about 0.08 x 0.28), are
+//   smooth, so O / U keeps U's teeth. Before a straight wall the same: U 1.39 of its level,
+//   O 1.0, a quarter of the luminaire seen where none is.
+// - O is also 11-16% short 0.1 to 0.15 in from the foot in the umbra (at 300 degrees), with
+//   the walls on or off: the lines that would reach there with the near wall's disc land past
+//   the far wall, where their apex is the far wall and their disc small.
+// - PencilTracer::walls_near drops the ring's wall for kernels wider than about a third of its
+//   radius (its check that the wall goes on wants it straight within a quarter of the reach):
+//   O's discs here. Letting it curve (a scratch change) brought O just past the foot from 1.29
+//   to 1.08 of its level, but the floor inside read worse (mean error a texel and a half in,
+//   all round the ring, 0.045 -> 0.057) and the shadow's L1 over the ring 0.0106 -> 0.0116.
+// Goal: within 1%, steps no larger than the exact field's; missed (the bounds hold today's
+// figures, about 10% above them).
+// Measured: mean |two-pass - exact| 0.110 a texel and a half in, 0.083 at three texels;
+// largest step 0.153 (exact 0.009). In a scratch run with 720 samples: 0.114, 0.113 and 0.110
+// a texel and a half in at 2^18, 2^20 and 2^22 light rays.
+TEST(Exactness, RingsFarFootShowsNoSawtooth) {
+    Scene s = small_floor({-4.5, 1.55, 0.2}, 0.2);
+    s.shapes.push_back(Shape{CylinderShape{{0, 0, 0}, {0, 0.5, 0}, 1.0, false}, 0, "ring"});
+    TwoPass tp = two_pass(s);
+    const SphereLuminaire& l = std::get<SphereLuminaire>(s.luminaires[0]);
+    const double texel = 1 / kDensity;
+    const int n = 700;  // a tenth of a degree apart
+    double err[2] = {0, 0}, step[2] = {0, 0}, exact_step[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+        double r = 1 - (k == 0 ? 1.5 : 3.0) * texel, previous = 0, previous_exact = 0;
+        for (int a = 0; a < n; ++a) {
+            double angle = (280 + 70 * (a + 0.5) / n) * kPi / 180;
+            Vec3 x{r * std::cos(angle), 0, r * std::sin(angle)};
+            double f = testing::visible_fraction(*tp.scene, l, x, {0, 1, 0}, 32, 0);
+            double v = testing::twopass_irradiance(tp, x, {0, 1, 0}) /
+                       unoccluded_irradiance(l, x, {0, 1, 0}).x;
+            err[k] += std::abs(v - f) / n;
+            // The largest step from sample to sample: a sawtooth's is its teeth's height.
+            if (a > 0) {
+                step[k] = std::max(step[k], std::abs(v - previous));
+                exact_step[k] = std::max(exact_step[k], std::abs(f - previous_exact));
+            }
+            previous = v;
+            previous_exact = f;
+        }
+    }
+    std::printf(
+        "ring's far foot: mean |two-pass - exact| %.4f at 1.5 texels in, %.4f at 3; largest "
+        "step between samples 0.1 degree apart %.4f and %.4f (exact %.4f and %.4f)\n",
+        err[0], err[1], step[0], step[1], exact_step[0], exact_step[1]);
+    EXPECT_LT(err[0], 0.12);   // goal 0.01: missed
+    EXPECT_LT(err[1], 0.092);  // goal 0.01: missed
+    EXPECT_LT(step[0], 0.17);  // goal: the exact field's: missed
+}
+
 // A tilted receiver: a wall at x = 1.5 facing -x, a sphere before it, the luminaire low and to
 // the side so the light meets the wall obliquely (the confusion disc becomes an ellipse).
 TEST(Exactness, TiltedReceiver) {
