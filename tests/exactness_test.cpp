@@ -401,14 +401,15 @@ TEST(Exactness, RingOnTheFloorKeepsItsContactHard) {
 //   but keep their height. O's kernels, the confusion disc (semi-axes about 0.08 x 0.28), are
 //   smooth, so O / U keeps U's teeth. Before a straight wall the same: U 1.39 of its level,
 //   O 1.0, a quarter of the luminaire seen where none is.
-// - O is also 11-16% short 0.1 to 0.15 in from the foot in the umbra (at 300 degrees), with
-//   the walls on or off: the lines that would reach there with the near wall's disc land past
-//   the far wall, where their apex is the far wall and their disc small.
-// - PencilTracer::walls_near drops the ring's wall for kernels wider than about a third of its
-//   radius (its check that the wall goes on wants it straight within a quarter of the reach):
-//   O's discs here. Letting it curve (a scratch change) brought O just past the foot from 1.29
-//   to 1.08 of its level, but the floor inside read worse (mean error a texel and a half in,
-//   all round the ring, 0.045 -> 0.057) and the shadow's L1 over the ring 0.0106 -> 0.0116.
+// - O is also short in the umbra before the foot (at 300 degrees): by 11% 0.15 in, 21% 0.1 in
+//   and 25% 0.075 in, with the walls on or off: the lines that would reach there with the near
+//   wall's disc land past the far wall, where their apex is the far wall and their disc small.
+// - PencilTracer::walls_near drops the ring's wall for kernels reaching past about 0.44 of its
+//   radius (its check that the wall goes on wants it straight within a quarter of the reach and
+//   26 degrees): O's discs here. Letting it curve (a scratch change) brought O just past the
+//   foot from 1.29 to 1.08 of its level, but the floor inside read worse (mean error a texel
+//   and a half in, all round the ring, 0.045 -> 0.057) and the shadow's L1 over the ring
+//   0.0106 -> 0.0116.
 // Goal: within 1%, steps no larger than the exact field's; missed (the bounds hold today's
 // figures, about 10% above them).
 // Measured: mean |two-pass - exact| 0.110 a texel and a half in, 0.083 at three texels;
