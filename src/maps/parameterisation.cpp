@@ -1383,15 +1383,19 @@ SurfaceMap plan_surface_map(const Surface& s, int surface_index, int resolution,
 
 namespace {
 
-// PlanarChart::full of every chart, once its area_rel is known.
+// PlanarChart::full and unit_area of every chart, once its area_rel is known.
 void note_full_charts(SurfaceMap& m) {
     for (int ci = 0; ci < int(m.charts.size()); ++ci) {
         PlanarChart& c = m.charts[size_t(ci)];
-        bool full = c.rect.w > 0 && c.rect.h > 0;
+        bool full = c.rect.w > 0 && c.rect.h > 0, unit = full;
         for (int j = 0; j < c.rect.h && full; ++j)
-            for (int i = 0; i < c.rect.w && full; ++i)
-                full = m.area_rel[m.texel_index(ci, i, j)] > 0;
+            for (int i = 0; i < c.rect.w && full; ++i) {
+                float a = m.area_rel[m.texel_index(ci, i, j)];
+                full = a > 0;
+                unit = unit && a == 1.0f;
+            }
         c.full = full;
+        c.unit_area = full && unit;
     }
 }
 

@@ -73,6 +73,9 @@ struct PlanarChart {
     // Every texel of the rectangle is on the surface (area_rel > 0): a quad's chart, say. Set
     // with the tables (build_tables); lookups inside it need not check each tap.
     bool full = false;
+    // Every texel of the rectangle has area_rel exactly 1 (a quad's chart): splats need not read
+    // it, which spares them a load per texel from a table as large as the texels.
+    bool unit_area = false;
     int piece_count() const { return int(piece_start.size()) - 1; }
     double texel_area() const { return hu * hv; }
 };

@@ -396,6 +396,14 @@ Clip wall_clip(const SurfaceMap& m, MapCoord c, const TangentFrame& f, const Spl
     return out;
 }
 
+// The texel areas a splat on a chart of m multiplies its weights by: a planar map's area_rel,
+// or none (every area 1) on bands and on charts whose texels are all whole. Both give the same
+// bits: a weight times 1 is itself.
+const float* planar_area(const SurfaceMap& m, int chart) {
+    if (m.kind != MapKind::Planar || m.charts[size_t(chart)].unit_area) return nullptr;
+    return m.area_rel.data();
+}
+
 // Planar charts and bands: the map is affine (an isometry up to the axis scales), so the
 // Gaussian is evaluated directly in texel space, one row at a time. Along a row the exponent
 // is quadratic in the column, so consecutive weights follow a two-multiply recurrence and
@@ -404,7 +412,7 @@ void grid_kernel(const SurfaceMap& m, int chart, const GridKernel& k, SplatKerne
                  const Clip& clip, Scratch& s) {
     GridRect r = m.chart_rect(chart);
     bool wrap = m.kind == MapKind::Band;
-    const float* area = m.kind == MapKind::Planar ? m.area_rel.data() : nullptr;
+    const float* area = planar_area(m, chart);
     size_t stride = size_t(m.width);
     auto column = [&](int i) {
         if (wrap) i = ((i % r.w) + r.w) % r.w;
@@ -847,7 +855,7 @@ void grid_disc(const SurfaceMap& m, MapCoord c, const KernelShape& k, const Disc
     };
     GridRect rect = m.chart_rect(c.chart);
     bool wrap = m.kind == MapKind::Band;
-    const float* area = m.kind == MapKind::Planar ? m.area_rel.data() : nullptr;
+    const float* area = planar_area(m, c.chart);
     size_t stride = size_t(m.width);
     // The support's half-extents in texels: the ellipse E (reach disc).
     double hx = reach * std::sqrt(d.e00 * d.e00 + d.e01 * d.e01);
