@@ -225,8 +225,8 @@ void flat_row_scalar(const DiscProfile& d, double yx, double yy, double sx, doub
 #if defined(__x86_64__)
 // The four lanes' pairs base[at[q]], base[at[q] + 1], as two vectors: the first elements and
 // the second. Loaded one pair at a time: on some processors a hardware gather of four doubles
-// costs seven times four loads (14 ns against 2 ns, measured where the light pass's profile put
-// a third of its time in these rows).
+// costs seven times four loads (14 ns against 2 ns, measured on a machine where these rows,
+// mostly their gathers, were a quarter of a one-thread light pass's profile).
 [[gnu::target("avx2")]] inline void load_pairs(const double* base, const int* at, __m256d& first,
                                                __m256d& second) {
     __m256d a = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(base + at[0])),
