@@ -1,5 +1,5 @@
 // Caustic discs of neighbouring pencils merged into one (the option disc_merge;
-// pencil_tracer.cpp, DiscMerger): a flat mirror throws a wide luminaire's image onto the
+// disc_merger.cpp, DiscMerger): a flat mirror throws a wide luminaire's image onto the
 // floor as discs tens of pencil spacings wide, which merge (as first-order discs: the mirror's
 // exact cones, the option caustic_cone, do not). The merged caustic must keep the
 // power and match the exact mirror image as well as the unmerged one does.

@@ -78,7 +78,7 @@ struct LightPassTuning {
     // be wide enough to smooth the lattice itself.
     double shadow_pieces_narrow = 1;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
-    // Wide discs merged (the option disc_merge; pencil_tracer.cpp, DiscMerger): a
+    // Wide discs merged (the option disc_merge; disc_merger.cpp, DiscMerger): a
     // deposit may join another whose disc's minor semi-axis rho is at least
     // `merge_dominance` times its footprint's larger sigma, if it lies within
     // `merge_spread` rho of that one's point and its disc's second moments differ from that

@@ -105,6 +105,18 @@ inline FootprintPair confusion_footprint(Vec3 axis, Vec3 n, double tau, double s
 
 namespace penumbra {
 
+// The smaller and the larger principal standard deviations of a footprint (the kernel's
+// minor and major axes): the eigenvalues of a a^T + b b^T, those of the Gram matrix of a, b.
+inline double minor_sigma(const FootprintPair& fp) {
+    double aa = dot(fp.a, fp.a), bb = dot(fp.b, fp.b), ab = dot(fp.a, fp.b);
+    double mean = 0.5 * (aa + bb), r = std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab);
+    return std::sqrt(std::max(0.0, mean - r));
+}
+inline double major_sigma(const FootprintPair& fp) {
+    double aa = dot(fp.a, fp.a), bb = dot(fp.b, fp.b), ab = dot(fp.a, fp.b);
+    return std::sqrt(0.5 * (aa + bb) + std::sqrt(0.25 * (aa - bb) * (aa - bb) + ab * ab));
+}
+
 // Two orthogonal vectors along the principal axes of the symmetric 2 x 2 matrix (xx, xy, yy)
 // given in the frame's s and t, of lengths the square roots of its eigenvalues (the second
 // along n x the first).

@@ -170,7 +170,7 @@ class PencilTracer {
     PathSummary probe_corner(Vec3 dir, Tally& tally) const;
 
     // Wide confusion discs of neighbouring pencils (caustics, shadow lines' O) laid as one (the
-    // option disc_merge; argued in pencil_tracer.cpp above DiscMerger::offer). One merger serves
+    // option disc_merge; argued in disc_merger.cpp above DiscMerger::offer). One merger serves
     // one row of the grid, whose samples are traced in order on one thread, so what it merges does
     // not depend on the threads. flush() lays what it still holds; call it before the row's tally
     // is read.
@@ -243,6 +243,8 @@ class PencilTracer {
     struct FootprintPair confusion_at(const Apex& apex, Vec3 axis, Vec3 n) const;
     class PathHasher;
     struct BranchProbe;
+    // The reach of a deposit's kernel in world units (pencil_tracer.cpp).
+    static double kernel_reach(const FootprintPair& fp, const FootprintPair* disc);
 
     // A shadow line's deposits at one crossing (pencil_tracer.cpp).
     struct LineDeposit;
