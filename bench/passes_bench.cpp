@@ -5,13 +5,18 @@
 //   pass_rays_per_s   rays the pass cast / the pass's time
 //   embree_rays_per_s the same rays / the time Embree takes for them alone
 //   ratio             pass / embree (1 = the pass costs only its rays)
+// The eye pass, quick enough to repeat, alternates the pass and the raw casting kEyePairs times
+// and also reports the median of the pairs' ratios (ratio_median, with ratio_min and ratio_max
+// for the spread): on a machine whose speed drifts, that is its figure.
 // The light pass's time excludes the map layout and the fold; the eye pass's excludes both
 // passes before it. Run: ./build/penumbra_bench --benchmark_filter=Pass
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "eyepass/eye_pass.h"
 #include "geometry/camera.h"
@@ -88,6 +93,8 @@ void BM_LightPassAgainstEmbree(benchmark::State& state, const char* scene) {
     report(state, rays, pass_s, raw_s);
 }
 
+constexpr int kEyePairs = 5;
+
 void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
     Prepared p = prepare(scene, int(state.range(0)));
     penumbra::LightPassResult lp =
@@ -110,21 +117,34 @@ void BM_EyePassAgainstEmbree(benchmark::State& state, const char* scene) {
                             .radiance;
         return sum;
     };
+    std::vector<double> ratios;
     for (auto _ : state) {
-        // The rays are logged on a first run and the pass timed on a second, without the log.
+        // The rays are logged on a first run and the pass timed on later ones, without the log.
         penumbra::RayLog log;
         p.traceable->set_ray_log(&log);
         benchmark::DoNotOptimize(image());
         p.traceable->set_ray_log(nullptr);
-        auto t = Clock::now();
-        benchmark::DoNotOptimize(image());
-        pass_s += since(t);
-        t = Clock::now();
-        benchmark::DoNotOptimize(p.traceable->cast_raw(log));
-        raw_s += since(t);
-        rays += double(log.rays.size());
+        // Pass and raw casting alternate kEyePairs times: on a machine whose speed drifts
+        // within seconds (one pair's ratio read 0.22 to 0.32 for the same binary), the median
+        // of the pairs' ratios is the figure; the spread is printed beside it.
+        for (int k = 0; k < kEyePairs; ++k) {
+            auto t = Clock::now();
+            benchmark::DoNotOptimize(image());
+            double pass = since(t);
+            t = Clock::now();
+            benchmark::DoNotOptimize(p.traceable->cast_raw(log));
+            double raw = since(t);
+            pass_s += pass;
+            raw_s += raw;
+            rays += double(log.rays.size());
+            ratios.push_back(raw / pass);
+        }
     }
     report(state, rays, pass_s, raw_s);
+    std::sort(ratios.begin(), ratios.end());
+    state.counters["ratio_median"] = ratios[ratios.size() / 2];
+    state.counters["ratio_min"] = ratios.front();
+    state.counters["ratio_max"] = ratios.back();
 }
 
 }  // namespace
