@@ -1387,6 +1387,7 @@ namespace {
 void note_full_charts(SurfaceMap& m) {
     for (int ci = 0; ci < int(m.charts.size()); ++ci) {
         PlanarChart& c = m.charts[size_t(ci)];
+        // unit implies full: a texel with area_rel 1 is on the surface.
         bool full = c.rect.w > 0 && c.rect.h > 0, unit = full;
         for (int j = 0; j < c.rect.h && full; ++j)
             for (int i = 0; i < c.rect.w && full; ++i) {
@@ -1395,7 +1396,7 @@ void note_full_charts(SurfaceMap& m) {
                 unit = unit && a == 1.0f;
             }
         c.full = full;
-        c.unit_area = full && unit;
+        c.unit_area = unit;
     }
 }
 
