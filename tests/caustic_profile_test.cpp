@@ -64,15 +64,21 @@ Scene lens_scene(const Lens& lens, Shape receiver) {
 // direction of the cone the ball subtends as seen from anywhere on the luminaire is traced
 // from a uniform point of that disc, and carries power / (4 pi) times its solid angle, as the
 // line from the centre of a point luminaire does.
+// Annuli of width `bin` about the axis, `count` of them from the axis out.
+struct Annuli {
+    double bin = kBin;
+    int count = kBins;
+};
+
 std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rgb power, int n,
-                                  uint64_t seed) {
+                                  uint64_t seed, Annuli annuli = {}) {
     const double cos_max =
         std::sqrt(1 - std::pow(std::min(1.0, (kLensR + lens.light_radius) / kToBall), 2));
     const double omega = 2 * kPi * (1 - cos_max);
     const double per_ray = power.x / (4 * kPi) * omega / (double(n) * n);
     Frame f(-lens.axis);
     const int blocks = 64;
-    std::vector<std::vector<double>> bins(blocks, std::vector<double>(kBins, 0));
+    std::vector<std::vector<double>> bins(blocks, std::vector<double>(size_t(annuli.count), 0));
     parallel_for(blocks, 0, [&](size_t b) {
         std::function<void(Ray, double, int)> follow = [&](Ray r, double w, int depth) {
             Hit h = ts.intersect(r, RayQuery{true});
@@ -91,8 +97,8 @@ std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rg
             if (depth == 0 || h.surface != 0) return;
             Vec3 q = h.p - lens.foot;
             double rr = length(q - lens.axis * dot(q, lens.axis));
-            int k = int(rr / kBin);
-            if (k < kBins) bins[b][size_t(k)] += w * per_ray;
+            int k = int(rr / annuli.bin);
+            if (k < annuli.count) bins[b][size_t(k)] += w * per_ray;
         };
         for (int i = int(b) * n / blocks; i < (int(b) + 1) * n / blocks; ++i)
             for (int j = 0; j < n; ++j) {
@@ -111,10 +117,10 @@ std::vector<double> exact_profile(const TraceableScene& ts, const Lens& lens, Rg
                 follow(Ray{from, d, INFINITY}, 1.0, 0);
             }
     });
-    std::vector<double> e(kBins, 0);
-    for (int k = 0; k < kBins; ++k) {
+    std::vector<double> e(size_t(annuli.count), 0);
+    for (int k = 0; k < annuli.count; ++k) {
         for (const auto& block : bins) e[size_t(k)] += block[size_t(k)];
-        e[size_t(k)] /= kPi * kBin * kBin * (2 * k + 1);  // annulus area
+        e[size_t(k)] /= kPi * annuli.bin * annuli.bin * (2 * k + 1);  // annulus area
     }
     return e;
 }
@@ -191,21 +197,26 @@ ProfileErrors measure(const Lens& lens, Shape receiver, const char* name, bool p
     return e;
 }
 
-// Goals (not met, so the bounds below hold today's figures, about 10% above them, and catch
-// a change for the worse): the profile within 1% of the exact rays' and no pattern, RMS 0.3%
-// around each ring, the map's own floor (on the grid's pole the inner rings read 0.1-0.4%).
+// Goals: the profile within 1% of the exact rays' (met on the point luminaire's lens since
+// the fanned branches are split, below) and no pattern, RMS 0.3% around each ring, the map's
+// own floor (on the grid's pole the inner rings read 0.1-0.4%), not met. The bounds below hold
+// today's figures, about 10% above them, and catch a change for the worse.
 
-// The lens on the grid's equator: the cells there are a nearly square lattice, which shows
-// through as spokes around the rings (RMS 0.5-3% from ring to ring). The profile itself is
-// close, a little high towards the shadow's edge (8% at r = 0.65).
-// Measured: caustic L1 0.0105 (exact rays' noise 0.0004), ring RMS 0.0196, innermost annulus
-// 0.994.
+// The lens on the grid's equator: the cells there are a lattice 1.6 times as long in azimuth
+// as in polar angle (the grid is uniform in cos theta with twice as many columns as rows), which
+// shows through as spokes around the rings (RMS 0.5-1.5% from ring to ring), and the kernels'
+// smoothing, longer one way, as an ellipse (the second harmonic around the ring at r = 0.3:
+// 1.2% before the split). Before the split of fanned branches (pencil_tracer.cpp,
+// split_branch) the profile was 2-8% high from r = 0.45 to the shadow's edge, and L1 0.0105,
+// ring RMS 0.0196, innermost annulus 0.994.
+// Measured: caustic L1 0.0061 (exact rays' noise 0.0004), ring RMS 0.0094, innermost annulus
+// 0.987.
 TEST(CausticProfile, BallLensOnTheGridsEquator) {
     Lens lens{{0.13, 0, -0.07}, {0, 1, 0}};
     ProfileErrors e = measure(lens, Shape{testing::floor_quad(2.0), 0, "floor"}, "equator");
-    EXPECT_LT(e.l1, 0.0115);  // missed by a hair (1%)
+    EXPECT_LT(e.l1, 0.0067);
     EXPECT_NEAR(e.peak, 1, 0.03);
-    EXPECT_LT(e.ring, 0.0215);  // missed
+    EXPECT_LT(e.ring, 0.0105);  // missed (0.003)
 }
 
 // The same lens along z. Before the light pass turned its grid's pole away from the geometry
@@ -214,15 +225,16 @@ TEST(CausticProfile, BallLensOnTheGridsEquator) {
 // half-angle is 9.6. The inner rings came out round (RMS 0.1-0.4% out to r = 0.2) but the
 // profile was a quarter off (L1 0.2441), the centre at 62% of its height, and the outer rings
 // uneven (ring RMS 0.0441). Now the pole is x and the lens is on the equator again.
-// Measured: caustic L1 0.0102, ring RMS 0.0196, innermost annulus 0.995.
+// Measured: caustic L1 0.0059, ring RMS 0.0094, innermost annulus 0.988 (before the split of
+// fanned branches: 0.0102, 0.0196 and 0.995).
 TEST(CausticProfile, BallLensAlongZIsNotOnTheGridsPole) {
     Lens lens{{0.13, -0.07, 0}, {0, 0, 1}};
     Shape wall{QuadShape{{Vec3(-2, -2, 0), Vec3(2, -2, 0), Vec3(2, 2, 0), Vec3(-2, 2, 0)}}, 0,
                "wall"};
     ProfileErrors e = measure(lens, wall, "along z");
-    EXPECT_LT(e.l1, 0.0115);  // missed by a hair (1%)
+    EXPECT_LT(e.l1, 0.0067);
     EXPECT_NEAR(e.peak, 1, 0.03);
-    EXPECT_LT(e.ring, 0.0215);  // missed
+    EXPECT_LT(e.ring, 0.0105);  // missed (0.003)
 }
 
 // Under a wide luminaire (R / d = 0.2, as lens-r050's 0.5 at 2.6) the luminaire's image through
@@ -232,9 +244,11 @@ TEST(CausticProfile, BallLensAlongZIsNotOnTheGridsPole) {
 // (pencil_tracer.cpp, scatter_pieces), the core and the skirt follow the exact rays to 1-2%;
 // what is left is at the core's edge (r = 0.2 to 0.35, +-4-8%), as sharp there as the pencils'
 // own kernels allow.
-// Measured: pieces L1 0.0249 (exact rays' noise 0.0037), ring RMS 0.0195 (0.1-0.5% inside
-// r = 0.16, 1-3.6% beyond, as the whole disc's 0.6-4.5%), innermost annulus 0.991; the whole
-// disc L1 0.0670, ring RMS 0.0177, innermost annulus 1.004.
+// Measured: pieces L1 0.0249 (exact rays' noise 0.0037), ring RMS 0.0197, innermost annulus
+// 0.991; the whole disc L1 0.0700, ring RMS 0.0166, innermost annulus 0.998. (Before the split
+// of fanned branches, which takes no pieces: 0.0247, 0.0196 and 0.991; 0.0683, 0.0147 and
+// 1.005. An earlier count of the pieces' ring RMS by radius: 0.1-0.5% inside r = 0.16, 1-3.6%
+// beyond.)
 TEST(CausticProfile, BallLensUnderAWideLuminaire) {
     Lens lens{{0.13, 0, -0.07}, {0, 1, 0}, 0.6};
     Shape floor{testing::floor_quad(2.0), 0, "floor"};
@@ -244,6 +258,70 @@ TEST(CausticProfile, BallLensUnderAWideLuminaire) {
     EXPECT_GT(one.l1, 2 * pieces.l1);
     EXPECT_NEAR(pieces.peak, 1, 0.02);
     EXPECT_LT(pieces.ring, 0.022);  // the goal of 0.003 is missed, as on the equator above
+}
+
+// A ball's outer reflection fans out towards its rim without bound, and so does its
+// transmitted light there. Laid as one kernel per pencil, those fans were kernels of sigma up
+// to 0.9 on the floor one unit below the ball (radius 0.5). The reflection's rays land only
+// outside the ball's shadow (radius 0.67), where their light rises steeply; the kernels spread
+// it over the whole floor under the ball and far beyond. Traced again as sub-pencils
+// (pencil_tracer.cpp, split_branch), the fanned branches land where their rays do, but for
+// the annulus just outside the shadow: the light of the grazing rim, sampled by a few cells.
+// Measured (annuli 0.05 wide against 2 x 1200^2 exact rays; the worst annulus):
+//
+//   r               0.45-0.7   0.85-0.9   0.9-1.5
+//   one kernel      6.6% high  13.1% low  10.7% low (0.925) to 2.9% high (1.225)
+//   split, 4 x 4    1.0%       4.8% low   1.1%
+TEST(CausticProfile, AFannedOutBranchLandsWhereItsRaysDo) {
+    Lens lens{{0.13, 0, -0.07}, {0, 1, 0}};
+    Scene s = lens_scene(lens, Shape{testing::floor_quad(2.0), 0, "floor"});
+    RenderSettings options;
+    options.light_rays = 1 << 18;
+    options.bounces = 0;
+    MapSettings ms;
+    ms.map_density = 256;
+    const Annuli annuli{0.05, 30};  // out to r = 1.5
+    struct Worst {
+        double under = 0, rim = 0, beyond = 0;  // r in [0.45, 0.7), [0.85, 0.9) and [0.9, 1.5)
+    };
+    std::vector<double> ex;
+    auto worst = [&](int max_branch_split) {
+        LightPassTuning tuning;
+        tuning.max_branch_split = max_branch_split;
+        TwoPass tp(s, options, ms, tuning);
+        if (ex.empty()) {
+            std::vector<double> a = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 11, annuli);
+            std::vector<double> b = exact_profile(*tp.scene, lens, Rgb(400.0), 1200, 12, annuli);
+            for (size_t k = 0; k < a.size(); ++k) ex.push_back(0.5 * (a[k] + b[k]));
+        }
+        Frame f(lens.axis);
+        Worst w;
+        for (int k = 9; k < annuli.count; ++k) {
+            if (k >= 14 && k < 17) continue;  // r 0.7-0.85, where the reflection rises
+            double mean = 0;
+            const int nr = 8, na = 360;
+            for (int a = 0; a < nr; ++a)
+                for (int c = 0; c < na; ++c) {
+                    double r = annuli.bin * (k + (a + 0.5) / nr), phi = 2 * kPi * (c + 0.5) / na;
+                    Vec3 p = lens.foot + (f.s * std::cos(phi) + f.t * std::sin(phi)) * r;
+                    mean += tp.indirect().irradiance(0, p).x * r;
+                }
+            mean /= nr * na * annuli.bin * (k + 0.5);
+            double& worst_here = k < 14 ? w.under : k == 17 ? w.rim : w.beyond;
+            worst_here = std::max(worst_here, std::abs(mean / ex[size_t(k)] - 1));
+        }
+        std::printf(
+            "branches split up to %d x %d: worst annulus %.4f in r 0.45-0.7, %.4f in "
+            "0.85-0.9, %.4f in 0.9-1.5\n",
+            max_branch_split, max_branch_split, w.under, w.rim, w.beyond);
+        return w;
+    };
+    Worst whole = worst(1), split = worst(LightPassTuning{}.max_branch_split);
+    EXPECT_GT(whole.under, 0.04);  // the kernels' spread, which the split removes
+    EXPECT_GT(whole.beyond, 0.08);
+    EXPECT_LT(split.under, 0.015);
+    EXPECT_LT(split.beyond, 0.015);
+    EXPECT_LT(split.rim, 0.055);  // the grazing rim's light: not met (the 1% goal)
 }
 
 }  // namespace

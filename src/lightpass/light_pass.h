@@ -78,6 +78,18 @@ struct LightPassTuning {
     // be wide enough to smooth the lattice itself.
     double shadow_pieces_narrow = 1;
     double min_weight = 1e-3;  // caustic branches carrying less of the cell are dropped
+    // Caustic branches that their mirrors and glass fan out to more than branch_spread times the
+    // pencil's width at the luminaire, and more than branch_confusion times the luminaire's
+    // image through them, along either axis of the cell, are traced again as up to
+    // max_branch_split x max_branch_split sub-pencils (pencil_tracer.cpp, split_branch; 1:
+    // never). The ball lens of tests/caustic_profile_test.cpp (point luminaire, 2^18 light
+    // rays) goes from caustic L1 0.0105 and ring RMS 0.0196 to 0.0061 and 0.0094. What it
+    // costs, in texel writes of the light pass at 2^18 light rays: room-spheres 1.13x, the demo
+    // 1.10x, plate4-band 1.01x, plate5-crystal none. Against branch_confusion 1 and up to 8 x 8
+    // (1.73x on room-spheres, 1.57x on the demo) the lens loses nothing: 0.0060 and 0.0098.
+    double branch_spread = 3;
+    double branch_confusion = 2;
+    int max_branch_split = 4;
     // Wide discs merged (the option disc_merge; disc_merger.cpp, DiscMerger): a
     // deposit may join another whose disc's minor semi-axis rho is at least
     // `merge_dominance` times its footprint's larger sigma, if it lies within
@@ -164,6 +176,8 @@ struct LightPassTuning {
       "exact cone from a mirror")                                                              \
     X(uint64_t, shadow_pieces, "shadow_pieces", "O splats of shadow lines from a piece of the " \
       "luminaire")                                                                             \
+    X(uint64_t, split_branches, "split_branches", "caustic branches traced again as "        \
+      "sub-pencils, spread too wide by their mirrors and glass")                                \
     X(uint64_t, caustic_merged, "caustic_merged", "caustic deposits laid merged with others")  \
     X(uint64_t, merged_discs, "merged_discs", "splats that laid merged caustic deposits")      \
     X(uint64_t, shadow_merged, "shadow_merged", "O deposits of shadow lines laid merged")      \

@@ -132,6 +132,11 @@ struct PencilTracer::Beam {
     double turn = -1;  // CellSample::turn
     int specular = 0;
     int bounce = 0;
+    // The beam's own branch so far (bit k set: refracted at its k-th specular event), as
+    // `chain` spells a chain; and whether it is one of a wide branch's sub-pencils
+    // (split_branch), which are not split again.
+    uint32_t path = 0;
+    bool sub_pencil = false;
 };
 
 // Where one sample's deposits, rays and counts go while it is traced.
@@ -145,6 +150,10 @@ struct PencilTracer::Sink {
     // Shadow deposits take the lattice's kernel floor (Splat::lattice_floor): cells of the
     // initial grid, whose kernels refinement has not narrowed on purpose.
     bool lattice_floor = false;
+    // The sample being traced, and its pencil at the luminaire (split_branch starts its
+    // sub-pencils there).
+    const CellSample* cell = nullptr;
+    const Pencil* pencil = nullptr;
 };
 
 // Sums up the steps of a probe's path (surfaces met and specular events) as PathSummary.
@@ -236,6 +245,25 @@ Splat PencilTracer::make_splat(int map, const Hit& hit, Rgb power, const Footpri
     return s;
 }
 
+// A pencil's beam at its first hit, on a mirror or glass.
+PencilTracer::Beam PencilTracer::first_beam(const Pencil& pencil, const Ray& ray, const Hit& hit,
+                                            Rgb power, double kernel,
+                                            const CellSample& cell) const {
+    Beam beam;
+    beam.ray = ray;
+    beam.power = beam.cell_power = power;
+    beam.kernel = kernel;
+    beam.depth = cell.depth;
+    beam.turn = cell.turn;
+    beam.pencil.dd = {pencil.du, pencil.dv};
+    beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
+    if (options_.confusion) {
+        beam.confusion = confusion_cone(source_, hit.p, ray.direction);
+        beam.has_confusion = true;
+    }
+    return beam;
+}
+
 SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& list, Tally& tally,
                                   DiscMerger* merger) const {
     SampleOutcome out;
@@ -273,18 +301,9 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
             shoot_diffuse(hit, n, origin, cell_power / p, m.reflectance, 1, cell.initial, sink);
         }
     } else if (options_.caustics) {
-        Beam beam;
-        beam.ray = ray;
-        beam.power = beam.cell_power = cell_power;
-        beam.kernel = kernel;
-        beam.depth = cell.depth;
-        beam.turn = cell.turn;
-        beam.pencil.dd = {pencil.du, pencil.dv};
-        beam.pencil = transfer(beam.pencil, ray.direction, hit.t, hit.ng);
-        if (options_.confusion) {
-            beam.confusion = confusion_cone(source_, hit.p, ray.direction);
-            beam.has_confusion = true;
-        }
+        sink.cell = &cell;
+        sink.pencil = &pencil;
+        Beam beam = first_beam(pencil, ray, hit, cell_power, kernel, cell);
         if (beam.has_confusion && options_.confusion_kernel == ConfusionKernel::Disc &&
             options_.caustic_pieces)
             scatter_pieces(beam, hit, sink);
@@ -1213,6 +1232,7 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
         if (max_component(child.power) < tuning_.min_weight * max_component(beam.cell_power))
             return;
         child.specular = beam.specular + 1;
+        if (refracted) child.path |= 1u << std::min(beam.specular, 31);
         if (refracted) {
             child.pencil = refract_differentials(beam.pencil, d, n, eta, dir, surf, sign);
             child.confusion = refract_differentials(beam.confusion, d, n, eta, dir, surf, sign);
@@ -1235,6 +1255,81 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
     }
 }
 
+// A branch whose mirrors and glass fan its pencil out (a ball's outer reflection and its
+// transmitted light towards the rim, where the directions spread without bound; a convex
+// mirror) would land as kernels as wide as that fan. They cross what its light has to show: a
+// ball's reflection puts nothing in the ball's own shadow, and its rays there are blocked, but
+// kernels of sigma 0.9 laid one unit below a lens of radius 0.5 spread 0.008 of irradiance over
+// all of that shadow (tests/caustic_profile_test.cpp). The pencils' lattice shows through the
+// sheets they make, as spokes around a lens's caustic. Refinement does not see these fans: the
+// probes follow the strongest branch, and only to find edges and folds.
+//
+// So a branch that lands fanned out is traced again as n_u x n_v sub-pencils of its cell,
+// along its own turns (chain_only), each from the luminaire with its part of the cell's power
+// and its own Fresnel weights. Along each axis of the cell, the fan is the length of the
+// branch's direction differential over the pencil's at the luminaire; the sub-pencils make it
+// at most `branch_spread` of the pencil's width, or `branch_confusion` of the luminaire's image
+// through the chain (the confusion disc's sigma there, over the kernel's sigma per unit of
+// extent), whichever is wider: under the luminaire's image a narrower kernel sharpens nothing.
+// n is at most `max_branch_split`. A sub-pencil's kernel is widened from its own extent to
+// that width, as refinement widens kernels between its levels, so kernels do not jump in
+// width from a cell split in two to one split in three. A sub-pencil that meets no mirror or
+// glass first, or leaves the branch, carries none of its light, as that part of the cell
+// does not. Returns whether the branch was split; its own deposit is then not made.
+bool PencilTracer::split_branch(const Beam& beam, Sink& sink) const {
+    if (beam.sub_pencil || beam.from_diffuse || beam.chain_only || beam.specular == 0 ||
+        !sink.pencil || tuning_.max_branch_split < 2)
+        return false;
+    const Pencil& pencil = *sink.pencil;
+    const CellSample& cell = *sink.cell;
+    struct Parts {
+        int n = 1;
+        double widen = 1;  // the sub-pencil's kernel over its extent's, along this axis
+    };
+    auto parts = [&](Vec3 dd, Vec3 d0) {
+        const double fan = length(dd);
+        double width = tuning_.branch_spread * length(d0);
+        if (beam.has_confusion && fan > 0) {
+            Vec3 e = dd / fan;
+            double c0 = dot(beam.confusion.dd[0], e), c1 = dot(beam.confusion.dd[1], e);
+            width = std::max(width,
+                             tuning_.branch_confusion * std::sqrt(c0 * c0 + c1 * c1) / beam.kernel);
+        }
+        double ratio = fan / std::max(width, 1e-300);
+        Parts p;
+        p.n = int(std::clamp(std::ceil(ratio - 1e-9), 1.0, double(tuning_.max_branch_split)));
+        if (p.n > 1) p.widen = std::max(1.0, p.n / ratio);
+        return p;
+    };
+    const Parts pu = parts(beam.pencil.dd[0], pencil.du), pv = parts(beam.pencil.dd[1], pencil.dv);
+    if (pu.n * pv.n == 1) return false;
+    ++sink.tally.counts.split_branches;
+    const double cu = cell.cu / pu.n, cv = cell.cv / pv.n;
+    for (int a = 0; a < pu.n; ++a)
+        for (int b = 0; b < pv.n; ++b) {
+            double u = cell.u + cell.cu * ((a + 0.5) / pu.n - 0.5);
+            double v = cell.v + cell.cv * ((b + 0.5) / pv.n - 0.5);
+            Pencil sub = make_pencil(grid_, u, v, cu, cv);
+            Rgb power = source_.cell_power(sub.axis, cu, cv);
+            if (max_component(power) <= 0) continue;
+            sub.du = sub.du * pu.widen;
+            sub.dv = sub.dv * pv.widen;
+            Ray ray{source_.origin, sub.axis, INFINITY};
+            Hit hit = scene_.intersect(ray, kLightQuery);
+            ++sink.tally.rays.caustic;
+            if (!hit.hit_surface() || scene_.material_of(hit.surface).type == MaterialType::Diffuse)
+                continue;
+            Beam part = first_beam(sub, ray, hit, power, beam.kernel, cell);
+            part.chain = beam.path;
+            part.chain_events = beam.specular;
+            part.chain_only = true;
+            part.sub_pencil = true;
+            part.share = beam.share / (pu.n * pv.n);
+            scatter_specular(part, hit, sink);
+        }
+    return true;
+}
+
 void PencilTracer::advance(Beam& beam, Sink& sink) const {
     // Scattered light does meet luminaires, and ends there: they absorb what reaches them,
     // as in the reference path tracer. (Lines from a luminaire's centre pass through them.)
@@ -1254,6 +1349,7 @@ void PencilTracer::advance(Beam& beam, Sink& sink) const {
     }
     if (!beam.from_diffuse && after < tuning_.convergence_ratio * before) sink.converged = true;
     if (beam.on_chain && beam.specular == beam.chain_events) return;  // the pieces' deposit
+    if (split_branch(beam, sink)) return;
     Side side = arrival_side(d, hit.ng);
     int map = sides_.map_index(hit.surface, side);
     Vec3 nn = side == kFront ? hit.ng : -hit.ng;

@@ -272,6 +272,9 @@ class PencilTracer {
     bool unread(const LineDeposit& d, Sink& sink) const;
     bool apart(const LineDeposit& d, Vec3 q, Tally& tally) const;
     void make_deposits(const LineDeposit& d, Sink& sink) const;
+    Beam first_beam(const Pencil& pencil, const Ray& ray, const Hit& hit, Rgb power, double kernel,
+                    const CellSample& cell) const;
+    bool split_branch(const Beam& beam, Sink& sink) const;
     void scatter_specular(const Beam& beam, const Hit& hit, Sink& sink) const;
     void scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) const;
     void carry_cone(Beam& child, const Hit& hit, Vec3 n, Vec3 dir, bool refracted) const;
