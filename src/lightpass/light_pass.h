@@ -38,10 +38,12 @@ namespace penumbra {
 // scene/options.h). Each value's reason stands beside it; only tests and the adaptive study
 // change them.
 struct LightPassTuning {
-    double footprint_sigma = 0.6;  // kernel sigma in units of the cell spacing on the receiver:
-                                   // Gaussians of 0.6 spacing on a lattice sum to a field flat
-                                   // to about 1e-3
-    int max_crossings = 64;        // surfaces one shadow line may cross
+    // Kernel sigma in units of the cell spacing on the receiver. Gaussians of 0.6 spacing, cut
+    // at 3 sigma as splat.h cuts them, sum to a field that ripples with the lattice: a flat
+    // mirror's caustic (near-point luminaire, 2^18 light rays, no refinement) read RMS 0.38%
+    // about the image source's exact irradiance, against 1.4% at 0.5 and 0.055% at 0.8.
+    double footprint_sigma = 0.6;
+    int max_crossings = 64;  // surfaces one shadow line may cross
     // The shadow line's apex on a solid occluder (ALGORITHM.md 3.6): the chord's midpoint,
     // hardened at contacts (pencil_tracer.cpp); off, the last crossing (the exit), the rule
     // before issue 12, kept for measuring the two against each other.
