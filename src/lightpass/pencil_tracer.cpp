@@ -1297,6 +1297,7 @@ bool PencilTracer::split_branch(const Beam& beam, Sink& sink) const {
         }
         double ratio = fan / std::max(width, 1e-300);
         Parts p;
+        if (!(ratio > 1)) return p;  // narrow enough, or differentials gone to NaN at a graze
         p.n = int(std::clamp(std::ceil(ratio - 1e-9), 1.0, double(tuning_.max_branch_split)));
         if (p.n > 1) p.widen = std::max(1.0, p.n / ratio);
         return p;
