@@ -1232,8 +1232,8 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
         if (max_component(child.power) < tuning_.min_weight * max_component(beam.cell_power))
             return;
         child.specular = beam.specular + 1;
-        if (refracted) child.path |= 1u << std::min(beam.specular, 31);
         if (refracted) {
+            child.path |= 1u << std::min(beam.specular, 31);
             child.pencil = refract_differentials(beam.pencil, d, n, eta, dir, surf, sign);
             child.confusion = refract_differentials(beam.confusion, d, n, eta, dir, surf, sign);
         } else {
