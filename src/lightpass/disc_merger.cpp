@@ -1,5 +1,6 @@
 // PencilTracer::DiscMerger (pencil_tracer.h): neighbouring pencils' wide confusion discs laid
 // as one deposit.
+#include <algorithm>
 #include <cmath>
 
 #include "lightpass/pencil.h"
@@ -36,17 +37,15 @@ namespace penumbra {
 // smooth on its own. Power is kept exactly, and walls are looked for once per merged deposit,
 // at its point.
 //
-// The merger keeps up to kOpenGroups (32) groups open, oldest first: one pencil through a
-// crystal leaves a dozen deposits in as many places, and at 2^16 light rays on plate5-crystal
-// 8 groups laid its 3.37 M caustic deposits as 1.04 M splats, 32 as 0.69 M, 64 as 0.65 M
-// (each deposit scans the open groups, so more cost time). A deposit joins the first that
-// accepts it, or else opens one, laying the oldest if all are taken. A row's deposits arrive in
-// the order of its cells and of each cell's quadtree, so a group holds neighbouring pencils.
+// The merger keeps up to merge_open_groups (128) groups open: one pencil through a crystal
+// leaves a dozen deposits in as many places (each deposit scans the open groups, so more cost
+// time). A deposit joins the first that accepts it, or else opens one, laying the group joined
+// longest ago if all are taken. A band's deposits arrive block by block (8 x 8 cells,
+// light_pass.cpp), in the order of the block's cells and of each cell's quadtree, so a group
+// holds neighbouring pencils of several rows. docs/options.md gives the splats saved.
 // What merging costs in accuracy does not shrink with more light rays (it is set by rho, not
 // by the spacing); docs/options.md gives what it was measured at.
 namespace {
-
-constexpr size_t kOpenGroups = 32;
 
 // The second moments (xx, xy, yy) in the frame (s, t) of the pair of vectors a, b: a a^T + b b^T.
 struct Moments {
@@ -92,8 +91,10 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
         g.swy += w * disc.window_y;
         g.power += power;
     };
+    const uint64_t now = ++offers_;
     for (Group& g : open_) {
         if (g.map != map || g.piece != piece || g.shadow != shadow) continue;
+        if (shadow && g.row != row_) continue;
         if (piece && (disc.window_x - g.window_x) * (disc.window_x - g.window_x) +
                              (disc.window_y - g.window_y) * (disc.window_y - g.window_y) >
                          tuning.merge_window_change * tuning.merge_window_change)
@@ -108,17 +109,23 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
                                     (d.yy - g.ayy) * (d.yy - g.ayy);
         if (change > g.tolerance2) continue;
         join(g, x, y);
+        g.last_joined = now;
         return true;
     }
     Frame frame(n);
     Moments d(disc.a, disc.b, frame.s, frame.t);
-    if (open_.size() == kOpenGroups) {
-        lay(open_.front(), tally);
-        open_.erase(open_.begin());
+    // Room for a new group: the one joined longest ago is laid and its slot taken.
+    Group* slot = nullptr;
+    if (open_.size() >= size_t(std::max(1, tuning.merge_open_groups))) {
+        slot = &*std::min_element(open_.begin(), open_.end(), [](const Group& a, const Group& b) {
+            return a.last_joined < b.last_joined;
+        });
+        lay(*slot, tally);
     }
     Group g;
     g.map = map;
     g.shadow = shadow;
+    g.row = row_;
     g.hit = hit;
     g.n = n;
     g.s = frame.s;
@@ -138,7 +145,11 @@ bool PencilTracer::DiscMerger::offer(int map, const Hit& hit, Vec3 n, Rgb power,
                    (piece ? 0.25 * (length_squared(disc.a) + length_squared(disc.b))
                           : d.xx * d.xx + 2 * d.xy * d.xy + d.yy * d.yy);
     join(g, 0, 0);
-    open_.push_back(g);
+    g.last_joined = now;
+    if (slot)
+        *slot = g;
+    else
+        open_.push_back(g);
     return true;
 }
 

@@ -300,9 +300,10 @@ constexpr int kTurnRun = 8;
 
 class AdaptiveSampler {
   public:
+    // `block`: the side of the blocks the first sweep walks (LightPassTuning::merge_block).
     AdaptiveSampler(const PencilTracer& tracer, const RenderSettings& options, Grid g,
-                    const RefinementField* field)
-        : tracer_(tracer), options_(options), grid_(g), field_(field) {}
+                    const RefinementField* field, int block)
+        : tracer_(tracer), options_(options), grid_(g), field_(field), block_(block) {}
 
     // `merger`, if given, takes the caustic discs it can merge (PencilTracer::DiscMerger).
     void sample_cell(int i, int j, Tally& tally, PencilTracer::DiscMerger* merger = nullptr) const {
@@ -346,11 +347,15 @@ class AdaptiveSampler {
         // One stream per cell at every depth.
         cell.stream = mix64(uint64_t(depth) * 0x9e3779b97f4a7c15ULL + uint64_t(iu)) ^ uint64_t(iv);
         cell.split_shadow = split;
-        // With merged caustics, the cells of a run of kTurnRun along the row offer their
-        // pieces one turn, their middle cell's (CellSample::turn), refined children with them.
+        // With merged caustics, the cells of a block of the first sweep's walk (merge_block,
+        // or a run of kTurnRun along the row where the walk goes by rows) offer their pieces
+        // one turn, their middle cell's (CellSample::turn), refined children with them.
         if (options_.disc_merge) {
-            const int mid = (j / kTurnRun) * kTurnRun + kTurnRun / 2;
-            cell.turn = piece_turn(tracer_.direction((i + 0.5) / grid_.nu, (mid + 0.5) / grid_.nv));
+            const int b = block_ > 1 ? block_ : kTurnRun;
+            const int mid_j = (j / b) * b + b / 2;
+            const int mid_i = block_ > 1 ? std::min((i / b) * b + b / 2, grid_.nu - 1) : i;
+            cell.turn =
+                piece_turn(tracer_.direction((mid_i + 0.5) / grid_.nu, (mid_j + 0.5) / grid_.nv));
         }
         Rng rng(options_.seed, 0x6c69676874ULL + tracer_.source().key, cell.stream);
         SplatList list;
@@ -375,6 +380,7 @@ class AdaptiveSampler {
     const RenderSettings& options_;
     Grid grid_;
     const RefinementField* field_;
+    int block_;
 };
 
 // What the probe found at one cell of the initial grid (ALGORITHM.md 4).
@@ -633,7 +639,8 @@ struct SourceRun {
           field(g.grid, tuning.refine_grading, tuning.shadow_grading,
                 tuning.refine_grading / std::sqrt(double(g.sources)), options.max_refine),
           refine(options.adaptive && options.max_refine > 0 && !deadline.expired()),
-          sampler(tracer, options, g.grid, refine ? &field : nullptr),
+          sampler(tracer, options, g.grid, refine ? &field : nullptr,
+                  std::max(1, tuning.merge_block)),
           row_done(size_t(g.grid.nu), 0) {
         out.rays.feeler += uint64_t(feeler.rays);
         tracer.set_wall_tiles(wall_tiles);
@@ -708,26 +715,43 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                 find_events(run->tracer, run->feeler, grid, options, tuning, deadline, rows,
                             out.rays, run->field);
             SourceRun& r = *run;
-            parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
-                Tally& t = rows[i];
-                // Rows are the unit a time limit or a stop request cuts at: a row not started
-                // deposits nothing (its directions cast no shadows and carry no caustics).
+            // Bands of `block` rows, each walked in blocks of block x block cells (block by
+            // block along the band, each block row by row), so that the disc merger's groups
+            // take neighbours across rows too: on plate5-crystal, where a luminaire inside a
+            // glass icosahedron throws discs a fifth of the room across, merging along rows
+            // alone laid 6.0 M caustic deposits as 1.66 M splats.
+            const int block = std::max(1, tuning.merge_block);
+            const int bands = (grid.nu + block - 1) / block;
+            parallel_for(size_t(bands), options.threads, [&](size_t b) {
+                const int i0 = int(b) * block, i1 = std::min(grid.nu, i0 + block);
+                // Bands are the unit a time limit or a stop request cuts at: a band not
+                // started deposits nothing (its directions cast no shadows and carry no
+                // caustics).
                 if (deadline.expired()) {
-                    ++rows_skipped;
-                    row_finished();
+                    for (int i = i0; i < i1; ++i) {
+                        ++rows_skipped;
+                        row_finished();
+                    }
                     return;
                 }
                 PencilTracer::DiscMerger merger(r.tracer);
-                for (int j = 0; j < grid.nv; ++j) {
-                    if (!r.feeler.sampled(int(i), j)) {
-                        ++t.counts.skipped_cells;
-                        continue;
+                for (int j0 = 0; j0 < grid.nv; j0 += block)
+                    for (int i = i0; i < i1; ++i) {
+                        merger.set_row(i);
+                        for (int j = j0; j < std::min(grid.nv, j0 + block); ++j) {
+                            Tally& t = rows[size_t(i)];
+                            if (!r.feeler.sampled(i, j)) {
+                                ++t.counts.skipped_cells;
+                                continue;
+                            }
+                            r.sampler.sample_cell(i, j, t, &merger);
+                        }
                     }
-                    r.sampler.sample_cell(int(i), j, t, &merger);
+                merger.flush(rows[size_t(i0)]);
+                for (int i = i0; i < i1; ++i) {
+                    r.row_done[size_t(i)] = 1;
+                    row_finished();
                 }
-                merger.flush(t);
-                r.row_done[i] = 1;
-                row_finished();
             });
             add_tallies(rows, li);
             runs.push_back(std::move(run));

@@ -105,6 +105,12 @@ struct LightPassTuning {
     // Pieces merge where their windows (unit vectors in their discs' coordinates) lie within
     // this of the group's first: a shadow piece's window turns smoothly from line to line.
     double merge_window_change = 0.05;
+    // The first sweep walks each source's grid in blocks of merge_block x merge_block cells
+    // (a band of merge_block rows to a thread), so that a group takes neighbours across rows
+    // as well as along them; 1 walks it row by row. The merger keeps merge_open_groups groups
+    // open, laying the one joined longest ago when it needs room (disc_merger.cpp).
+    int merge_block = 8;
+    int merge_open_groups = 128;
     // Expected number of neighbouring diffuse rays inside one interreflection kernel: larger
     // is smoother and blurrier (density estimation's bandwidth).
     double diffuse_overlap = 256;

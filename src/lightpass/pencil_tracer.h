@@ -171,9 +171,9 @@ class PencilTracer {
 
     // Wide confusion discs of neighbouring pencils (caustics, shadow lines' O) laid as one (the
     // option disc_merge; argued in disc_merger.cpp above DiscMerger::offer). One merger serves
-    // one row of the grid, whose samples are traced in order on one thread, so what it merges does
-    // not depend on the threads. flush() lays what it still holds; call it before the row's tally
-    // is read.
+    // one band of the grid's rows, whose samples are traced in a fixed order on one thread
+    // (light_pass.cpp), so what it merges does not depend on the threads. flush() lays what it
+    // still holds; call it before the band's tallies are read.
     class DiscMerger {
       public:
         explicit DiscMerger(const PencilTracer& tracer) : tracer_(tracer) {}
@@ -183,11 +183,14 @@ class PencilTracer {
         bool offer(int map, const Hit& hit, Vec3 n, Rgb power, const FootprintPair& fp,
                    const FootprintPair& disc, Tally& tally, bool shadow = false);
         void flush(Tally& tally);
+        // The grid row of the cells traced next: O's deposits merge only along a row.
+        void set_row(int row) { row_ = row; }
 
       private:
         struct Group {
             int map = -1;
             bool shadow = false;  // O's deposits, not caustics
+            int row = -1;         // the grid row of its first deposit
             Hit hit;              // the first deposit's, where the merged one is laid from
             Vec3 n, s, t;
             double limit2 = 0;                 // how far from the first a deposit may join, squared
@@ -203,11 +206,14 @@ class PencilTracer {
             bool piece = false;
             double window_x = 0, window_y = 0;
             Vec3 ea, eb, sa, sb;
-            double swx = 0, swy = 0;  // the windows' weighted sum
+            double swx = 0, swy = 0;   // the windows' weighted sum
+            uint64_t last_joined = 0;  // the offer() that last joined it (its age)
         };
         void lay(const Group& g, Tally& tally) const;
         const PencilTracer& tracer_;
-        std::vector<Group> open_;  // oldest first
+        std::vector<Group> open_;
+        uint64_t offers_ = 0;
+        int row_ = -1;
     };
 
     // Traces one cell; its deposits go to `list` (and, with a merger, the caustic discs it
