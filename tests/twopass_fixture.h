@@ -9,6 +9,7 @@
 #include "geometry/traceable_scene.h"
 #include "lightpass/light_pass.h"
 #include "maps/map_sets.h"
+#include "render/enclosure.h"
 
 namespace penumbra::testing {
 
@@ -18,9 +19,13 @@ struct TwoPass {
     std::unique_ptr<EyePass> eye;
     LightPassResult light;
 
+    // As render() does, luminaires sealed in mirrors or glass are marked (Emitter::sealed),
+    // unless `mark_sealed` is false.
     TwoPass(const Scene& s, const RenderSettings& options, MapSettings ms = {},
-            const LightPassTuning& tuning = {}) {
+            const LightPassTuning& tuning = {}, bool mark_sealed = true) {
         scene = std::make_unique<TraceableScene>(s);
+        if (mark_sealed)
+            for (int li : sealed_luminaires(*scene)) scene->set_sealed(size_t(li));
         ms.reference_power = 1000;
         maps = std::make_unique<MapSets>(*scene, s.camera, ms,
                                          MapSetOptions{options.shadow_form, true, false});

@@ -100,11 +100,14 @@ Rgb EyePass::irradiance_at(int map, Vec3 p, int prim, Vec3 n) const {
     Rgb e(0.0);
     // Located once for every set: they share one layout.
     MapPoint at = map >= 0 ? maps_.occluded(0).locate(map, p, prim) : MapPoint{};
+    // A sealed luminaire (Emitter::sealed) has no direct light here, and laid no shadows.
     if (maps_.form() == ShadowForm::Negative) {
-        for (const Emitter& l : lights) e += unoccluded_irradiance(l, p, n);
+        for (const Emitter& l : lights)
+            if (!l.sealed) e += unoccluded_irradiance(l, p, n);
         if (map >= 0) e += maps_.occluded(0).irradiance(at);
     } else {
         for (size_t i = 0; i < lights.size(); ++i) {
+            if (lights[i].sealed) continue;
             Rgb analytic = unoccluded_irradiance(lights[i], p, n);
             if (map < 0) {
                 e += analytic;

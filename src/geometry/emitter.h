@@ -29,6 +29,11 @@ struct Emitter {
     bool two_sided = false;
     double area = 0;         // of one face (the sphere's whole surface)
     bool rectangle = false;  // a quad whose corners are right angles
+    // Held inside a closed mirror or glass shape with no other surface inside it
+    // (render/enclosure.h, sealed_luminaires): its light reaches every diffuse surface only
+    // through that shape, so it has no direct light anywhere (no shadow lines, no analytic
+    // term) and all it gives is caustics and what they reflect.
+    bool sealed = false;
 
     bool is_sphere() const { return kind == EmitterKind::Sphere; }
     bool planar() const { return kind != EmitterKind::Sphere; }

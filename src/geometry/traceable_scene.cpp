@@ -116,6 +116,32 @@ struct TraceableScene::Accel {
     }
 };
 
+std::pair<Vec3, Vec3> surface_bounds(const Surface& s) {
+    Vec3 lo(INFINITY), hi(-INFINITY);
+    auto grow = [&](Vec3 p) {
+        lo = min(lo, p);
+        hi = max(hi, p);
+    };
+    switch (s.kind) {
+        case SurfaceKind::Polygon:
+            for (Vec3 p : s.polygon) grow(p);
+            break;
+        case SurfaceKind::Mesh:
+            for (Vec3 p : s.mesh_vertices) grow(p);
+            break;
+        case SurfaceKind::CylinderBand:
+            grow(s.center - Vec3(s.radius));
+            grow(s.center + Vec3(s.radius));
+            grow(s.center + s.frame.n * s.height - Vec3(s.radius));
+            grow(s.center + s.frame.n * s.height + Vec3(s.radius));
+            break;
+        default:  // spheres and discs: the ball of the radius about the centre
+            grow(s.center - Vec3(s.radius));
+            grow(s.center + Vec3(s.radius));
+    }
+    return {lo, hi};
+}
+
 TraceableScene::TraceableScene(const Scene& scene)
     : surfaces_(build_surfaces(scene)), materials_(scene.materials), accel_(new Accel) {
     for (const auto& l : scene.luminaires) luminaires_.push_back(make_emitter(l));
@@ -179,24 +205,17 @@ TraceableScene::TraceableScene(const Scene& scene)
                 for (int k = 0; k < polygon_triangle_count(s); ++k)
                     fan.push_back({0, k + 1, k + 2});
                 add_triangles(s.polygon, fan, int(i));
-                for (Vec3 p : s.polygon) grow(p);
                 break;
             }
             case SurfaceKind::Mesh:
                 add_triangles(s.mesh_vertices, s.mesh_triangles, int(i));
-                for (Vec3 p : s.mesh_vertices) grow(p);
-                break;
-            case SurfaceKind::CylinderBand:
-                add_user({&s, nullptr}, int(i));
-                grow(s.center - Vec3(s.radius));
-                grow(s.center + s.frame.n * s.height + Vec3(s.radius));
-                grow(s.center + s.frame.n * s.height - Vec3(s.radius));
-                grow(s.center + Vec3(s.radius));
                 break;
             default:
                 add_user({&s, nullptr}, int(i));
-                grow(s.center - Vec3(s.radius));
-                grow(s.center + Vec3(s.radius));
+        }
+        if (auto [lo, hi] = surface_bounds(s); lo.x <= hi.x) {
+            grow(lo);
+            grow(hi);
         }
     }
     for (size_t i = 0; i < luminaires_.size(); ++i) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "geometry/emitter.h"
@@ -27,6 +28,9 @@ struct RayLog {
     };
     std::vector<Entry> rays;
 };
+
+// An axis-aligned box holding the surface: its corners, low and high.
+std::pair<Vec3, Vec3> surface_bounds(const Surface& s);
 
 class TraceableScene {
   public:
@@ -62,6 +66,8 @@ class TraceableScene {
     }
     const std::vector<Material>& materials() const { return materials_; }
     const std::vector<Emitter>& luminaires() const { return luminaires_; }
+    // Marks luminaire `i` sealed (Emitter::sealed); render/enclosure.h decides which are.
+    void set_sealed(size_t i) { luminaires_[i].sealed = true; }
     Vec3 bounds_min() const { return bmin_; }
     Vec3 bounds_max() const { return bmax_; }
     double extent() const { return length(bmax_ - bmin_); }

@@ -570,6 +570,7 @@ std::vector<SourceGrid> source_grids(const TraceableScene& scene, const RenderSe
             PencilSource& src = sources[k];
             // The first source of each luminaire keeps the key it always had.
             src.key = uint64_t(li) + (k == 0 ? 0 : (uint64_t(k) << 32));
+            src.sealed = lights[li].sealed;
             double pencils = double(options.light_rays);
             if (src.lambertian)
                 pencils = pencils / double(sources.size()) * (src.two_sided ? 1.0 : 2.0);
@@ -689,6 +690,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
         auto& spots = out.spots[li];
         spots.insert(spots.end(), sum.spots.begin(), sum.spots.end());
     };
+    for (const Emitter& l : scene.luminaires())
+        if (l.sealed) ++out.counts.sealed_luminaires;
     for (size_t first = 0; first < sources.size();) {
         // The sources of one luminaire: [first, last).
         const size_t li = sources[first].light;
@@ -765,6 +768,10 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
             SourceRun& r = *run;
             r.tracer.set_sweep(Sweep::Unoccluded, reach.get());
             const Grid grid = r.sg.grid;
+            if (r.sg.source.sealed) {  // no U to lay
+                for (int i = 0; i < grid.nu; ++i) row_finished();
+                continue;
+            }
             std::vector<Tally> rows(size_t(grid.nu), Tally(scene.surfaces().size()));
             parallel_for(size_t(grid.nu), options.threads, [&](size_t i) {
                 // A pass that is thrown away when cut short stops here too, and is incomplete:

@@ -191,6 +191,8 @@ struct LightPassTuning {
     X(uint64_t, shadow_merged, "shadow_merged", "O deposits of shadow lines laid merged")      \
     X(uint64_t, merged_shadow_discs, "merged_shadow_discs", "splats that laid merged O "      \
       "deposits")                                                                              \
+    X(uint64_t, sealed_luminaires, "sealed_luminaires", "luminaires sealed in mirrors or "   \
+      "glass (Emitter::sealed): no shadow lines, no analytic term")                           \
     X(uint64_t, skipped_cells, "feeler_skipped_cells", "cells the feeler pass found empty")    \
     X(uint64_t, edge_events, "edge_events", "cells whose corner rays met other surfaces")      \
     X(uint64_t, convergence_events, "convergence_events", "caustic wavefronts converging")     \

@@ -281,7 +281,7 @@ SampleOutcome PencilTracer::trace(const CellSample& cell, Rng& rng, SplatList& l
     out.hit = true;
     const double kernel = tuning_.footprint_sigma * cell.kernel_scale;
     const Vec3 du = pencil.du * kernel, dv = pencil.dv * kernel;
-    shadow(cell, pencil.axis, du, dv, hit, cell_power, sink);
+    if (!source_.sealed) shadow(cell, pencil.axis, du, dv, hit, cell_power, sink);
     if (sweep_ == Sweep::Unoccluded) return out;
 
     const Material& m = scene_.material_of(hit.surface);

@@ -110,6 +110,9 @@ struct PencilSource {
     double radius = 0;      // sphere
     Vec3 patch_a, patch_b;  // lambertian: the patch's ellipse, semi-axis vectors in its plane
     uint64_t key = 0;       // the sampling streams' key: differs between the sources
+    // Its luminaire is sealed in mirrors or glass (Emitter::sealed): it has no direct light to
+    // shadow, so its lines lay no shadow deposits (no O, no U).
+    bool sealed = false;
     // How much wider the luminaire's confusion is than this source's: the patches a side.
     // A caustic refines until the pencil's kernel is below the luminaire's, not the patch's,
     // confusion: the patches' deposits sum to the luminaire's image, and only the sum is

@@ -141,6 +141,54 @@ std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
     return out;
 }
 
+std::vector<int> sealed_luminaires(const TraceableScene& scene) {
+    // Each shape's surfaces, whether they are all closed mirror or glass, and its box.
+    struct ShapeInfo {
+        std::vector<int> surfaces;
+        bool specular = true;
+        Vec3 lo{INFINITY}, hi{-INFINITY};
+    };
+    std::map<int, ShapeInfo> shapes;
+    for (size_t i = 0; i < scene.surfaces().size(); ++i) {
+        const Surface& s = scene.surface(int(i));
+        ShapeInfo& info = shapes[s.shape];
+        info.surfaces.push_back(int(i));
+        info.specular =
+            info.specular && s.closed && scene.material_of(int(i)).type != MaterialType::Diffuse;
+        auto [lo, hi] = surface_bounds(s);
+        info.lo = min(info.lo, lo);
+        info.hi = max(info.hi, hi);
+    }
+    auto overlap = [](Vec3 alo, Vec3 ahi, Vec3 blo, Vec3 bhi) {
+        return alo.x <= bhi.x && blo.x <= ahi.x && alo.y <= bhi.y && blo.y <= ahi.y &&
+               alo.z <= bhi.z && blo.z <= ahi.z;
+    };
+    std::vector<int> out;
+    const auto& lights = scene.luminaires();
+    for (size_t li = 0; li < lights.size(); ++li) {
+        const Emitter& l = lights[li];
+        for (const auto& [shape, info] : shapes) {
+            if (!info.specular) continue;
+            double clearance = INFINITY;
+            for (int s : info.surfaces)
+                clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
+            if (!(clearance > l.radius) || !inside_shape(scene, shape, l.center)) continue;
+            bool alone = true;
+            for (size_t i = 0; i < scene.surfaces().size() && alone; ++i) {
+                const Surface& s = scene.surface(int(i));
+                if (s.shape == shape) continue;
+                auto [lo, hi] = surface_bounds(s);
+                alone = !overlap(lo, hi, info.lo, info.hi);
+            }
+            if (alone) {
+                out.push_back(int(li));
+                break;
+            }
+        }
+    }
+    return out;
+}
+
 std::string enclosure_warning(const EnclosedLuminaire& e) {
     std::string text = "luminaires[" + std::to_string(e.luminaire) + "] is enclosed by ";
     if (e.closed_shape) {

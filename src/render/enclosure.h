@@ -45,6 +45,20 @@ struct EnclosedLuminaire {
 std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
                                                    const Camera& camera, int threads = 0);
 
+// Luminaires sealed in mirrors or glass (Emitter::sealed): indices of those whose whole sphere
+// lies inside a closed shape made only of mirror and dielectric surfaces (by the parity of
+// crossings, and clear of every surface of the shape by more than its radius), where the box
+// bounding that shape meets the box of no other shape's surface. Every line from such a
+// luminaire to a diffuse surface then crosses the shape, so its direct light is zero there
+// exactly; what gets out is refracted or reflected, and the light pass carries it as caustics.
+// Without this, its shadow lines would have to cancel the analytic term over the whole scene,
+// which they do only roughly where the shape is near the luminaire (as above: on
+// plate5-crystal, a luminaire inside a glass icosahedron, the visible fraction read 0.019 to
+// 0.027 on average over the room's six surfaces, and up to 0.37-0.92 in places, where the exact
+// one is 0; 256 x 256, 2^20 light rays). A shape another surface may reach into is not trusted
+// to seal.
+std::vector<int> sealed_luminaires(const TraceableScene& scene);
+
 // "luminaires[2] is enclosed by 'box' (closed and opaque, ...": the render's warning.
 std::string enclosure_warning(const EnclosedLuminaire& e);
 

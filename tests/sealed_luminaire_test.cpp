@@ -1,0 +1,118 @@
+// Luminaires sealed in mirrors or glass (render/enclosure.h, sealed_luminaires; Emitter::sealed):
+// which count as sealed, and what the two passes make of one. A luminaire inside an
+// index-matched glass ball (ior 1: no refraction, no reflection) lights the floor as if the ball
+// were not there, so the floor must match the closed form of the bare luminaire, all of it
+// carried through the ball as caustics.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "optics/luminaire.h"
+#include "render/enclosure.h"
+#include "tests/test_scenes.h"
+#include "tests/twopass_fixture.h"
+
+namespace penumbra {
+namespace {
+
+using testing::TwoPass;
+
+constexpr Vec3 kLight{0, 1, 0};
+// Small against the ball (sin beta 0.057 at its surface), where the caustics' first-order
+// confusion disc is exact enough to judge the sealing by. (At 0.1, sin beta 0.29, the floor
+// read 20% low at r = 2 against the closed form, sealed or not: the disc through glass at a
+// grazing receiver; see issue 12.)
+constexpr double kLightRadius = 0.02;
+
+Material glass(double ior) {
+    Material m;
+    m.name = "glass";
+    m.type = MaterialType::Dielectric;
+    m.ior = ior;
+    return m;
+}
+
+// A floor under the luminaire, and a ball of `material` (appended) about `centre`.
+Scene ball_around_light(const Material& material, Vec3 centre, double radius,
+                        double light_radius = kLightRadius) {
+    Scene s = testing::lit_floor(0.5, kLight, light_radius, Rgb(10.0));
+    s.materials.push_back(material);
+    s.shapes.push_back(Shape{SphereShape{centre, radius}, 1, "ball"});
+    return s;
+}
+
+std::vector<int> sealed(const Scene& s) { return sealed_luminaires(TraceableScene(s)); }
+
+TEST(SealedLuminaire, OnlyAClosedMirrorOrGlassShapeWithNothingElseInsideSeals) {
+    EXPECT_EQ(sealed(ball_around_light(glass(1.5), kLight, 0.35)), std::vector<int>{0});
+    EXPECT_EQ(sealed(ball_around_light(testing::mirror("m"), kLight, 0.35)), std::vector<int>{0});
+    // Off centre, still holding the whole luminaire.
+    EXPECT_EQ(sealed(ball_around_light(glass(1.5), kLight + Vec3(0.2, 0, 0), 0.35)),
+              std::vector<int>{0});
+    // Opaque: left to enclosed_luminaires.
+    EXPECT_TRUE(sealed(ball_around_light(testing::diffuse("d", 0.5), kLight, 0.35)).empty());
+    // The luminaire pokes out of the ball, or lies beside it.
+    EXPECT_TRUE(sealed(ball_around_light(glass(1.5), kLight + Vec3(0.34, 0, 0), 0.35)).empty());
+    EXPECT_TRUE(sealed(ball_around_light(glass(1.5), kLight, 0.35, 0.4)).empty());
+    EXPECT_TRUE(sealed(ball_around_light(glass(1.5), kLight + Vec3(1, 0, 0), 0.35)).empty());
+    // Something else inside the ball (a small diffuse ball under the luminaire), or reaching
+    // into its box (a floor it rests on).
+    Scene inside = ball_around_light(glass(1.5), kLight, 0.35);
+    inside.shapes.push_back(Shape{SphereShape{kLight - Vec3(0, 0.2, 0), 0.05}, 0, "pebble"});
+    EXPECT_TRUE(sealed(inside).empty());
+    EXPECT_TRUE(sealed(ball_around_light(glass(1.5), kLight, 1.0)).empty());
+}
+
+struct FloorError {
+    double l1 = 0;  // mean |E - exact| over mean exact, on a grid of points within r = 2
+    double peak = 0;
+};
+
+FloorError floor_error(const TwoPass& tp) {
+    const SphereLuminaire bare{kLight, kLightRadius, Rgb(10.0)};
+    double sum = 0, ref = 0, peak = 0;
+    constexpr int kSteps = 41;
+    for (int i = 0; i < kSteps; ++i)
+        for (int j = 0; j < kSteps; ++j) {
+            double x = -2 + 4.0 * i / (kSteps - 1), z = -2 + 4.0 * j / (kSteps - 1);
+            if (x * x + z * z > 4) continue;
+            double e = tp.floor_irradiance(x, z);
+            double exact = unoccluded_irradiance(bare, Vec3(x, 0, z), Vec3(0, 1, 0)).x;
+            sum += std::abs(e - exact);
+            ref += exact;
+            peak = std::max(peak, std::abs(e - exact) / exact);
+        }
+    return {sum / ref, peak};
+}
+
+TEST(SealedLuminaire, AnIndexMatchedBallRoundTheLuminaireLeavesTheFloorAsTheBareLuminaireLightsIt) {
+    RenderSettings options;
+    options.light_rays = 1 << 18;
+    options.bounces = 0;
+    MapSettings ms;
+    ms.map_density = 40;
+    const Scene scene = ball_around_light(glass(1.0), kLight, 0.35);
+    TwoPass tp(scene, options, ms);
+    ASSERT_TRUE(tp.scene->luminaires()[0].sealed);
+    EXPECT_EQ(tp.light.counts.shadow_splats, 0u);
+    FloorError e = floor_error(tp);
+    std::printf("sealed: floor L1 %.4f, worst point %.4f\n", e.l1, e.peak);
+    // Measured 0.0014 and 0.0112.
+    EXPECT_LT(e.l1, 0.003);
+    EXPECT_LT(e.peak, 0.02);
+
+    // Not sealed, the analytic term and its shadow lines' O / U come back, and the caustic
+    // through the ball adds to what they fail to cancel.
+    TwoPass open(scene, options, ms, {}, /*mark_sealed=*/false);
+    ASSERT_FALSE(open.scene->luminaires()[0].sealed);
+    FloorError o = floor_error(open);
+    std::printf("unsealed: floor L1 %.4f, worst point %.4f\n", o.l1, o.peak);
+    // Measured 0.0035 and 0.0341.
+    EXPECT_GT(o.l1, 2 * e.l1);
+    EXPECT_GT(o.peak, 0.025);
+    EXPECT_GT(open.light.counts.shadow_splats, 0u);
+}
+
+}  // namespace
+}  // namespace penumbra
