@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include "optics/luminaire.h"
+#include "render/render.h"
 #include "render/enclosure.h"
 #include "tests/test_scenes.h"
 #include "tests/twopass_fixture.h"
@@ -112,6 +113,48 @@ TEST(SealedLuminaire, AnIndexMatchedBallRoundTheLuminaireLeavesTheFloorAsTheBare
     EXPECT_GT(o.l1, 2 * e.l1);
     EXPECT_GT(o.peak, 0.025);
     EXPECT_GT(open.light.counts.shadow_splats, 0u);
+}
+
+// Seen from outside through its glass, a sealed luminaire's radiance is 1 / n^2 of its own
+// (L / n^2 is invariant along a ray; bsdf.h, refraction_radiance_scale), times the
+// transmittance. A ray towards the ball's centre meets its surface at normal incidence:
+// T = 1 - ((n - 1) / (n + 1))^2 = 0.96 for n = 1.5, so the luminaire reads 0.96 / 2.25 = 0.4267
+// of its radiance, in the eye pass exactly and in the path tracer and bdpt within their noise.
+// (Without the factor the eye pass and the path tracer read 0.96 of it.) The reflected branch
+// leaves the scene.
+TEST(SealedLuminaire, SeenThroughItsGlassItIsDimmerByTheIndexSquared) {
+    Scene s = ball_around_light(glass(1.5), kLight, 0.35, 0.1);
+    s.camera.position = Vec3(3, 1, 0);
+    s.camera.look_at = kLight;
+    s.camera.up = Vec3(0, 1, 0);
+    s.camera.fov_degrees = 0.5;  // the pixels see the luminaire's middle only
+    s.camera.width = s.camera.height = 4;
+    const double t = 1 - 0.04;
+    const Emitter bare = make_emitter(s.luminaires[0]);
+    const double expected = t / 2.25 * emitted_radiance(bare, Vec3(1, 0, 0)).x;
+
+    RenderSettings options;
+    options.light_rays = 1 << 12;
+    options.bounces = 0;
+    TwoPass tp(s, options);
+    RayCounts counts;
+    EyeSample seen = tp.eye->sample(Ray{s.camera.position, Vec3(-1, 0, 0), INFINITY}, counts);
+    EXPECT_NEAR(seen.radiance.x / expected, 1.0, 1e-6);
+
+    for (Method method : {Method::Path, Method::Bdpt}) {
+        RenderSettings r;
+        r.method = method;
+        r.spp = 1024;
+        r.threads = 2;
+        RenderResult out = render(s, r);
+        double mean = 0;
+        for (const Vec3& p : out.image.pixels) mean += p.x;
+        mean /= double(out.image.pixels.size());
+        std::printf("%s: %.4f of the expected radiance\n", method == Method::Path ? "path" : "bdpt",
+                    mean / expected);
+        // 16 pixels x 1024 samples, each 1 / 0.96 or 0: relative noise about 0.25%.
+        EXPECT_NEAR(mean / expected, 1.0, 0.015);
+    }
 }
 
 }  // namespace

@@ -217,7 +217,11 @@ Rgb EyePass::trace(const Ray& ray, int depth, Rgb weight, RayCounts& counts, Eye
                 if (!b) continue;
                 Rgb w = weight * b->weight;
                 if (max_component(w) < kMinWeight) continue;
-                sum += b->weight *
+                // Radiance is not invariant across refraction: L / n^2 is. (The cut-off's
+                // weight leaves the factor out: a ray that leaves the glass again gets it back.)
+                double scale =
+                    b->transmitted ? refraction_radiance_scale(m, ray.direction, hit.ng) : 1.0;
+                sum += b->weight * scale *
                        trace(scene_.spawn_ray(hit, b->direction), depth + 1, w, counts, out);
             }
             return sum;

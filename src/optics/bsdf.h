@@ -48,4 +48,16 @@ DielectricSplit split_dielectric(const Material& m, Vec3 d, Vec3 ng);
 // the branch's own divided by its probability.
 SpecularBranch sample_specular(const Material& m, Vec3 d, Vec3 ng, double u);
 
+// What radiance found beyond a refraction is worth on this side of it, for paths traced from
+// the camera: L / n^2 is invariant along a ray, so a ray of direction d crossing into the
+// dielectric m (outward normal ng) carries back (n_outside / n_inside)^2 = 1 / ior^2 of the
+// radiance it finds inside, and ior^2 on the way out. A ray that goes in and out again is
+// unchanged; one that ends inside (a luminaire sealed in glass, seen through it) is 1 / ior^2
+// as bright as the luminaire's own radiance. Light's power needs no such factor (the light
+// pass, light tracing): the light spreads over a solid angle larger by the same factor.
+inline double refraction_radiance_scale(const Material& m, Vec3 d, Vec3 ng) {
+    double eta = dot(d, ng) < 0 ? 1 / m.ior : m.ior;
+    return eta * eta;
+}
+
 }  // namespace penumbra

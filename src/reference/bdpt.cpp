@@ -246,10 +246,8 @@ void random_walk(const Context& c, std::vector<Vertex>& path, Ray ray, Rgb beta,
                 dir = b.direction;
                 beta *= b.weight;
                 // Radiance is not invariant across refraction: L / n^2 is.
-                if (b.transmitted && radiance) {
-                    double eta = dot(ray.direction, hit.ng) < 0 ? 1 / m.ior : m.ior;
-                    beta *= eta * eta;
-                }
+                if (b.transmitted && radiance)
+                    beta *= refraction_radiance_scale(m, ray.direction, hit.ng);
                 break;
             }
         }

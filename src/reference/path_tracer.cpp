@@ -85,6 +85,8 @@ Rgb trace_path(const TraceableScene& scene, const Ray& camera_ray, Rng& rng, con
                 SpecularBranch b = sample_specular(m, ray.direction, hit.ng, u);
                 dir = b.direction;
                 beta *= b.weight;
+                // Radiance is not invariant across refraction: L / n^2 is.
+                if (b.transmitted) beta *= refraction_radiance_scale(m, ray.direction, hit.ng);
                 specular = true;
                 break;
             }
