@@ -9,8 +9,8 @@
 #include <cstdio>
 
 #include "optics/luminaire.h"
-#include "render/render.h"
 #include "render/enclosure.h"
+#include "render/render.h"
 #include "tests/test_scenes.h"
 #include "tests/twopass_fixture.h"
 
