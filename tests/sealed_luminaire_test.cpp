@@ -21,9 +21,11 @@ using testing::TwoPass;
 
 constexpr Vec3 kLight{0, 1, 0};
 // Small against the ball (sin beta 0.057 at its surface), where the caustics' first-order
-// confusion disc is exact enough to judge the sealing by. (At 0.1, sin beta 0.29, the floor
-// read 20% low at r = 2 against the closed form, sealed or not: the disc through glass at a
-// grazing receiver; see issue 12.)
+// confusion disc is exact enough to judge the sealing by. (At 0.1, sin beta 0.29, sealed, the
+// floor read L1 0.029 against the closed form: 2-4% high out to r = 1.3, and 20% low at r = 2,
+// where the discs reach past this floor's edge at 3. On a floor of half-size 6 it read 1-5%
+// high out to r = 2, L1 0.036, and the floor's map held 4.01 W of the 4.25 W it catches. The
+// first-order disc through glass under a wide luminaire; see issue 12.)
 constexpr double kLightRadius = 0.02;
 
 Material glass(double ior) {
