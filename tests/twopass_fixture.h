@@ -24,8 +24,7 @@ struct TwoPass {
     TwoPass(const Scene& s, const RenderSettings& options, MapSettings ms = {},
             const LightPassTuning& tuning = {}, bool mark_sealed = true) {
         scene = std::make_unique<TraceableScene>(s);
-        if (mark_sealed)
-            for (int li : sealed_luminaires(*scene)) scene->set_sealed(size_t(li));
+        if (mark_sealed) mark_sealed_luminaires(*scene);
         ms.reference_power = 1000;
         maps = std::make_unique<MapSets>(*scene, s.camera, ms,
                                          MapSetOptions{options.shadow_form, true, false});

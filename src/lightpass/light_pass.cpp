@@ -741,8 +741,8 @@ LightPassResult run_light_pass(const TraceableScene& scene, MapSets& maps,
                 for (int j0 = 0; j0 < grid.nv; j0 += block)
                     for (int i = i0; i < i1; ++i) {
                         merger.set_row(i);
+                        Tally& t = rows[size_t(i)];
                         for (int j = j0; j < std::min(grid.nv, j0 + block); ++j) {
-                            Tally& t = rows[size_t(i)];
                             if (!r.feeler.sampled(i, j)) {
                                 ++t.counts.skipped_cells;
                                 continue;

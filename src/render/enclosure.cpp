@@ -49,6 +49,16 @@ std::string shape_name(const TraceableScene& scene, int surface) {
     return s.name;
 }
 
+// Whether the shape made of `surfaces` holds luminaire l's whole sphere: its centre inside by
+// parity, and every surface clear of it by more than its radius.
+bool holds(const TraceableScene& scene, int shape, const std::vector<int>& surfaces,
+           const Emitter& l) {
+    double clearance = INFINITY;
+    for (int s : surfaces)
+        clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
+    return clearance > l.radius && inside_shape(scene, shape, l.center);
+}
+
 // The closed opaque shape that holds luminaire `l` with the camera outside, or -1.
 int enclosing_closed_shape(const TraceableScene& scene, const Emitter& l, const Camera& camera) {
     std::map<int, std::vector<int>> shapes;
@@ -61,12 +71,7 @@ int enclosing_closed_shape(const TraceableScene& scene, const Emitter& l, const 
         if (!inserted) it->second = it->second && ok;
     }
     for (const auto& [shape, surfaces] : shapes) {
-        if (!candidate[shape]) continue;
-        double clearance = INFINITY;
-        for (int s : surfaces)
-            clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
-        if (!(clearance > l.radius)) continue;
-        if (!inside_shape(scene, shape, l.center)) continue;
+        if (!candidate[shape] || !holds(scene, shape, surfaces, l)) continue;
         if (inside_shape(scene, shape, camera.position)) continue;
         return surfaces.front();
     }
@@ -168,11 +173,7 @@ std::vector<int> sealed_luminaires(const TraceableScene& scene) {
     for (size_t li = 0; li < lights.size(); ++li) {
         const Emitter& l = lights[li];
         for (const auto& [shape, info] : shapes) {
-            if (!info.specular) continue;
-            double clearance = INFINITY;
-            for (int s : info.surfaces)
-                clearance = std::min(clearance, nearest_distance(scene.surface(s), l.center));
-            if (!(clearance > l.radius) || !inside_shape(scene, shape, l.center)) continue;
+            if (!info.specular || !holds(scene, shape, info.surfaces, l)) continue;
             bool alone = true;
             for (size_t i = 0; i < scene.surfaces().size() && alone; ++i) {
                 const Surface& s = scene.surface(int(i));
@@ -187,6 +188,10 @@ std::vector<int> sealed_luminaires(const TraceableScene& scene) {
         }
     }
     return out;
+}
+
+void mark_sealed_luminaires(TraceableScene& scene) {
+    for (int li : sealed_luminaires(scene)) scene.set_sealed(size_t(li));
 }
 
 std::string enclosure_warning(const EnclosedLuminaire& e) {

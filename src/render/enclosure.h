@@ -58,6 +58,8 @@ std::vector<EnclosedLuminaire> enclosed_luminaires(const TraceableScene& scene,
 // one is 0; 256 x 256, 2^20 light rays). A shape another surface may reach into is not trusted
 // to seal.
 std::vector<int> sealed_luminaires(const TraceableScene& scene);
+// Sets Emitter::sealed on those (render() does, before either pass).
+void mark_sealed_luminaires(TraceableScene& scene);
 
 // "luminaires[2] is enclosed by 'box' (closed and opaque, ...": the render's warning.
 std::string enclosure_warning(const EnclosedLuminaire& e);

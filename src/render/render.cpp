@@ -464,7 +464,7 @@ RenderResult render_all(const Scene& scene, const RenderSettings& settings,
         traceable = std::make_unique<TraceableScene>(*pruned);
     }
     const Scene& used = pruned ? *pruned : scene;
-    for (int li : sealed_luminaires(*traceable)) traceable->set_sealed(size_t(li));
+    mark_sealed_luminaires(*traceable);
     double build = seconds_since(t0);
     RenderResult out =
         settings.method == Method::Path
