@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/rng.h"
+#include "optics/bsdf.h"
 #include "optics/luminaire.h"
 #include "render/enclosure.h"
 #include "render/render.h"
@@ -157,6 +159,63 @@ TEST(SealedLuminaire, SeenThroughItsGlassItIsDimmerByTheIndexSquared) {
         // 16 pixels x 1024 samples, each 1 / 0.96 or 0: relative noise about 0.25%.
         EXPECT_NEAR(mean / expected, 1.0, 0.015);
     }
+}
+
+// Photons from the luminaire (uniform points, cosine directions), each branch of glass taken
+// with its Fresnel probability: the power that reaches the diffuse surface `target`, an
+// unbiased estimate with no pencils, discs or maps in it.
+double light_traced_power(const TraceableScene& scene, const SphereLuminaire& light, int target,
+                          int photons) {
+    Rng rng(7, 1);
+    long reached = 0;
+    for (int i = 0; i < photons; ++i) {
+        Vec3 n = sample_uniform_sphere({rng.uniform(), rng.uniform()});
+        Vec3 d = sample_cosine_hemisphere(n, {rng.uniform(), rng.uniform()});
+        Hit h = scene.intersect(Ray{light.center + n * (light.radius * (1 + 1e-9)), d, INFINITY});
+        for (int k = 0; k < 64 && h.hit_surface(); ++k) {
+            const Material& m = scene.material_of(h.surface);
+            if (m.type == MaterialType::Diffuse) {
+                reached += h.surface == target;
+                break;
+            }
+            d = sample_specular(m, d, h.ng, rng.uniform()).direction;  // weight 1: lossless
+            h = scene.intersect(scene.spawn_ray(h, d));
+        }
+    }
+    return light.power.x * double(reached) / photons;
+}
+
+// A wide luminaire sealed in a capped glass cylinder (ior 1.45; sin beta 0.15-0.24 at the
+// side wall, so many pencils meet it within the luminaire's half-angle of the critical angle).
+// Its disc goes through in pieces, each with its own Fresnel weights, which there fall far
+// below the centre's, while the whole beam withholds the centre's share for them. The floor
+// must get all the light that reaches it. Measured: 0.9121 of the light-traced power before
+// the pieces were scaled to what the whole beam withholds (scatter_pieces), 1.0031 after (1.0026
+// with the refracted discs also held above the surface, hold_above_surface); with
+// confusion off (a point luminaire, no pieces), 1.0005 against another draw of the photons.
+TEST(SealedLuminaire, InAGlassCylinderItsPiecesLoseNoneOfTheLightThatReachesTheFloor) {
+    const double radius = 0.06;
+    Scene s = testing::lit_floor(0.5, kLight, radius, Rgb(10.0));
+    s.shapes[0] = Shape{testing::floor_quad(6), 0, "floor"};
+    s.materials.push_back(glass(1.45));
+    s.shapes.push_back(
+        Shape{CylinderShape{kLight - Vec3(0, 0.3, 0), kLight + Vec3(0, 0.3, 0), 0.25, true}, 1,
+              "lantern"});
+    RenderSettings options;
+    options.light_rays = 1 << 16;
+    options.bounces = 0;
+    MapSettings ms;
+    ms.map_density = 10;
+    TwoPass tp(s, options, ms);
+    ASSERT_TRUE(tp.scene->luminaires()[0].sealed);
+    ASSERT_GT(tp.light.counts.caustic_pieces, 1000u);
+    // 4e5 photons, each reaching the floor or not (p about 0.42): relative noise 0.2%.
+    const double traced =
+        light_traced_power(*tp.scene, std::get<SphereLuminaire>(s.luminaires[0]), 0, 400000);
+    const double laid = tp.light.counts.caustic_power.x;
+    std::printf("floor: laid %.4f W, light-traced %.4f W, ratio %.4f\n", laid, traced,
+                laid / traced);
+    EXPECT_NEAR(laid / traced, 1.0, 0.01);
 }
 
 }  // namespace

@@ -44,6 +44,8 @@ struct StrongestTurn {
     Vec3 in, d, n;
     double sign = 1, eta = 1;
     bool refracts = false;
+    Rgb weight{1.0};  // the branch's reflectance, or its Fresnel weight
+
     RayDifferentials carry(const RayDifferentials& r, const Surface& surf) const {
         return refracts ? refract_differentials(r, in, n, eta, d, surf, sign)
                         : reflect_differentials(r, in, n, surf, sign);
@@ -62,13 +64,29 @@ StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
     t.n = hit.ng * t.sign;
     if (m.type == MaterialType::Mirror) {
         t.d = reflect(in, t.n);
+        t.weight = m.reflectance;
         return t;
     }
     DielectricSplit split = split_dielectric(m, in, hit.ng);
     t.refracts =
         split.transmitted && max_component(split.transmitted->weight) >= split.reflected.weight.x;
     t.d = t.refracts ? split.transmitted->direction : split.reflected.direction;
+    t.weight = t.refracts ? split.transmitted->weight : split.reflected.weight;
     t.eta = t.sign > 0 ? 1.0 / m.ior : m.ior;
+    return t;
+}
+
+// The same event taken the way a chain says (refracted or not), for a line that must follow
+// another's choices; nullopt where that branch does not exist (total internal reflection).
+std::optional<StrongestTurn> chain_turn(const Material& m, const Hit& hit, Vec3 in, bool refract) {
+    StrongestTurn t = strongest_turn(m, hit, in);
+    if (t.refracts == refract) return t;
+    if (m.type == MaterialType::Mirror) return std::nullopt;
+    DielectricSplit split = split_dielectric(m, in, hit.ng);
+    if (refract && !split.transmitted) return std::nullopt;
+    t.refracts = refract;
+    t.d = refract ? split.transmitted->direction : split.reflected.direction;
+    t.weight = refract ? split.transmitted->weight : split.reflected.weight;
     return t;
 }
 
@@ -1021,11 +1039,13 @@ struct PencilTracer::Landing {
     RayDifferentials pencil;  // with a pencil to carry (land's `pencil`)
     uint32_t chain = 0;       // Beam::chain
     int events = 0;
-    bool rigid = true;  // every event a reflection, all but the first off flat surfaces
+    Rgb throughput{1.0};  // the product of the chain's branch weights
+    bool rigid = true;    // every event a reflection, all but the first off flat surfaces
 };
 
 PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDifferentials* conf,
-                                         Tally& tally, const RayDifferentials* pencil) const {
+                                         Tally& tally, const RayDifferentials* pencil,
+                                         const Landing* along) const {
     Landing out;
     Hit hit = first;
     Vec3 d = dir;
@@ -1042,8 +1062,16 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
             out.events = k;
             return out;
         }
-        StrongestTurn turn = strongest_turn(m, hit, d);
+        // Along another line's chain, the line stops where it cannot follow it: it has more
+        // events than the chain, or is totally reflected where the chain refracts.
+        std::optional<StrongestTurn> taken =
+            along ? (k < along->events ? chain_turn(m, hit, d, (along->chain >> k) & 1u)
+                                       : std::nullopt)
+                  : std::optional<StrongestTurn>(strongest_turn(m, hit, d));
+        if (!taken) return out;
+        const StrongestTurn& turn = *taken;
         d = turn.d;
+        out.throughput = out.throughput * turn.weight;
         if (turn.refracts) out.chain |= 1u << k;
         if (turn.refracts || (k > 0 && !is_flat(scene_.surface(hit.surface)))) out.rigid = false;
         if (conf) c = turn.carry(c, scene_.surface(hit.surface));
@@ -1093,7 +1121,24 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
         weight[k] = c > 0 ? c : 0.0;
         total += weight[k];
     }
-    if (!(total > 0) || !bent(hit, windows, dirs, centre, sink.tally)) {
+    std::array<Rgb, 4> throughput;
+    if (!(total > 0) || !bent(hit, windows, dirs, centre, throughput, sink.tally)) {
+        scatter_specular(beam, hit, sink);
+        return;
+    }
+    // The whole beam (rest, below) withholds what the centre's chain carries, the power times
+    // its branch weights. Each piece goes with its own weights, which differ from the centre's
+    // where they change fast across the disc: near the critical angle the pieces' mean
+    // transmittance is well under the centre's, and a piece beyond it is totally reflected.
+    // Its power is scaled so that the pieces lay what the whole beam withheld, no more and no
+    // less; without that, a luminaire sealed in a glass cylinder lost 8% of the light on the
+    // floor (tests/sealed_luminaire_test.cpp).
+    Rgb carried(0.0);
+    for (size_t k = 0; k < 4; ++k) carried += throughput[k] * (weight[k] / total);
+    Rgb scale(0.0);
+    for (int c = 0; c < 3; ++c)
+        if (carried[c] > 0) scale[c] = centre.throughput[c] / carried[c];
+    if (!(max_component(scale) > 0)) {
         scatter_specular(beam, hit, sink);
         return;
     }
@@ -1113,7 +1158,7 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
         piece.chain_only = true;
         double share = weight[k] / total;
         piece.share = beam.share * share;
-        piece.power = beam.power * share;
+        piece.power = beam.power * scale * share;
         piece.cell_power = beam.cell_power * share;
         piece.window_x = windows[k][0];
         piece.window_y = windows[k][1];
@@ -1145,21 +1190,27 @@ bool PencilTracer::shares_turn(const Beam& beam, const Landing& centre) const {
     return rho >= tuning_.merge_share_ratio * sigma;
 }
 
+// Each piece's centroid followed along the centre's chain: whether some piece lands elsewhere
+// than the differentials put it, and every piece's throughput (its branch weights' product;
+// zero where it cannot follow the chain).
 bool PencilTracer::bent(const Hit& hit, const PieceWindows& windows,
                         const std::array<Vec3, 4>& dirs, const Landing& centre,
-                        Tally& tally) const {
+                        std::array<Rgb, 4>& throughput, Tally& tally) const {
     const Vec3 n = normalize(centre.n);
     auto across = [&](Vec3 v) { return v - n * dot(v, n); };
     Vec3 a = across(centre.conf.dp[0]), b = across(centre.conf.dp[1]);
     double radius = 2 * minor_sigma(FootprintPair{a, b});
     if (!(radius > 0)) return false;
+    bool bends = false;
     for (size_t k = 0; k < 4; ++k) {
-        Landing piece = land(hit, dirs[k], nullptr, tally);
-        if (piece.surface != centre.surface) return true;
+        Landing piece = land(hit, dirs[k], nullptr, tally, nullptr, &centre);
+        throughput[k] = piece.surface >= 0 ? piece.throughput : Rgb(0.0);
         Vec3 linear = centre.p + (a * windows[k][0] + b * windows[k][1]) * (2 * kPieceCentroid);
-        if (length(across(piece.p - linear)) > tuning_.piece_bend * radius) return true;
+        if (piece.surface != centre.surface ||
+            length(across(piece.p - linear)) > tuning_.piece_bend * radius)
+            bends = true;
     }
-    return false;
+    return bends;
 }
 
 // Caustics by reflection, exactly. Light from a sphere luminaire reaches a point p of a mirror
@@ -1179,6 +1230,34 @@ bool PencilTracer::bent(const Hit& hit, const PieceWindows& windows,
 // the floor's caustic went from L1 0.039, 0.017 and 0.058 as first-order discs in pieces to
 // 0.008, 0.005 and 0.018. Outside a mirror band (a convex mirror, one reflection), against
 // quadrature by rays, from 0.051 to 0.035.
+namespace {
+// The luminaire's image through a refraction near the critical angle. The differentials grow
+// there without bound (the Jacobian goes as 1 / cos(theta_t)), so the first-order disc about
+// the refracted axis reaches far past the surface's tangent plane on one side, towards
+// directions no light leaves in, while the light near grazing is in fact piled up against that
+// plane and the rest of the cone is totally reflected. On a floor under a glass cylinder
+// those discs crossed the cylinder's own footprint as radial streaks, where only the light
+// through its bottom cap can land, and made a bright spot on its axis. So the disc's extent
+// towards the surface is held to the room the axis has before it grazes it: the offsets x m
+// across the axis, m towards the exit side's normal n_out, stay within tan(90 deg - theta_t).
+// A luminaire of radius 0.06 in a capped glass cylinder (sealed_luminaire_test.cpp), the
+// floor against light tracing: L1 0.077 -> 0.047 out to r = 3, the axis 2.1 -> 1.4 times too
+// bright; holding it to half that room did worse (0.054).
+void hold_above_surface(RayDifferentials& conf, Vec3 dir, Vec3 n_out) {
+    const double ct = dot(dir, n_out);
+    Vec3 m = n_out - dir * ct;
+    const double st = length(m);
+    if (!(ct > 0) || !(st > 1e-9)) return;
+    m = m / st;
+    const double a = dot(conf.dd[0], m), b = dot(conf.dd[1], m);
+    const double extent = 2 * std::sqrt(a * a + b * b);
+    const double room = ct / st;
+    if (!(extent > room)) return;
+    const double keep = room / extent;
+    for (Vec3& dd : conf.dd) dd = dd - m * (dot(dd, m) * (1 - keep));
+}
+}  // namespace
+
 bool PencilTracer::cone_starts(const Hit& hit) const {
     return options_.caustic_cone && options_.confusion && !source_.lambertian &&
            source_.radius > 0 && options_.confusion_kernel == ConfusionKernel::Disc &&
@@ -1236,6 +1315,7 @@ void PencilTracer::scatter_specular(const Beam& beam, const Hit& hit, Sink& sink
             child.path |= 1u << std::min(beam.specular, 31);
             child.pencil = refract_differentials(beam.pencil, d, n, eta, dir, surf, sign);
             child.confusion = refract_differentials(beam.confusion, d, n, eta, dir, surf, sign);
+            if (beam.has_confusion) hold_above_surface(child.confusion, dir, -n);
         } else {
             child.pencil = reflect_differentials(beam.pencil, d, n, surf, sign);
             child.confusion = reflect_differentials(beam.confusion, d, n, surf, sign);

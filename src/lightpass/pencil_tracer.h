@@ -291,10 +291,12 @@ class PencilTracer {
     bool cone_starts(const Hit& hit) const;
     struct Landing;
     Landing land(const Hit& first, Vec3 dir, const struct RayDifferentials* conf, Tally& tally,
-                 const struct RayDifferentials* pencil = nullptr) const;
+                 const struct RayDifferentials* pencil = nullptr,
+                 const Landing* along = nullptr) const;
     bool shares_turn(const Beam& beam, const Landing& centre) const;
     bool bent(const Hit& hit, const std::array<std::array<double, 2>, 4>& windows,
-              const std::array<Vec3, 4>& dirs, const Landing& centre, Tally& tally) const;
+              const std::array<Vec3, 4>& dirs, const Landing& centre,
+              std::array<Rgb, 4>& throughput, Tally& tally) const;
     void advance(Beam& beam, Sink& sink) const;
     void shoot_diffuse(const Hit& hit, Vec3 n, const struct FootprintPair& origin, Rgb incoming,
                        Rgb rho, int bounce, std::optional<CellSample::Position> stratum,
