@@ -150,9 +150,9 @@ constexpr int kMaxAaSpp = 1 << 20;
       "and fold back there, so contacts stay hard")                                               \
     X(caustics, bool, true, "--no-caustics", kAnyValue,                                           \
       "Two-pass: light through mirrors and glass in the light pass")                              \
-    X(bounces, int, 7, "--bounces", between(0, kMaxBounces),                                      \
-      "Two-pass: diffuse interreflection depth of the light pass (0 = none); 7 matches "          \
-      "--max-depth 8 of the path tracer on diffuse paths")                                        \
+    X(bounces, int, 31, "--bounces", between(0, kMaxBounces),                                     \
+      "Two-pass: diffuse interreflection depth of the light pass (0 = none); 31 leaves a closed " \
+      "room's light to rho^32, as the references' --max-depth 32")                                \
     X(adaptive, bool, true, "--no-adaptive", kAnyValue,                                           \
       "Two-pass: refine light-pass cells on illumination events")                                 \
     X(max_refine, int, 3, "--max-refine", between(0, kMaxRefineLevels),                           \

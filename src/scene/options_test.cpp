@@ -52,7 +52,7 @@ TEST(Options, SetAndGetReachTheSettingsMembers) {
     EXPECT_FALSE(s.confusion);
     EXPECT_DOUBLE_EQ(s.refine_texels, 0.25);
     EXPECT_EQ(s.seed, uint64_t(1) << 60);
-    EXPECT_EQ(std::get<int64_t>(option("bounces").get(RenderSettings{})), 7);
+    EXPECT_EQ(std::get<int64_t>(option("bounces").get(RenderSettings{})), 31);
 }
 
 TEST(Options, ChecksSayWhatIsExpected) {
