@@ -57,37 +57,34 @@ bool is_flat(const Surface& s) {
     return s.kind == SurfaceKind::Polygon || s.kind == SurfaceKind::Disc;
 }
 
-StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
+// The event taken the strongest way, or, with `refract`, the way a chain says (for a line that
+// must follow another's choices); nullopt where that branch does not exist (a mirror asked to
+// refract, total internal reflection).
+std::optional<StrongestTurn> turn_at(const Material& m, const Hit& hit, Vec3 in,
+                                     std::optional<bool> refract = std::nullopt) {
     StrongestTurn t;
     t.in = in;
     t.sign = dot(hit.ng, in) < 0 ? 1.0 : -1.0;
     t.n = hit.ng * t.sign;
     if (m.type == MaterialType::Mirror) {
+        if (refract.value_or(false)) return std::nullopt;
         t.d = reflect(in, t.n);
         t.weight = m.reflectance;
         return t;
     }
     DielectricSplit split = split_dielectric(m, in, hit.ng);
-    t.refracts =
-        split.transmitted && max_component(split.transmitted->weight) >= split.reflected.weight.x;
+    t.refracts = refract ? *refract
+                         : split.transmitted &&
+                               max_component(split.transmitted->weight) >= split.reflected.weight.x;
+    if (t.refracts && !split.transmitted) return std::nullopt;
     t.d = t.refracts ? split.transmitted->direction : split.reflected.direction;
     t.weight = t.refracts ? split.transmitted->weight : split.reflected.weight;
     t.eta = t.sign > 0 ? 1.0 / m.ior : m.ior;
     return t;
 }
 
-// The same event taken the way a chain says (refracted or not), for a line that must follow
-// another's choices; nullopt where that branch does not exist (total internal reflection).
-std::optional<StrongestTurn> chain_turn(const Material& m, const Hit& hit, Vec3 in, bool refract) {
-    StrongestTurn t = strongest_turn(m, hit, in);
-    if (t.refracts == refract) return t;
-    if (m.type == MaterialType::Mirror) return std::nullopt;
-    DielectricSplit split = split_dielectric(m, in, hit.ng);
-    if (refract && !split.transmitted) return std::nullopt;
-    t.refracts = refract;
-    t.d = refract ? split.transmitted->direction : split.reflected.direction;
-    t.weight = refract ? split.transmitted->weight : split.reflected.weight;
-    return t;
+StrongestTurn strongest_turn(const Material& m, const Hit& hit, Vec3 in) {
+    return *turn_at(m, hit, in);
 }
 
 }  // namespace
@@ -1064,10 +1061,12 @@ PencilTracer::Landing PencilTracer::land(const Hit& first, Vec3 dir, const RayDi
         }
         // Along another line's chain, the line stops where it cannot follow it: it has more
         // events than the chain, or is totally reflected where the chain refracts.
-        std::optional<StrongestTurn> taken =
-            along ? (k < along->events ? chain_turn(m, hit, d, (along->chain >> k) & 1u)
-                                       : std::nullopt)
-                  : std::optional<StrongestTurn>(strongest_turn(m, hit, d));
+        std::optional<bool> way;
+        if (along) {
+            if (k >= along->events) return out;
+            way = ((along->chain >> k) & 1u) != 0;
+        }
+        std::optional<StrongestTurn> taken = turn_at(m, hit, d, way);
         if (!taken) return out;
         const StrongestTurn& turn = *taken;
         d = turn.d;
@@ -1131,7 +1130,7 @@ void PencilTracer::scatter_pieces(const Beam& beam, const Hit& hit, Sink& sink) 
     // where they change fast across the disc: near the critical angle the pieces' mean
     // transmittance is well under the centre's, and a piece beyond it is totally reflected.
     // Its power is scaled so that the pieces lay what the whole beam withheld, no more and no
-    // less; without that, a luminaire sealed in a glass cylinder lost 8% of the light on the
+    // less; without that, a luminaire sealed in a glass cylinder lost 9% of the light on the
     // floor (tests/sealed_luminaire_test.cpp).
     Rgb carried(0.0);
     for (size_t k = 0; k < 4; ++k) carried += throughput[k] * (weight[k] / total);
